@@ -1,0 +1,1 @@
+"""dlo-drake: dual-arm shape control of deformable linear objects on Drake."""
