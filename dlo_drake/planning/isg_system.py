@@ -1,0 +1,161 @@
+"""The planner as a Drake system: plans at start from the measured shape, then serves targets."""
+
+import dataclasses
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from dlo_drake.planning.isg import generate_intermediary_shapes, number_of_shapes
+from dlo_drake.planning.iteration_scheme import (
+    Progress,
+    SchemeSettings,
+    advance,
+    count_iteration,
+    is_done,
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class Plan:
+    """The planned shapes (K, N, 2) in m, the scheme's settings (its iteration budget depends
+    on the plan) and how far the run has got through them."""
+
+    shapes: np.ndarray
+    settings: SchemeSettings
+    progress: Progress
+
+
+class IntermediaryShapePlanner(LeafSystem):
+    """Plans the intermediary shapes and outputs the target of each control iteration.
+
+    At initialization it reads ``dlo_points`` (the settled initial shape, as the paper plans from
+    the camera's first frame) and plans with ISG or a baseline. Every ``period`` seconds it counts
+    one control iteration on the current target; the outputs depend on the current points, so
+    that the controller at a tick already works on the target it advanced to.
+
+    .. pydrake_system::
+
+        name: IntermediaryShapePlanner
+        input_ports:
+        - dlo_points
+        output_ports:
+        - target_points
+        - desired_points
+        - done
+        - plan_status
+
+    Ports: ``dlo_points`` and ``target_points``/``desired_points`` are [x1, y1, ...] in m (2N);
+    ``done`` is 1.0 once converged or out of iterations, else 0.0; ``plan_status`` is
+    [kappa (1-based), K, total iterations].
+
+    Args:
+        desired: the desired shape s, (N, 2) in m.
+        step: ISG step lambda in m.
+        method: "isg", "linear" or "none".
+        pivot: ISG pivot rule, "norm" or "y".
+        period: the control period in s.
+        intermediary_tolerance: see SchemeSettings, m.
+        iterations_per_intermediary: see SchemeSettings.
+        threshold: convergence threshold on e_mean, m.
+        budget_per_shape: the iteration budget is this times K of the ISG plan (20 in the paper).
+    """
+
+    def __init__(
+        self,
+        desired: np.ndarray,
+        *,
+        step: float,
+        method: str,
+        pivot: str,
+        period: float,
+        intermediary_tolerance: float,
+        iterations_per_intermediary: int,
+        threshold: float,
+        budget_per_shape: int,
+    ):
+        super().__init__()
+        self._desired = np.array(desired, dtype=float)
+        self._step = step
+        self._method = method
+        self._pivot = pivot
+        self._intermediary_tolerance = intermediary_tolerance
+        self._iterations_per_intermediary = iterations_per_intermediary
+        self._threshold = threshold
+        self._budget_per_shape = budget_per_shape
+        num_coordinates = self._desired.size
+        self._points_port = self.DeclareVectorInputPort("dlo_points", num_coordinates)
+        self._plan_index = self.DeclareAbstractState(
+            AbstractValue.Make(
+                Plan(self._desired[np.newaxis], self._scheme(budget_per_shape), Progress())
+            )
+        )
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._make_plan)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._count_iteration)
+        state_tickets = {self.all_state_ticket(), self._points_port.ticket()}
+        self.DeclareVectorOutputPort(
+            "target_points", num_coordinates, self._calc_target, prerequisites_of_calc=state_tickets
+        )
+        self.DeclareVectorOutputPort(
+            "desired_points",
+            num_coordinates,
+            lambda context, output: output.SetFromVector(self._desired.reshape(-1)),
+            prerequisites_of_calc={self.nothing_ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "done", 1, self._calc_done, prerequisites_of_calc=state_tickets
+        )
+        self.DeclareVectorOutputPort(
+            "plan_status", 3, self._calc_status, prerequisites_of_calc=state_tickets
+        )
+
+    def plan(self, context) -> Plan:
+        """The plan held in `context` (shapes and progress)."""
+        return context.get_abstract_state(self._plan_index).get_value()
+
+    def _points(self, context) -> np.ndarray:
+        return self._points_port.Eval(context).reshape(-1, 2)
+
+    def _scheme(self, iteration_budget: int) -> SchemeSettings:
+        return SchemeSettings(
+            intermediary_tolerance=self._intermediary_tolerance,
+            iterations_per_intermediary=self._iterations_per_intermediary,
+            threshold=self._threshold,
+            iteration_budget=iteration_budget,
+        )
+
+    def _current(self, context) -> tuple[Plan, Progress, bool]:
+        plan = self.plan(context)
+        points = self._points(context)
+        progress = advance(plan.progress, plan.shapes, points, plan.settings)
+        return plan, progress, is_done(progress, plan.shapes, points, plan.settings)
+
+    def _make_plan(self, context, state):
+        initial = self._points(context)
+        shapes = generate_intermediary_shapes(
+            initial, self._desired, self._step, self._method, self._pivot
+        )
+        isg_shapes = number_of_shapes(initial, self._desired, self._step, self._pivot)
+        settings = self._scheme(self._budget_per_shape * isg_shapes)
+        state.get_mutable_abstract_state(self._plan_index).set_value(
+            Plan(shapes, settings, Progress())
+        )
+
+    def _count_iteration(self, context, state):
+        plan, progress, done = self._current(context)
+        if not done:
+            progress = count_iteration(progress)
+        state.get_mutable_abstract_state(self._plan_index).set_value(
+            dataclasses.replace(plan, progress=progress)
+        )
+
+    def _calc_target(self, context, output: BasicVector):
+        plan, progress, _ = self._current(context)
+        output.SetFromVector(plan.shapes[progress.kappa].reshape(-1))
+
+    def _calc_done(self, context, output: BasicVector):
+        output.SetFromVector([float(self._current(context)[2])])
+
+    def _calc_status(self, context, output: BasicVector):
+        plan, progress, _ = self._current(context)
+        output.SetFromVector([progress.kappa + 1, len(plan.shapes), progress.total_iterations])
