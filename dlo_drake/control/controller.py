@@ -1,0 +1,124 @@
+"""The shape controller as a Drake system: one OCP solve per control period."""
+
+import dataclasses
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from dlo_drake.control.jacobian import diminishing_rigidity_jacobian
+from dlo_drake.control.jacobian_correction import broyden_update
+from dlo_drake.control.ocp import ShapeControlProblem
+
+
+@dataclasses.dataclass(frozen=True)
+class JacobianMemory:
+    """What the last solve saw and used, for the online Jacobian correction (m, rad)."""
+
+    points: np.ndarray  # (2N,)
+    poses: np.ndarray  # (6,)
+    target: np.ndarray  # (2N,)
+    jacobian: np.ndarray  # (2N, 6), the one the OCP used.
+    correction: np.ndarray  # (2N, 6), B.
+
+
+class ShapeController(LeafSystem):
+    """Every ``period`` seconds, solves the OCP towards ``target_points`` and holds the gripper
+    velocity ``dr / period`` until the next solve. Holds still (zero velocity) when ``done`` or
+    when the solver fails.
+
+    .. pydrake_system::
+
+        name: ShapeController
+        input_ports:
+        - dlo_points
+        - gripper_poses
+        - target_points
+        - done
+        output_ports:
+        - gripper_velocity_command
+        - solver_status
+
+    Ports: points are [x1, y1, ...] in m (2N); ``gripper_poses`` [x1, y1, phi1, x2, y2, phi2] in m
+    and rad; ``done`` 1.0 to stop; ``gripper_velocity_command`` (6) in m/s and rad/s;
+    ``solver_status`` [solve time in s, 1.0 if the last solve succeeded else 0.0, number of
+    failed solves].
+
+    Args:
+        num_points: N.
+        segment_length: l_s in m.
+        period: control period dt in s.
+        max_linear_speed: v_lin, bound on |dx|/dt and |dy|/dt in m/s.
+        max_angular_speed: v_ang, bound on |dphi|/dt in rad/s.
+        cost: "sum_of_norms" or "squared" (see control.ocp).
+        solver: "clarabel", "osqp" or "scs".
+        rigidity_decay: k of the Jacobian in 1/m.
+        broyden_rate: gain of the online Jacobian correction (control.jacobian_correction);
+            0 is the paper's controller.
+    """
+
+    def __init__(
+        self,
+        *,
+        num_points: int,
+        segment_length: float,
+        period: float,
+        max_linear_speed: float,
+        max_angular_speed: float,
+        cost: str = "sum_of_norms",
+        solver: str = "clarabel",
+        rigidity_decay: float = 1.0,
+        broyden_rate: float = 0.0,
+    ):
+        super().__init__()
+        self._segment_length = segment_length
+        self._period = period
+        self._rigidity_decay = rigidity_decay
+        self._broyden_rate = broyden_rate
+        speed_limits = np.array([max_linear_speed, max_linear_speed, max_angular_speed] * 2)
+        self._problem = ShapeControlProblem(num_points, speed_limits * period, cost, solver)
+        self._points_port = self.DeclareVectorInputPort("dlo_points", 2 * num_points)
+        self._poses_port = self.DeclareVectorInputPort("gripper_poses", 6)
+        self._target_port = self.DeclareVectorInputPort("target_points", 2 * num_points)
+        self._done_port = self.DeclareVectorInputPort("done", 1)
+        self._command_index = self.DeclareDiscreteState(6)
+        self._status_index = self.DeclareDiscreteState(3)
+        self._memory_index = self.DeclareAbstractState(AbstractValue.Make(None))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._solve)
+        self.DeclareStateOutputPort("gripper_velocity_command", self._command_index)
+        self.DeclareStateOutputPort("solver_status", self._status_index)
+
+    def _correction(self, memory: JacobianMemory | None, points, poses, target) -> np.ndarray:
+        """B for this solve: zero on a new target, else the last one updated by what the last
+        command did."""
+        if memory is None or not np.array_equal(memory.target, target):
+            return np.zeros((points.size, 6))
+        return broyden_update(
+            memory.correction,
+            memory.jacobian,
+            points - memory.points,
+            poses - memory.poses,
+            self._broyden_rate,
+        )
+
+    def _solve(self, context, state):
+        command = state.get_mutable_discrete_state(self._command_index)
+        status = state.get_mutable_discrete_state(self._status_index)
+        if self._done_port.Eval(context)[0] > 0.5:
+            command.SetZero()
+            return
+        points = self._points_port.Eval(context)
+        poses = self._poses_port.Eval(context)
+        target = self._target_port.Eval(context)
+        memory = context.get_abstract_state(self._memory_index).get_value()
+        correction = self._correction(memory, points, poses, target)
+        jacobian = correction + diminishing_rigidity_jacobian(
+            points.reshape(-1, 2), poses, self._segment_length, self._rigidity_decay
+        )
+        solution = self._problem.solve(points.reshape(-1, 2), target.reshape(-1, 2), jacobian)
+        command.SetFromVector(solution.step / self._period)
+        failures = status.GetAtIndex(2) + (0.0 if solution.success else 1.0)
+        status.SetFromVector([solution.solve_time_s, float(solution.success), failures])
+        state.get_mutable_abstract_state(self._memory_index).set_value(
+            JacobianMemory(points.copy(), poses.copy(), target.copy(), jacobian, correction)
+        )

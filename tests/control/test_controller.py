@@ -1,0 +1,54 @@
+import numpy as np
+from golden import arc
+from pydrake.systems.analysis import Simulator
+
+from dlo_drake.control.controller import ShapeController
+
+N, L = 10, 0.7
+POINTS = arc(N, L, 2.0)
+TARGET = POINTS + np.array([0.05, -0.02])
+
+
+def poses_of(points):
+    d1, d2 = points[1] - points[0], points[-2] - points[-1]
+    return np.array([*points[0], np.arctan2(d1[1], d1[0]), *points[-1], np.arctan2(d2[1], d2[0])])
+
+
+def run_controller(done: float, broyden_rate=0.0):
+    controller = ShapeController(
+        num_points=N,
+        segment_length=L / (N - 1),
+        period=0.5,
+        max_linear_speed=0.03,
+        max_angular_speed=0.08,
+        broyden_rate=broyden_rate,
+    )
+    simulator = Simulator(controller)
+    context = simulator.get_mutable_context()
+    controller.GetInputPort("dlo_points").FixValue(context, POINTS.reshape(-1))
+    controller.GetInputPort("gripper_poses").FixValue(context, poses_of(POINTS))
+    controller.GetInputPort("target_points").FixValue(context, TARGET.reshape(-1))
+    controller.GetInputPort("done").FixValue(context, [done])
+    simulator.AdvanceTo(0.25)  # the solve at t = 0
+    return controller, context
+
+
+def test_command_is_bounded_and_heads_for_the_target():
+    """The held command respects the speed limits and moves both grippers towards a target
+    that is a pure translation."""
+    controller, context = run_controller(done=0.0)
+    command = controller.GetOutputPort("gripper_velocity_command").Eval(context)
+    limits = np.array([0.03, 0.03, 0.08] * 2)
+    assert np.all(np.abs(command) <= limits)
+    direction = np.array([0.05, -0.02]) / np.linalg.norm([0.05, -0.02])
+    assert command[:2] @ direction > 0.02 and command[3:5] @ direction > 0.02
+    status = controller.GetOutputPort("solver_status").Eval(context)
+    assert status[1] == 1.0 and status[2] == 0.0
+
+
+def test_holds_still_when_done():
+    """When done the command is zero."""
+    controller, context = run_controller(done=1.0)
+    np.testing.assert_array_equal(
+        controller.GetOutputPort("gripper_velocity_command").Eval(context), np.zeros(6)
+    )
