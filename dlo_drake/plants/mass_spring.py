@@ -1,0 +1,783 @@
+"""Quasi-static mass-spring model of a deformable linear object (REFERENCE.md sections 1 and 5).
+
+Model. The DLO lies in the table plane and is represented by N points ``c = [c_1 .. c_N]`` (an
+``(N, 2)`` array, m) joined by N - 1 linear springs of rest length ``l_s = L / (N - 1)`` (m) and
+stiffness ``ks`` (N/m), with N - 2 torsion springs of stiffness ``kb`` (N m / rad) at the inner
+points (`dlo_drake.dlo.DloParams`). Its potential energy, in J, is
+
+    E = E_s + E_b,
+    E_s = sum_{n=2..N}   ks/2 (||c_n - c_{n-1}|| - l_s)^2,
+    E_b = sum_{n=2..N-1} kb/2 gamma_n^2,
+    gamma_n = atan2(cross(u, w), dot(u, w)),  u = c_n - c_{n-1},  w = c_{n+1} - c_n,
+
+``gamma_n`` (rad, in (-pi, pi]) being the turning angle at ``c_n``. Two grippers clamp the ends:
+the gripper poses ``[x1, y1, phi1, x2, y2, phi2]`` (m, m, rad, m, m, rad) fix the four points
+``c_1, c_2, c_{N-1}, c_N`` (`clamp_points`; ``phi`` is the heading from the gripper into the
+DLO). The model is quasi-static: for each pair of gripper poses the inner points
+``c_3 .. c_{N-2}`` sit at a local minimum of ``E``, the one reached by descending from the
+previous equilibrium. The shape depends on its history, and the solver follows the branch it
+starts on.
+
+Solver. Newton's method on the 2 (N - 4) free coordinates with the analytic gradient and Hessian
+(vectorized over the points). The energy is a sum of terms over single segments and pairs of
+adjacent segments, so in the flattened coordinates ``[x1, y1, x2, y2, ...]`` the Hessian is
+banded with half-bandwidth 5, and each step is a banded Cholesky factorization and solve (LAPACK
+``dpbtrf`` / ``dpbtrs``, O(N)). Globalization, for the Hessian is indefinite at compressed or
+buckled shapes away from the minimum:
+
+- if the Hessian is positive definite, the Newton step, with an Armijo backtracking line search
+  on the energy; each trial point is also given a chord-Newton correction ``-H^-1 g(trial)``
+  with the same factor (it removes most of the stretch a straight-line step adds to rotating
+  segments), kept if it lowers the energy further; convergence is quadratic or better;
+- otherwise (or if that line search fails) the step of a positive semi-definite approximation of
+  the Hessian (compressed springs' negative transverse stiffness and the ``gamma Hess(gamma)``
+  bending term dropped) plus a Levenberg shift ``mu I``, raised tenfold until the line search
+  succeeds;
+- after two indefinite iterations in a row (near a saddle, e.g. a straight compressed chain,
+  where those steps crawl), also a step along the eigenvector of the most negative Hessian
+  eigenvalue, keeping whichever of the two reaches the lower energy.
+
+No point moves more than ``L / 10`` per step. The energy never increases (up to round-off), so
+the iterates stay in the basin of the warm start instead of jumping to another branch (unless
+that branch ends: a snap-through is then followed downhill, as it physically is). The iteration
+stops when the largest absolute gradient component over the free coordinates is at most
+``gradient_tolerance`` (N) at a point whose Hessian (or the previous iterate's) is positive
+definite, or when a Newton step falls below the round-off of the coordinates. A stationary point
+with an indefinite Hessian (an unstable equilibrium, e.g. a perfectly straight compressed chain)
+is left along the direction of most negative curvature, whose sign is arbitrary.
+
+Warm start. ``initial_guess`` (normally the previous equilibrium) is carried along with the
+grippers by the tangent predictor: the first-order motion of the equilibrium for the motion
+``dc`` of the clamped points, ``dx_f = -H_ff^-1 (g_f + H_fc dc)`` (the previous call's latest
+Hessian factor is reused when the guess is that call's result). For large gripper motions, or
+when the guess's Hessian is indefinite, the guess moved rigidly with each gripper (blended
+linearly along the DLO) is also tried, and the lower-energy candidate wins. The four clamped
+points are then set exactly. Warm-started from the previous equilibrium after a gripper step of
+3 mm / 8 mrad, a call takes about 2 Newton iterations and 0.2-0.3 ms (N = 10 to 80).
+
+Accuracy. A clamped segment's heading is the tangent at its midpoint, so the discrete rod behaves
+like a continuous one clamped half a segment inside each end: its shape converges to the
+continuum's at first order in ``l_s`` (e.g. the buckled clamped-clamped rod's mid-span height is
+off by -8.9, -4.1, -2.0 and -1.0 % at N = 11, 21, 41, 81 for the elastica with m = 0.5; against
+the elastica of length L - l_s and chord a - l_s it is below 0.2 % from N = 41). Cold starts far
+from the equilibrium (a straight line for a shape that must wind around) converge slowly: a
+Cartesian Newton step follows rotations of the chain poorly, and up to ~150 iterations have been
+seen; pass a larger ``max_iterations`` for those.
+"""
+
+import dataclasses
+import math
+from typing import NamedTuple
+
+import numpy as np
+from scipy.linalg import eig_banded, lapack
+
+from dlo_drake.dlo import DloParams
+
+_EPS = np.finfo(float).eps
+# Half-bandwidth of the Hessian in the flattened coordinates: a bending term couples the
+# coordinates of three consecutive points (6 coordinates).
+_HALF_BANDWIDTH = 5
+# Armijo sufficient-decrease constant and step-halving limit of the line search.
+_ARMIJO = 1e-4
+_MAX_HALVINGS = 30
+# Levenberg shift bounds, relative to the largest diagonal entry of the convexified Hessian.
+_MU_MIN_RELATIVE = 1e-9
+_MU_MAX_RELATIVE = 1e12
+# Gripper motions (in L and rad) below which the tangent predictor alone is used.
+_SMALL_MOTION = 0.05
+# Newton steps below this many round-offs of the coordinates (relative to 1 m) end the iteration.
+_ROUNDOFF_STEP = 16.0 * _EPS
+# Largest displacement of any point in one step (or prediction), in units of the DLO length L.
+_MAX_STEP_LENGTHS = 0.1
+
+
+def _as_float_array(value, name: str) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{name} must be an array of numbers: {error}") from None
+
+
+def _as_poses(gripper_poses, name: str = "gripper_poses") -> np.ndarray:
+    poses = _as_float_array(gripper_poses, name)
+    if poses.shape != (6,):
+        raise ValueError(f"{name} must have shape (6,), got {poses.shape}")
+    if not np.all(np.isfinite(poses)):
+        raise ValueError(f"{name} must be finite, got {poses}")
+    return poses
+
+
+def _as_points(points, name: str, num_points: int | None = None) -> np.ndarray:
+    pts = _as_float_array(points, name)
+    if pts.ndim != 2 or pts.shape[1] != 2 or (num_points is not None and len(pts) != num_points):
+        expected = f"({num_points}, 2)" if num_points is not None else "(N, 2)"
+        raise ValueError(f"{name} must have shape {expected}, got {pts.shape}")
+    if not np.all(np.isfinite(pts)):
+        raise ValueError(f"{name} must be finite")
+    return pts
+
+
+def clamp_points(gripper_poses: np.ndarray, segment_length: float) -> np.ndarray:
+    """The four points the grippers clamp (REFERENCE.md section 1).
+
+    Args:
+        gripper_poses: ``[x1, y1, phi1, x2, y2, phi2]`` (m, m, rad, m, m, rad); ``(x_m, y_m)`` is
+            the clamp point and ``phi_m`` the heading of the DLO tangent there, pointing from the
+            gripper into the DLO.
+        segment_length: l_s in m.
+
+    Returns:
+        ``(4, 2)`` array, m: ``c_1 = (x1, y1)``, ``c_2 = c_1 + l_s (cos phi1, sin phi1)``,
+        ``c_{N-1} = c_N + l_s (cos phi2, sin phi2)``, ``c_N = (x2, y2)``, in that order.
+
+    Raises:
+        ValueError: ``gripper_poses`` is not a finite ``(6,)`` array, or ``segment_length`` is not
+            a finite number > 0.
+    """
+    poses = _as_poses(gripper_poses)
+    if not (
+        isinstance(segment_length, (int, float))
+        and math.isfinite(segment_length)
+        and segment_length > 0
+    ):
+        raise ValueError(f"segment_length must be a finite number > 0, got {segment_length!r}")
+    x1, y1, phi1, x2, y2, phi2 = poses
+    return np.array(
+        [
+            [x1, y1],
+            [x1 + segment_length * math.cos(phi1), y1 + segment_length * math.sin(phi1)],
+            [x2 + segment_length * math.cos(phi2), y2 + segment_length * math.sin(phi2)],
+            [x2, y2],
+        ]
+    )
+
+
+def gripper_poses_from_points(points: np.ndarray) -> np.ndarray:
+    """The gripper poses that clamp a shape's ends (the inverse of `clamp_points`).
+
+    Args:
+        points: ``(N, 2)`` shape in m, N >= 4.
+
+    Returns:
+        ``(6,)`` poses ``[x1, y1, phi1, x2, y2, phi2]``: ``(x1, y1) = c_1``,
+        ``phi1 = atan2(c_2 - c_1)``, ``(x2, y2) = c_N``, ``phi2 = atan2(c_{N-1} - c_N)`` (rad, in
+        (-pi, pi]).
+
+    Raises:
+        ValueError: ``points`` is not a finite ``(N, 2)`` array with N >= 4.
+    """
+    pts = _as_points(points, "points")
+    if len(pts) < 4:
+        raise ValueError(f"points must have at least 4 rows, got {len(pts)}")
+    d1 = pts[1] - pts[0]
+    d2 = pts[-2] - pts[-1]
+    return np.array(
+        [
+            pts[0, 0],
+            pts[0, 1],
+            math.atan2(d1[1], d1[0]),
+            pts[-1, 0],
+            pts[-1, 1],
+            math.atan2(d2[1], d2[0]),
+        ]
+    )
+
+
+class _Terms(NamedTuple):
+    """Per-segment quantities of a shape (segment i from c_i to c_{i+1}, 0-based)."""
+
+    ex: np.ndarray  # (N-1,) segment x components, m
+    ey: np.ndarray  # (N-1,) segment y components, m
+    l2: np.ndarray  # (N-1,) squared lengths, m^2
+    length: np.ndarray  # (N-1,) lengths, m
+    gamma: np.ndarray  # (N-2,) turning angles at c_2 .. c_{N-1}, rad
+    dgamma: np.ndarray  # (N-1,) gamma_{i-1} - gamma_i (zero-padded), rad
+
+
+class EquilibriumError(RuntimeError):
+    """Newton found no equilibrium within its iteration limit."""
+
+
+@dataclasses.dataclass(frozen=True)
+class EquilibriumResult:
+    """Outcome of `MassSpringModel.solve_equilibrium`.
+
+    Attributes:
+        points: ``(N, 2)`` shape in m: the equilibrium if ``converged``, else the last (lowest
+            energy) iterate.
+        iterations: number of Newton steps taken.
+        energy: ``E_s + E_b`` at ``points``, J.
+        gradient_norm: largest absolute gradient component over the free coordinates, N.
+        converged: whether ``gradient_norm <= gradient_tolerance`` (or, should the tolerance be
+            below the round-off floor of the gradient, a Newton step fell below the round-off of
+            the coordinates).
+    """
+
+    points: np.ndarray
+    iterations: int
+    energy: float
+    gradient_norm: float
+    converged: bool
+
+
+def _assembly_indices(n: int):
+    """Scatter pattern of the Hessian's segment blocks into upper banded storage.
+
+    The Hessian is assembled from the segment blocks ``A_i = d2E/de_i^2`` (i = 0 .. N-2) and
+    ``B_i = d2E/de_i de_{i+1}`` (i = 0 .. N-3), ``e_i = c_{i+1} - c_i``; by the chain rule the
+    point blocks are ``H[p, p] = A_{p-1} + A_p - B_{p-1} - B_{p-1}^T``,
+    ``H[p, p+1] = B_{p-1} + B_p - A_p`` and ``H[p, p+2] = -B_p`` (out-of-range blocks are zero),
+    stored as ``ab[5 + i - j, j] = H[i, j]``, i <= j. The values are concatenated as
+    ``[Axx, Ayy, Axy, Bxx, Bxy, Byx, Byy]``.
+
+    Returns:
+        ``(dst, src, sign)``: ``ab.flat[dst] += sign * values[src]``.
+    """
+    na, nb = n - 1, n - 2
+    a_xx, a_yy, a_xy = 0, na, 2 * na
+    b_xx, b_xy, b_yx, b_yy = (3 * na + k * nb for k in range(4))
+    width = 2 * n
+    dst, src, sign = [], [], []
+
+    def add(row, col, value, s):  # H entry at banded (row, col) += s * values[value]
+        dst.append(row * width + col)
+        src.append(value)
+        sign.append(s)
+
+    u = _HALF_BANDWIDTH
+    for i in range(na):  # A_i enters H[i, i] and H[i+1, i+1] (+), H[i, i+1] (-).
+        for p in (i, i + 1):
+            add(u, 2 * p, a_xx + i, 1.0)
+            add(u, 2 * p + 1, a_yy + i, 1.0)
+            add(u - 1, 2 * p + 1, a_xy + i, 1.0)
+        add(u - 2, 2 * i + 2, a_xx + i, -1.0)  # H[2i, 2i+2]
+        add(u - 1, 2 * i + 2, a_xy + i, -1.0)  # H[2i+1, 2i+2]
+        add(u - 3, 2 * i + 3, a_xy + i, -1.0)  # H[2i, 2i+3]
+        add(u - 2, 2 * i + 3, a_yy + i, -1.0)  # H[2i+1, 2i+3]
+    for i in range(nb):  # B_i enters H[i+1, i+1], H[i, i+1], H[i+1, i+2] and H[i, i+2].
+        p = i + 1
+        add(u, 2 * p, b_xx + i, -2.0)
+        add(u, 2 * p + 1, b_yy + i, -2.0)
+        add(u - 1, 2 * p + 1, b_xy + i, -1.0)
+        add(u - 1, 2 * p + 1, b_yx + i, -1.0)
+        for q in (i, i + 1):  # H[q, q+1] += B_i
+            add(u - 2, 2 * q + 2, b_xx + i, 1.0)
+            add(u - 1, 2 * q + 2, b_yx + i, 1.0)
+            add(u - 3, 2 * q + 3, b_xy + i, 1.0)
+            add(u - 2, 2 * q + 3, b_yy + i, 1.0)
+        add(u - 4, 2 * i + 4, b_xx + i, -1.0)  # H[2i, 2i+4]
+        add(u - 3, 2 * i + 4, b_yx + i, -1.0)  # H[2i+1, 2i+4]
+        add(u - 5, 2 * i + 5, b_xy + i, -1.0)  # H[2i, 2i+5]
+        add(u - 4, 2 * i + 5, b_yy + i, -1.0)  # H[2i+1, 2i+5]
+    return np.array(dst), np.array(src), np.array(sign)
+
+
+class MassSpringModel:
+    """The quasi-static mass-spring DLO of REFERENCE.md section 5.
+
+    Args:
+        params: the DLO; uses ``num_points`` N, ``segment_length`` l_s (m), ``ks`` (N/m) and
+            ``kb`` (N m / rad).
+        gradient_tolerance: convergence threshold on the largest absolute gradient component over
+            the free coordinates, N. ``None`` (the default) means ``max(1e-9 N, 30 eps ks (1 m))``.
+            The softest direction of an equilibrium has a stiffness of ~0.5 N/m (DLO2, N = 80)
+            to ~30 N/m (DLO1, N = 10), so 1 nN leaves a position error of ~1e-9 m at most (in
+            practice the residual lies in stiff directions and the error is far smaller). The
+            second term keeps the threshold well above the round-off floor of the stretch
+            forces, ~``eps ks |c|`` for coordinates of order 1 m (it matters for stiff wires or
+            large N: 3.6 nN for DLO1 at N = 80).
+        max_iterations: most Newton steps per call (warm-started calls take 2-3, cold starts from
+            a rough guess 5-60, rarely more).
+
+    The model keeps the Hessian factor of its last solve to warm-start the next one from that
+    result: a pure speed-up (results agree to the tolerance whatever the call history), but it
+    makes an instance unsafe to share between threads.
+
+    Raises:
+        ValueError: bad ``params``, ``gradient_tolerance`` or ``max_iterations``.
+    """
+
+    def __init__(
+        self,
+        params: DloParams,
+        *,
+        gradient_tolerance: float | None = None,
+        max_iterations: int = 100,
+    ):
+        if not isinstance(params, DloParams):
+            raise ValueError(f"params must be a DloParams, got {type(params).__name__}")
+        if gradient_tolerance is None:
+            gradient_tolerance = max(1e-9, 30.0 * _EPS * params.ks * 1.0)
+        if not (
+            isinstance(gradient_tolerance, (int, float))
+            and math.isfinite(gradient_tolerance)
+            and gradient_tolerance > 0
+        ):
+            raise ValueError(
+                f"gradient_tolerance must be a finite number > 0, got {gradient_tolerance!r}"
+            )
+        if (
+            isinstance(max_iterations, bool)
+            or not isinstance(max_iterations, int)
+            or max_iterations < 1
+        ):
+            raise ValueError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
+        self.params = params
+        self.gradient_tolerance = float(gradient_tolerance)
+        self.max_iterations = max_iterations
+        n = params.num_points
+        self._n = n
+        self._ls = params.segment_length
+        self._ks = params.ks
+        self._kb = params.kb
+        # Number of bending terms each segment enters (1 for the end segments, else 2).
+        self._bend_count = np.full(n - 1, 2.0)
+        self._bend_count[[0, -1]] = 1.0
+        # The free coordinates: points c_3 .. c_{N-2} (0-based rows 2 .. N-3), flattened.
+        self._free = slice(4, 2 * n - 4)
+        nfree = 2 * n - 8
+        self._nfree = nfree
+        self._kd = min(_HALF_BANDWIDTH, nfree - 1)
+        # Warm-start blend weights: 0 at c_2 (gripper 1's motion) to 1 at c_{N-1} (gripper 2's).
+        self._blend = np.clip((np.arange(n) - 1.0) / (n - 3.0), 0.0, 1.0)
+        self._clamped = np.array([0, 1, n - 2, n - 1])
+        self._clamped_coords = np.array([0, 1, 2, 3, 2 * n - 4, 2 * n - 3, 2 * n - 2, 2 * n - 1])
+        self._l2_floor = (1e-9 * self._ls) ** 2
+        self._ks_ls = self._ks * self._ls
+        self._kb_count = self._kb * self._bend_count
+        self._asm_dst, self._asm_src, self._asm_sign = _assembly_indices(n)
+        self._asm_size = (_HALF_BANDWIDTH + 1) * 2 * n
+        # H[free, clamped] entries: free (local) row, clamped (0 .. 7) column, banded flat index.
+        coupling = [
+            (j - 4, k, (_HALF_BANDWIDTH + min(i, j) - max(i, j)) * 2 * n + max(i, j))
+            for j in range(4, 2 * n - 4)
+            for k, i in enumerate(self._clamped_coords)
+            if abs(i - j) <= _HALF_BANDWIDTH
+        ]
+        self._coupling_row, self._coupling_col, self._coupling_flat = np.array(coupling).T
+        # (result, banded Hessian, factor) of the last call's latest (positive definite)
+        # Hessian factorization, for the tangent predictor.
+        self._last_factor = None
+
+    # ----------------------------------------------------------------------------------------
+    # Energy and its derivatives.
+
+    def _check_points(self, points) -> np.ndarray:
+        return _as_points(points, "points", self._n)
+
+    def _terms(self, c: np.ndarray) -> _Terms:
+        """The per-segment quantities the energy and its derivatives are made of."""
+        e = c[1:] - c[:-1]
+        ex, ey = e[:, 0], e[:, 1]
+        # Guard against coincident points (only in absurd guesses; the line search rejects them).
+        l2 = np.maximum(ex * ex + ey * ey, self._l2_floor)
+        length = np.sqrt(l2)
+        gamma = np.arctan2(ex[:-1] * ey[1:] - ey[:-1] * ex[1:], ex[:-1] * ex[1:] + ey[:-1] * ey[1:])
+        # gamma_{i-1} - gamma_i for segment i, with gamma_{-1} = gamma_{N-1} = 0.
+        padded = np.zeros(self._n)
+        padded[1:-1] = gamma
+        return _Terms(ex, ey, l2, length, gamma, padded[:-1] - padded[1:])
+
+    def _energy_of(self, terms: _Terms) -> float:
+        stretch = terms.length - self._ls
+        gamma = terms.gamma
+        return 0.5 * (self._ks * float(stretch @ stretch) + self._kb * float(gamma @ gamma))
+
+    def _energy(self, c: np.ndarray) -> float:
+        return self._energy_of(self._terms(c))
+
+    def _gradient_of(self, terms: _Terms) -> np.ndarray:
+        """``(N, 2)`` gradient, N."""
+        ex, ey, l2, length = terms.ex, terms.ey, terms.l2, terms.length
+        # dE/de_i = ks (1 - l_s/l_i) e_i + kb (gamma_{i-1} - gamma_i) dtheta_i/de_i, with the
+        # heading gradient dtheta/de = (-e_y, e_x) / |e|^2.
+        coef = self._ks - self._ks_ls / length
+        bend = self._kb * terms.dgamma / l2
+        # Chain rule with e_i = c_{i+1} - c_i: dE/dc_p = dE/de_{p-1} - dE/de_p.
+        padded = np.zeros((self._n + 1, 2))
+        padded[1:-1, 0] = coef * ex - bend * ey
+        padded[1:-1, 1] = coef * ey + bend * ex
+        return padded[:-1] - padded[1:]
+
+    def _hessian_of(self, terms: _Terms, convex: bool = False) -> np.ndarray:
+        """Upper banded storage ``ab[5 + i - j, j] = H[i, j]`` of the ``(2N, 2N)`` Hessian, N/m.
+
+        With ``convex``, of a positive semi-definite approximation instead: the negative
+        transverse stiffness of compressed springs is dropped, and so is the bending term
+        ``gamma Hess(gamma)`` (a Gauss-Newton approximation of the bending energy).
+        """
+        ex, ey, l2, length = terms.ex, terms.ey, terms.l2, terms.length
+        ks, kb = self._ks, self._kb
+        # Segment blocks A_i = d2E/de_i^2 (i = 0 .. N-2), with P = e e^T / l^2:
+        # stretch ks[(1 - l_s/l)(I - P) + P]; bending kb count_i t t^T = kb count_i (I - P) / l^2
+        # (t = dtheta/de = (-e_y, e_x) / l^2, count_i the number of angles segment i enters)
+        # plus kb (gamma_{i-1} - gamma_i) Htheta, Htheta = [[2 Pxy, Pyy - Pxx], [., -2 Pxy]] / l^2.
+        inv = 1.0 / l2
+        pxx = ex * ex * inv
+        pyy = ey * ey * inv
+        pxy = ex * ey * inv
+        transverse = ks - self._ks_ls / length
+        if convex:
+            transverse = np.maximum(transverse, 0.0)
+        alpha = transverse + self._kb_count * inv  # the coefficient of I - P
+        along = ks - alpha
+        if convex:
+            axx = alpha + along * pxx
+            ayy = alpha + along * pyy
+            axy = along * pxy
+        else:
+            b = kb * terms.dgamma * inv
+            b2pxy = 2.0 * b * pxy
+            axx = alpha + along * pxx + b2pxy
+            ayy = alpha + along * pyy - b2pxy
+            axy = along * pxy + b * (pyy - pxx)
+        # Adjacent-segment blocks B_i = d2E/de_i de_{i+1} = -kb t_i t_{i+1}^T (i = 0 .. N-3).
+        tx = ey * inv  # -t_x
+        ty = ex * inv
+        ktx = kb * tx[:-1]  # -kb t_x of segment i
+        kty = -kb * ty[:-1]  # -kb t_y of segment i
+        values = np.concatenate(
+            (axx, ayy, axy, ktx * -tx[1:], ktx * ty[1:], kty * -tx[1:], kty * ty[1:])
+        )
+        # Point blocks by the chain rule (see `_assembly_indices`), scattered into banded storage.
+        flat = np.bincount(
+            self._asm_dst, weights=values[self._asm_src] * self._asm_sign, minlength=self._asm_size
+        )
+        return flat.reshape(_HALF_BANDWIDTH + 1, 2 * self._n)
+
+    def _free_band(self, ab: np.ndarray) -> np.ndarray:
+        """The free coordinates' block of a banded Hessian, in banded storage."""
+        return ab[_HALF_BANDWIDTH - self._kd :, self._free]
+
+    def energy(self, points: np.ndarray) -> float:
+        """Potential energy ``E_s + E_b`` of a shape.
+
+        Args:
+            points: ``(N, 2)`` shape, m.
+
+        Returns:
+            The energy in J.
+
+        Raises:
+            ValueError: ``points`` is not a finite ``(N, 2)`` array.
+        """
+        return self._energy(self._check_points(points))
+
+    def gradient(self, points: np.ndarray) -> np.ndarray:
+        """Gradient of the energy with respect to all point coordinates.
+
+        Args:
+            points: ``(N, 2)`` shape, m.
+
+        Returns:
+            ``(2N,)`` array ``dE/dc`` in N, flattened as ``[x1, y1, x2, y2, ...]``.
+
+        Raises:
+            ValueError: ``points`` is not a finite ``(N, 2)`` array.
+        """
+        return self._gradient_of(self._terms(self._check_points(points))).reshape(-1)
+
+    def hessian(self, points: np.ndarray) -> np.ndarray:
+        """Dense Hessian of the energy with respect to all point coordinates (for tests).
+
+        Args:
+            points: ``(N, 2)`` shape, m.
+
+        Returns:
+            ``(2N, 2N)`` symmetric array ``d2E/dc2`` in N/m, coordinates ordered as in `gradient`.
+
+        Raises:
+            ValueError: ``points`` is not a finite ``(N, 2)`` array.
+        """
+        ab = self._hessian_of(self._terms(self._check_points(points)))
+        size = ab.shape[1]
+        dense = np.zeros((size, size))
+        for offset in range(_HALF_BANDWIDTH + 1):
+            idx = np.arange(size - offset)
+            dense[idx, idx + offset] = ab[_HALF_BANDWIDTH - offset, offset:]
+            dense[idx + offset, idx] = ab[_HALF_BANDWIDTH - offset, offset:]
+        return dense
+
+    # ----------------------------------------------------------------------------------------
+    # Equilibrium.
+
+    def _warm_start(self, poses: np.ndarray, guess: np.ndarray):
+        """The guess carried along with the grippers, its clamped points set exactly.
+
+        The tangent prediction, if available; for gripper motions beyond ``_SMALL_MOTION`` (L,
+        rad), or without a tangent, also the guess moved by a blend of the two grippers' rigid
+        motions, keeping the candidate of lower energy.
+
+        Returns:
+            ``(points, factored)``: ``factored`` is the guess's ``(banded Hessian, factor)`` if
+            it was positive definite, else None.
+        """
+        clamp = clamp_points(poses, self._ls)
+        dc = clamp - guess[self._clamped]
+        tangent, factored = self._tangent(guess, clamp, dc)
+        # Rotation of each gripper from the pose that clamps the guess.
+        d1 = guess[1] - guess[0]
+        d2 = guess[-2] - guess[-1]
+        turn = (
+            math.remainder(poses[2] - math.atan2(d1[1], d1[0]), 2.0 * math.pi),
+            math.remainder(poses[5] - math.atan2(d2[1], d2[0]), 2.0 * math.pi),
+        )
+        small = (
+            np.max(np.abs(dc)) <= _SMALL_MOTION * self.params.length
+            and abs(turn[0]) <= _SMALL_MOTION
+            and abs(turn[1]) <= _SMALL_MOTION
+        )
+        if tangent is not None and small:
+            return tangent, factored
+        w = self._blend[:, None]
+        blended = np.zeros_like(guess)
+        for k, (origin, target) in enumerate(((guess[0], clamp[0]), (guess[-1], clamp[3]))):
+            ca, sa = math.cos(turn[k]), math.sin(turn[k])
+            moved = (guess - origin) @ np.array([[ca, sa], [-sa, ca]]) + target
+            blended += (w if k else 1.0 - w) * moved
+        blended[self._clamped] = clamp
+        if tangent is not None and self._energy(tangent) < self._energy(blended):
+            return tangent, factored
+        return blended, factored
+
+    def _tangent(self, guess: np.ndarray, clamp: np.ndarray, dc: np.ndarray):
+        """The tangent predictor ``x_f - H_ff^-1 (g_f + H_fc dc)``.
+
+        If the guess is the last call's result, the Hessian factor of that call's latest
+        factorization (at the result or an iterate just before it) is reused and the guess's
+        gradient (below the tolerance) neglected.
+
+        Returns:
+            ``(prediction, (banded Hessian, factor))``, or ``(None, None)`` if ``H_ff`` is
+            indefinite, or ``(None, (banded Hessian, factor))`` if the prediction moves a point
+            more than ``_MAX_STEP_LENGTHS`` L.
+        """
+        cached = self._last_factor
+        if cached is not None and np.array_equal(cached[0], guess):
+            _, ab, factor = cached
+            rhs = np.zeros(self._nfree)
+        else:
+            terms = self._terms(guess)
+            ab = self._hessian_of(terms)
+            factor, info = lapack.dpbtrf(self._free_band(ab), lower=0)
+            if info != 0:
+                return None, None
+            rhs = self._gradient_of(terms).reshape(-1)[self._free]
+        rhs += np.bincount(
+            self._coupling_row,
+            weights=ab.reshape(-1)[self._coupling_flat] * dc.reshape(-1)[self._coupling_col],
+            minlength=self._nfree,
+        )
+        step = lapack.dpbtrs(factor, -rhs, lower=0)[0]
+        if not np.max(np.abs(step)) <= _MAX_STEP_LENGTHS * self.params.length:
+            return None, (ab, factor)
+        tangent = guess.copy()
+        tangent.reshape(-1)[self._free] += step
+        tangent[self._clamped] = clamp
+        return tangent, (ab, factor)
+
+    def solve_equilibrium(
+        self, gripper_poses: np.ndarray, initial_guess: np.ndarray
+    ) -> EquilibriumResult:
+        """The equilibrium shape for the given gripper poses, reached from a warm start.
+
+        Args:
+            gripper_poses: ``[x1, y1, phi1, x2, y2, phi2]`` (m, m, rad, m, m, rad).
+            initial_guess: ``(N, 2)`` shape, m; normally the previous equilibrium. It is carried
+                along with the grippers (see the module docstring) and its clamped points set.
+
+        Returns:
+            An `EquilibriumResult`. If Newton does not converge within ``max_iterations`` steps
+            (or stalls), ``converged`` is False and ``points`` is the last, lowest-energy iterate.
+
+        Raises:
+            ValueError: ``gripper_poses`` is not a finite ``(6,)`` array or ``initial_guess`` not a
+                finite ``(N, 2)`` array.
+        """
+        poses = _as_poses(gripper_poses)
+        guess = _as_points(initial_guess, "initial_guess", self._n)
+        # `latest`: (banded Hessian, Cholesky factor) of the latest Hessian factorized, if it was
+        # positive definite; kept for the next call's tangent predictor.
+        c, latest = self._warm_start(poses, guess)
+        free = self._free
+        x = c.reshape(-1)  # a view: updating x[free] updates c
+        tol = self.gradient_tolerance
+        roundoff = _ROUNDOFF_STEP * (1.0 + float(np.max(np.abs(x))))
+        terms = self._terms(c)
+        energy = self._energy_of(terms)
+        iterations = 0
+        indefinite_streak = 0
+        at_roundoff = False
+        while True:
+            g = self._gradient_of(terms).reshape(-1)[free]
+            gnorm = float(np.max(np.abs(g)))
+            if iterations >= self.max_iterations or (gnorm <= tol and latest is not None):
+                break
+            ab_full = self._hessian_of(terms)
+            ab = self._free_band(ab_full)
+            factor, info = lapack.dpbtrf(ab, lower=0)
+            if gnorm <= tol:
+                # The latest Hessian was indefinite: a minimum, or a saddle (an unstable
+                # equilibrium, e.g. a straight compressed chain) to leave along the direction of
+                # most negative curvature (of arbitrary sign)?
+                if info == 0:
+                    latest = (ab_full, factor)
+                    break
+                escape = self._negative_curvature_step(c, energy, g, ab)
+                if escape is None:
+                    break
+                x[free], energy, terms = escape
+                iterations += 1
+                continue
+            trial = None
+            if info == 0:
+                latest = (ab_full, factor)
+                indefinite_streak = 0
+                step = lapack.dpbtrs(factor, -g, lower=0)[0]
+                if np.max(np.abs(step)) <= roundoff:
+                    at_roundoff = True  # the gradient is at its round-off floor
+                    break
+                trial = self._line_search(c, energy, g, step, factor=factor)
+            else:
+                latest = None
+                indefinite_streak += 1
+            if trial is None:
+                trial = self._convexified_step(c, terms, energy, g)
+            if indefinite_streak >= 2:
+                # Persistently indefinite: perhaps near a saddle (e.g. a straight compressed
+                # chain), where the convexified steps crawl. Try the direction of most negative
+                # curvature too and keep the lower energy.
+                escape = self._negative_curvature_step(c, energy, g, ab)
+                if escape is not None and (trial is None or escape[1] < trial[1]):
+                    trial = escape
+            if trial is None:
+                break  # stalled: no descent step even with the largest shift
+            x[free], energy, terms = trial
+            iterations += 1
+        self._last_factor = None if latest is None else (c.copy(), *latest)
+        return EquilibriumResult(
+            points=c,
+            iterations=iterations,
+            energy=energy,
+            gradient_norm=gnorm,
+            converged=gnorm <= tol or at_roundoff,
+        )
+
+    def _convexified_step(self, c: np.ndarray, terms, energy: float, g: np.ndarray):
+        """A line-searched step of the convexified Hessian plus a growing Levenberg shift."""
+        kd = self._kd
+        ab = self._free_band(self._hessian_of(terms, convex=True))
+        scale = max(float(np.max(ab[kd])), _EPS)
+        mu = _MU_MIN_RELATIVE * scale
+        while mu <= _MU_MAX_RELATIVE * scale:
+            shifted = ab.copy()
+            shifted[kd] += mu
+            factor, info = lapack.dpbtrf(shifted, lower=0)
+            if info == 0:
+                trial = self._line_search(c, energy, g, lapack.dpbtrs(factor, -g, lower=0)[0])
+                if trial is not None:
+                    return trial
+            mu *= 10.0
+        return None
+
+    def _negative_curvature_step(self, c: np.ndarray, energy: float, g: np.ndarray, ab):
+        """A line-searched step along the Hessian's lowest eigenvector, if its eigenvalue < 0."""
+        eigenvalue, vector = eig_banded(
+            ab, lower=False, select="i", select_range=(0, 0), check_finite=False
+        )
+        if not eigenvalue[0] < 0.0:
+            return None
+        v = vector[:, 0]
+        largest = float(np.max(np.hypot(v[0::2], v[1::2])))
+        if not largest > 0.0:
+            return None
+        tau = _MAX_STEP_LENGTHS * self.params.length / largest
+        if g @ v > 0.0:
+            tau = -tau
+        return self._line_search(c, energy, g, tau * v, curvature=eigenvalue[0] * tau * tau)
+
+    def _line_search(
+        self,
+        c: np.ndarray,
+        energy: float,
+        g: np.ndarray,
+        step: np.ndarray,
+        curvature=0.0,
+        factor=None,
+    ):
+        """Backtracking along ``step`` (free coordinates) from ``c`` (left unchanged).
+
+        Accepts ``alpha`` (1, 1/2, 1/4, ...) when
+        ``E <= E0 + 1e-4 (alpha g.step + alpha^2 curvature / 2) + slack``: Armijo for
+        ``curvature = 0``; a negative ``curvature = step.H.step`` credits the decrease along a
+        direction of negative curvature. The step is first shortened so that no point moves more
+        than ``_MAX_STEP_LENGTHS`` L. Given the Newton step's Cholesky ``factor``, each trial
+        point is also corrected by ``-H^-1 g(trial)``, and the corrected point is taken if it
+        meets the same bound with a lower energy.
+
+        Returns:
+            ``(free coordinates, energy, terms)`` of the accepted point, or None.
+        """
+        largest = float(np.max(np.hypot(step[0::2], step[1::2])))
+        max_step = _MAX_STEP_LENGTHS * self.params.length
+        if largest > max_step * (1.0 + 1e-12):
+            ratio = max_step / largest
+            step = step * ratio
+            curvature *= ratio * ratio
+        slope = float(g @ step)
+        if not (slope < 0.0 or curvature < 0.0):
+            return None
+        # Round-off slack of the energy comparison, J (kb x 1 rad^2 sets the scale near E = 0):
+        # near the minimum the predicted decrease falls below the energy's round-off, and the
+        # (full) Newton step must still be taken.
+        slack = 64.0 * _EPS * (abs(energy) + self._kb)
+        x0 = c.reshape(-1)[self._free]
+        trial_points = c.copy()
+        xt = trial_points.reshape(-1)
+        alpha = 1.0
+        for _ in range(_MAX_HALVINGS):
+            xt[self._free] = x0 + alpha * step
+            terms = self._terms(trial_points)
+            trial = self._energy_of(terms)
+            bound = energy + _ARMIJO * alpha * (slope + 0.5 * alpha * curvature) + slack
+            if factor is not None:
+                # Chord-Newton correction with the same factor: it mostly removes the stretch a
+                # straight-line step adds to rotating segments (and gives cubic convergence).
+                correction = lapack.dpbtrs(
+                    factor, -self._gradient_of(terms).reshape(-1)[self._free], lower=0
+                )[0]
+                if np.max(np.abs(correction)) <= max_step:
+                    corrected = trial_points.copy()
+                    corrected.reshape(-1)[self._free] += correction
+                    corrected_terms = self._terms(corrected)
+                    corrected_energy = self._energy_of(corrected_terms)
+                    if corrected_energy < trial and corrected_energy <= bound:
+                        return corrected.reshape(-1)[self._free], corrected_energy, corrected_terms
+            if trial <= bound:
+                return xt[self._free], trial, terms
+            alpha *= 0.5
+        return None
+
+    def equilibrium(self, gripper_poses: np.ndarray, initial_guess: np.ndarray) -> np.ndarray:
+        """The equilibrium shape, as `solve_equilibrium`, but raising if Newton does not converge.
+
+        Args:
+            gripper_poses: ``[x1, y1, phi1, x2, y2, phi2]`` (m, m, rad, m, m, rad).
+            initial_guess: ``(N, 2)`` shape, m; normally the previous equilibrium.
+
+        Returns:
+            ``(N, 2)`` equilibrium shape, m.
+
+        Raises:
+            ValueError: bad ``gripper_poses`` or ``initial_guess``.
+            EquilibriumError: no convergence within ``max_iterations`` Newton steps.
+        """
+        result = self.solve_equilibrium(gripper_poses, initial_guess)
+        if not result.converged:
+            raise EquilibriumError(
+                f"mass-spring equilibrium did not converge: gradient norm "
+                f"{result.gradient_norm:.3g} N > tolerance {self.gradient_tolerance:.3g} N after "
+                f"{result.iterations} Newton iterations"
+            )
+        return result.points
