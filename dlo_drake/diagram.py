@@ -1,0 +1,119 @@
+"""Wires the closed loop of a scenario into one Drake Diagram.
+
+    plant.dlo_points ──▶ planner ──target_points, done──▶ controller ──velocity──▶ plant
+    plant.gripper_poses ───────────────────────────────▶ controller
+
+This is the only place that connects systems; the scenario decides which plant is used.
+"""
+
+import dataclasses
+
+import numpy as np
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+
+from dlo_drake.control.controller import ShapeController
+from dlo_drake.planning.isg_system import IntermediaryShapePlanner
+from dlo_drake.plants.mass_spring import gripper_poses_from_points
+from dlo_drake.plants.mass_spring_system import MassSpringPlant
+from dlo_drake.scenario import Scenario
+
+
+@dataclasses.dataclass(frozen=True)
+class ClosedLoop:
+    """The built diagram and the subsystems a run reads from."""
+
+    diagram: Diagram
+    plant: MassSpringPlant
+    planner: IntermediaryShapePlanner
+    controller: ShapeController
+    initial_points: np.ndarray  # The commanded initial shape, (N, 2) in m.
+    desired_points: np.ndarray  # (N, 2) in m.
+    # Samples at every control tick (before its updates): the points the controller saw and
+    # the plan status [kappa, K, iterations].
+    points_log: VectorLogSink
+    status_log: VectorLogSink
+
+
+def build_diagram(
+    scenario: Scenario, initial_points: np.ndarray, desired_points: np.ndarray
+) -> ClosedLoop:
+    """Build the closed loop of `scenario` from its task shapes (see dlo_drake.task)."""
+    params = scenario.dlo_params()
+    control = scenario.controller
+    builder = DiagramBuilder()
+    plant = builder.AddNamedSystem(
+        "plant",
+        MassSpringPlant(
+            params,
+            initial_points,
+            gripper_poses_from_points(initial_points),
+            period=control.period,
+        ),
+    )
+    planner = builder.AddNamedSystem(
+        "planner",
+        IntermediaryShapePlanner(
+            desired_points,
+            step=scenario.isg.step,
+            method=scenario.isg.method,
+            pivot=scenario.isg.pivot,
+            period=control.period,
+            intermediary_tolerance=control.intermediary_tolerance,
+            iterations_per_intermediary=control.iterations_per_intermediary,
+            threshold=scenario.threshold(),
+            budget_per_shape=control.budget_per_shape,
+        ),
+    )
+    controller = builder.AddNamedSystem(
+        "controller",
+        ShapeController(
+            num_points=params.num_points,
+            segment_length=params.segment_length,
+            period=control.period,
+            max_linear_speed=control.max_linear_speed,
+            max_angular_speed=control.max_angular_speed,
+            cost=control.cost,
+            solver=control.solver,
+            rigidity_decay=control.rigidity_decay,
+            broyden_rate=control.broyden_rate,
+        ),
+    )
+    builder.Connect(plant.GetOutputPort("dlo_points"), planner.GetInputPort("dlo_points"))
+    builder.Connect(plant.GetOutputPort("dlo_points"), controller.GetInputPort("dlo_points"))
+    builder.Connect(plant.GetOutputPort("gripper_poses"), controller.GetInputPort("gripper_poses"))
+    builder.Connect(
+        planner.GetOutputPort("target_points"), controller.GetInputPort("target_points")
+    )
+    builder.Connect(planner.GetOutputPort("done"), controller.GetInputPort("done"))
+    builder.Connect(
+        controller.GetOutputPort("gripper_velocity_command"),
+        plant.GetInputPort("gripper_velocity_command"),
+    )
+    for system, port in (
+        (plant, "dlo_points"),
+        (plant, "gripper_poses"),
+        (planner, "target_points"),
+        (planner, "desired_points"),
+        (planner, "done"),
+        (planner, "plan_status"),
+        (controller, "gripper_velocity_command"),
+        (controller, "solver_status"),
+    ):
+        builder.ExportOutput(system.GetOutputPort(port), port)
+    points_log = LogVectorOutput(plant.GetOutputPort("dlo_points"), builder, control.period)
+    status_log = LogVectorOutput(planner.GetOutputPort("plan_status"), builder, control.period)
+    points_log.set_name("points_log")
+    status_log.set_name("status_log")
+    diagram = builder.Build()
+    diagram.set_name("dlo_shape_control")
+    return ClosedLoop(
+        diagram,
+        plant,
+        planner,
+        controller,
+        initial_points,
+        desired_points,
+        points_log,
+        status_log,
+    )

@@ -1,0 +1,294 @@
+"""The typed scenario schema and its layered loading.
+
+A scenario file maps scenario names to scenarios (YAML anchors and merge keys `<<: *base` share
+settings between them). Loading is layered as in Drake's `examples/hardware_sim`: the schema's
+defaults, then the named scenario, then an optional override string, e.g.
+`{isg: {step: 0.02}, task: {desired: {points: [[0, 0], ...]}}}`. Units are SI (m, rad, s, Pa)
+except angles given in degrees where the field name says `_deg`.
+
+Every user mistake raises `ScenarioError` with a message naming the file, the scenario and the
+field.
+"""
+
+import dataclasses
+import math
+import typing
+from pathlib import Path
+
+import numpy as np
+import yaml
+from pydrake.common.yaml import yaml_load_typed
+
+from dlo_drake.dlo import DloParams
+from dlo_drake.shapes import FAMILIES
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be loaded or run; the message names the field."""
+
+
+@dataclasses.dataclass
+class DloConfig:
+    """The DLO (defaults: DLO1 of the paper's Table 5)."""
+
+    length: float = 0.700  # L, m.
+    diameter: float = 0.007  # d, m.
+    youngs_modulus: float = 126e6  # E, Pa.
+    num_points: int = 10  # N, points that represent the DLO (>= 5).
+
+
+@dataclasses.dataclass
+class ShapeConfig:
+    """A planar shape: a named family placed in the plane, or an explicit point list."""
+
+    family: str = ""  # One of I, U, S, L, M, QSW, HSW (see dlo_drake.shapes); "" with points.
+    position: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0])  # c_1, m.
+    rotation_deg: float = 0.0  # Counter-clockwise rotation about c_1, degrees.
+    mirror: bool = False  # Mirror across the chord c_1-c_N before rotating (flips concavity).
+    reverse: bool = False  # Number the points from the other end of the curve.
+    # Explicit [[x, y], ...] in m: N points, consecutive distances l_s (within 2 %). When given,
+    # it replaces `family` (so an override can swap a named shape for a list).
+    points: list[list[float]] = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class TaskConfig:
+    """Where the DLO starts and the shape it must take."""
+
+    initial: ShapeConfig = dataclasses.field(default_factory=ShapeConfig)
+    desired: ShapeConfig = dataclasses.field(default_factory=ShapeConfig)
+
+
+@dataclasses.dataclass
+class IsgConfig:
+    """Intermediary shapes generation (dlo_drake.planning.isg)."""
+
+    method: str = "isg"  # "isg", "linear" (baseline) or "none" (desired shape only).
+    step: float = 0.010  # lambda, the pivot's displacement between shapes, m.
+    pivot: str = "norm"  # sigma by Euclidean displacement ("norm") or by |dy| ("y").
+
+
+@dataclasses.dataclass
+class ControllerConfig:
+    """The OCP shape controller and its iteration scheme (REFERENCE.md section 3)."""
+
+    period: float = 1.0  # Control period dt, s: one OCP solve per period.
+    max_linear_speed: float = 0.030  # v_lin, m/s.
+    max_angular_speed: float = 0.080  # v_ang, rad/s.
+    cost: str = "sum_of_norms"  # "sum_of_norms" (the paper's SOCP) or "squared" (QP).
+    solver: str = "clarabel"  # "clarabel", "osqp" (squared only) or "scs".
+    rigidity_decay: float = 1.0  # k of the diminishing-rigidity Jacobian, 1/m.
+    # Gain of the online Broyden correction of the Jacobian while on one target, in [0, 1]
+    # (dlo_drake.control.jacobian_correction); 0 is the paper's controller.
+    broyden_rate: float = 0.5
+    intermediary_tolerance: float = 0.005  # Advance when e_mean to an intermediary < this, m.
+    iterations_per_intermediary: int = 20  # ...or after this many iterations on it.
+    budget_per_shape: int = 20  # Iteration budget = this x K of the ISG plan.
+    threshold: float = 0.0  # Convergence threshold on e_mean, m; 0 means 0.01 L.
+
+
+@dataclasses.dataclass
+class MassSpring:
+    """The quasi-static mass-spring plant (dlo_drake.plants.mass_spring)."""
+
+
+@dataclasses.dataclass
+class Scenario:
+    """One closed-loop run."""
+
+    dlo: DloConfig = dataclasses.field(default_factory=DloConfig)
+    task: TaskConfig = dataclasses.field(default_factory=TaskConfig)
+    isg: IsgConfig = dataclasses.field(default_factory=IsgConfig)
+    controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
+    plant: MassSpring = dataclasses.field(default_factory=MassSpring)
+
+    def dlo_params(self) -> DloParams:
+        """The DLO's parameters."""
+        return DloParams(
+            self.dlo.length, self.dlo.diameter, self.dlo.youngs_modulus, self.dlo.num_points
+        )
+
+    def threshold(self) -> float:
+        """The convergence threshold in m (0.01 L unless set)."""
+        return self.controller.threshold or 0.01 * self.dlo.length
+
+
+def scenario_names(path: str | Path) -> list[str]:
+    """The names of the scenarios in a file, in file order."""
+    return list(_read_raw(Path(path)).keys())
+
+
+def load_scenario(
+    path: str | Path, name: str | None = None, override: str | None = None
+) -> Scenario:
+    """Load a scenario: the file's scenario `name` (the file's only one when None), then
+    `override` (a YAML or JSON mapping) over it, then validate it.
+
+    Raises:
+        ScenarioError: naming the file, the scenario and the field at fault.
+    """
+    path = Path(path)
+    raw = _read_raw(path)
+    if name is None:
+        if len(raw) != 1:
+            raise ScenarioError(
+                f"{path}: holds {len(raw)} scenarios; choose one with --scenario: " + ", ".join(raw)
+            )
+        name = next(iter(raw))
+    if name not in raw:
+        raise ScenarioError(f"{path}: no scenario {name!r}; the file has: {', '.join(raw)}")
+    where = f"{path}, scenario {name}"
+    scenario = _load_typed(
+        where,
+        raw[name],
+        lambda: yaml_load_typed(
+            schema=Scenario, filename=str(path), child_name=name, defaults=Scenario()
+        ),
+    )
+    if override:
+        try:
+            override_raw = yaml.safe_load(override)
+        except yaml.YAMLError as error:
+            raise ScenarioError(f"--override is not valid YAML or JSON: {error}") from None
+        if not isinstance(override_raw, dict):
+            raise ScenarioError(f"--override must be a mapping, got {override!r}")
+        scenario = _load_typed(
+            "--override",
+            override_raw,
+            lambda: yaml_load_typed(schema=Scenario, data=override, defaults=scenario),
+        )
+    validate(scenario, where)
+    return scenario
+
+
+def _read_raw(path: Path) -> dict:
+    if not path.is_file():
+        raise ScenarioError(f"{path}: no such scenario file")
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except (OSError, UnicodeDecodeError) as error:
+        raise ScenarioError(f"{path}: cannot be read: {error}") from None
+    except yaml.YAMLError as error:
+        raise ScenarioError(f"{path}: is not valid YAML: {error}") from None
+    if not isinstance(raw, dict) or not all(isinstance(v, dict) for v in raw.values()):
+        raise ScenarioError(f"{path}: must map scenario names to scenarios (mappings)")
+    return raw
+
+
+def _load_typed(where: str, raw: dict, load: typing.Callable[[], Scenario]) -> Scenario:
+    """Run a Drake typed load; on failure name the field (Drake's messages do not always)."""
+    problem = _find_type_problem(Scenario, raw, "")
+    if problem:
+        raise ScenarioError(f"{where}: {problem}")
+    try:
+        return load()
+    except (RuntimeError, ValueError, TypeError, AssertionError) as error:
+        raise ScenarioError(f"{where}: {error}") from None
+
+
+def _find_type_problem(schema, value, field: str) -> str | None:
+    """Walk raw YAML data against the schema; describe the first mismatch, or None."""
+    name = field or "the scenario"
+    if dataclasses.is_dataclass(schema):
+        if not isinstance(value, dict):
+            return f"{name}: expected a mapping of fields, got {value!r}"
+        types = typing.get_type_hints(schema)
+        for key, item in value.items():
+            if key not in types:
+                known = ", ".join(types) or "none"
+                return f"{field + '.' if field else ''}{key}: unknown field (known: {known})"
+            problem = _find_type_problem(types[key], item, f"{field + '.' if field else ''}{key}")
+            if problem:
+                return problem
+        return None
+    origin = typing.get_origin(schema)
+    if origin is list:
+        if not isinstance(value, list):
+            return f"{name}: expected a list, got {value!r}"
+        (item_type,) = typing.get_args(schema)
+        for index, item in enumerate(value):
+            problem = _find_type_problem(item_type, item, f"{name}[{index}]")
+            if problem:
+                return problem
+        return None
+    if schema is float:
+        if isinstance(value, bool) or not _parses(float, value):
+            return f"{name}: expected a number, got {value!r}"
+    elif schema is int:
+        if isinstance(value, (bool, float)) or not _parses(int, value):
+            return f"{name}: expected an integer, got {value!r}"
+    elif schema is bool:
+        if not isinstance(value, bool):
+            return f"{name}: expected true or false, got {value!r}"
+    elif schema is str and not isinstance(value, str):
+        return f"{name}: expected a string, got {value!r}"
+    return None
+
+
+def _parses(kind, value) -> bool:
+    """Whether Drake's loader can read `value` as `kind` (it also reads numbers in strings,
+    e.g. `126e6`, which PyYAML leaves as a string)."""
+    if isinstance(value, (list, dict)) or value is None:
+        return False
+    try:
+        kind(value)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+def validate(scenario: Scenario, where: str = "scenario") -> None:
+    """Check values that the types alone do not (signs, ranges, names, finiteness).
+
+    Raises:
+        ScenarioError: naming the field.
+    """
+
+    def fail(field: str, expected: str, value) -> typing.NoReturn:
+        raise ScenarioError(f"{where}: {field}: expected {expected}, got {value!r}")
+
+    def positive(field: str, value: float) -> None:
+        if not (math.isfinite(value) and value > 0):
+            fail(field, "a finite number > 0", value)
+
+    for key in ("length", "diameter", "youngs_modulus"):
+        positive(f"dlo.{key}", getattr(scenario.dlo, key))
+    if scenario.dlo.num_points < 5:
+        fail("dlo.num_points", "an integer >= 5", scenario.dlo.num_points)
+    for key in ("period", "max_linear_speed", "max_angular_speed", "rigidity_decay"):
+        positive(f"controller.{key}", getattr(scenario.controller, key))
+    rate = scenario.controller.broyden_rate
+    if not (math.isfinite(rate) and 0.0 <= rate <= 1.0):
+        fail("controller.broyden_rate", "a number in [0, 1]", rate)
+    positive("controller.intermediary_tolerance", scenario.controller.intermediary_tolerance)
+    for key in ("iterations_per_intermediary", "budget_per_shape"):
+        if getattr(scenario.controller, key) < 1:
+            fail(f"controller.{key}", "an integer >= 1", getattr(scenario.controller, key))
+    threshold = scenario.controller.threshold
+    if not (math.isfinite(threshold) and threshold >= 0):
+        fail("controller.threshold", "a finite number >= 0 (0 means 0.01 L)", threshold)
+    choices = {
+        "isg.method": (scenario.isg.method, ("isg", "linear", "none")),
+        "isg.pivot": (scenario.isg.pivot, ("norm", "y")),
+        "controller.cost": (scenario.controller.cost, ("sum_of_norms", "squared")),
+        "controller.solver": (scenario.controller.solver, ("clarabel", "osqp", "scs")),
+    }
+    for field, (value, allowed) in choices.items():
+        if value not in allowed:
+            fail(field, "one of " + ", ".join(allowed), value)
+    if scenario.controller.solver == "osqp" and scenario.controller.cost != "squared":
+        fail("controller.solver", "clarabel or scs for cost sum_of_norms (osqp solves QPs)", "osqp")
+    positive("isg.step", scenario.isg.step)
+    for role in ("initial", "desired"):
+        _validate_shape(getattr(scenario.task, role), f"task.{role}", fail)
+
+
+def _validate_shape(shape: ShapeConfig, field: str, fail) -> None:
+    if shape.points:
+        return  # Checked against the DLO when the shape is made (dlo_drake.task_shapes).
+    if shape.family not in FAMILIES:
+        fail(f"{field}.family", "one of " + ", ".join(FAMILIES) + " (or give points)", shape.family)
+    if len(shape.position) != 2 or not np.all(np.isfinite(shape.position)):
+        fail(f"{field}.position", "[x, y] in m, finite", shape.position)
+    if not math.isfinite(shape.rotation_deg):
+        fail(f"{field}.rotation_deg", "a finite angle in degrees", shape.rotation_deg)

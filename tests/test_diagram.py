@@ -1,0 +1,56 @@
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dlo_drake.diagram import build_diagram
+from dlo_drake.scenario import load_scenario, scenario_names
+from dlo_drake.simulation import run
+from dlo_drake.task import task_shapes
+
+MASS_SPRING = Path(__file__).parents[1] / "diagrams" / "mass_spring.yaml"
+EXPORTED = {
+    "dlo_points",
+    "gripper_poses",
+    "target_points",
+    "desired_points",
+    "done",
+    "plan_status",
+    "gripper_velocity_command",
+    "solver_status",
+}
+
+
+def test_diagram_exports_the_named_ports():
+    """The closed loop exports the architecture's port names."""
+    scenario = load_scenario(MASS_SPRING, "U1")
+    loop = build_diagram(scenario, *task_shapes(scenario))
+    names = {
+        loop.diagram.get_output_port(i).get_name() for i in range(loop.diagram.num_output_ports())
+    }
+    assert names == EXPORTED
+
+
+def test_u1_converges_from_yaml():
+    """U1 from the shipped file converges below 0.01 L within the 20 K budget, and the final
+    shape is the plant's."""
+    result = run(load_scenario(MASS_SPRING, "U1"), name="U1")
+    summary = result.summary
+    assert summary["converged"], summary["e_mean_m"]
+    assert summary["iterations"] <= 20 * summary["num_shapes"]
+    final = np.asarray(summary["final_points"])
+    np.testing.assert_allclose(
+        np.linalg.norm(final - summary["desired_points"], axis=1).mean(), summary["e_mean_m"]
+    )
+    # The log holds one sample per control tick, the first being the settled initial shape.
+    assert len(result.points) == summary["iterations"] + 1
+    np.testing.assert_allclose(result.points[0], summary["settled_initial_points"])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", scenario_names(MASS_SPRING))
+def test_every_shipped_scenario_converges(name):
+    """Each shipped scenario (DLO1, N = 10, ISG) converges within the 20 K budget."""
+    summary = run(load_scenario(MASS_SPRING, name), name=name).summary
+    assert summary["converged"], f"{name}: e_mean {summary['e_mean_m'] * 1e3:.2f} mm"
+    assert summary["failed_solves"] == 0

@@ -1,0 +1,157 @@
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dlo_drake.scenario import ScenarioError, load_scenario, scenario_names
+from dlo_drake.task import task_shapes
+
+MASS_SPRING = Path(__file__).parents[1] / "diagrams" / "mass_spring.yaml"
+
+
+def write(tmp_path, text):
+    path = tmp_path / "s.yaml"
+    path.write_text(text)
+    return path
+
+
+BASE = """
+A:
+  task:
+    initial: {family: I}
+    desired: {family: U, position: [0.1, 0.0]}
+"""
+
+
+def test_named_scenarios_of_the_shipped_file():
+    """The shipped file has U1..U5, L1..L5, S1..S5, M1..M5 and OC1..OC4, all loadable."""
+    names = scenario_names(MASS_SPRING)
+    expected = [f"{d}{i}" for d in "ULSM" for i in range(1, 6)] + [f"OC{i}" for i in range(1, 5)]
+    assert names == expected
+    for name in names:
+        initial, desired = task_shapes(load_scenario(MASS_SPRING, name))
+        assert initial.shape == desired.shape == (10, 2)
+
+
+def test_defaults_are_the_papers():
+    """Defaults: DLO1, N = 10, lambda 10 mm, 0.030 m/s, 0.080 rad/s, 20 K, threshold 0.01 L."""
+    scenario = load_scenario(MASS_SPRING, "U1")
+    assert (scenario.dlo.length, scenario.dlo.diameter, scenario.dlo.youngs_modulus) == (
+        0.7,
+        0.007,
+        126e6,
+    )
+    assert scenario.dlo.num_points == 10 and scenario.isg.step == 0.010
+    assert scenario.controller.max_linear_speed == 0.030
+    assert scenario.controller.max_angular_speed == 0.080
+    assert scenario.controller.budget_per_shape == 20
+    assert np.isclose(scenario.threshold(), 0.007)
+
+
+def test_override_is_layered_over_the_scenario(tmp_path):
+    """An override changes only the fields it names."""
+    scenario = load_scenario(
+        write(tmp_path, BASE), "A", "{isg: {step: 0.02}, dlo: {num_points: 12}}"
+    )
+    assert scenario.isg.step == 0.02 and scenario.dlo.num_points == 12
+    assert scenario.task.desired.family == "U" and scenario.task.desired.position == [0.1, 0.0]
+
+
+def test_points_override_replaces_a_family(tmp_path):
+    """Giving points for a shape replaces its named family there."""
+    points = np.c_[np.linspace(0, 0.7, 10), np.zeros(10)] + [0.1, 0.2]
+    override = "{task: {desired: {points: %s}}}" % points.tolist()
+    scenario = load_scenario(write(tmp_path, BASE), "A", override)
+    _, desired = task_shapes(scenario)
+    np.testing.assert_allclose(desired, points, atol=1e-12)
+
+
+def test_exponent_without_a_dot_is_a_number(tmp_path):
+    """youngs_modulus: 126e6 (a string to PyYAML) loads as a number."""
+    text = BASE + "  dlo: {youngs_modulus: 126e6}\n"
+    assert load_scenario(write(tmp_path, text), "A").dlo.youngs_modulus == 126e6
+
+
+@pytest.mark.parametrize(
+    "override, field",
+    [
+        ("{dlo: {length: thick}}", "dlo.length"),
+        ("{dlo: {lenght: 0.7}}", "lenght"),
+        ("{dlo: {num_points: 4}}", "dlo.num_points"),
+        ("{dlo: {num_points: 10.5}}", "dlo.num_points"),
+        ("{dlo: {length: -0.7}}", "dlo.length"),
+        ("{dlo: {diameter: .nan}}", "dlo.diameter"),
+        ("{dlo: {youngs_modulus: .inf}}", "dlo.youngs_modulus"),
+        ("{isg: {step: 0}}", "isg.step"),
+        ("{isg: {method: spline}}", "isg.method"),
+        ("{controller: {period: 0}}", "controller.period"),
+        ("{controller: {cost: sum_of_norms, solver: osqp}}", "controller.solver"),
+        ("{controller: {broyden_rate: 2}}", "controller.broyden_rate"),
+        ("{controller: {max_linear_speed: [1, 2]}}", "controller.max_linear_speed"),
+        ("{task: {desired: {family: Z}}}", "task.desired.family"),
+        ("{task: {initial: {position: [1]}}}", "task.initial.position"),
+        ("{task: {initial: {mirror: maybe}}}", "task.initial.mirror"),
+    ],
+)
+def test_override_mistakes_name_the_field(tmp_path, override, field):
+    """A wrong value or an unknown field in an override raises ScenarioError naming it."""
+    with pytest.raises(ScenarioError, match=field):
+        task_shapes(load_scenario(write(tmp_path, BASE), "A", override))
+
+
+@pytest.mark.parametrize(
+    "extra, field",
+    [
+        ("  dlo: {length: thick}", "dlo.length"),
+        ("  dlo: {lenght: 0.7}", "lenght"),
+        ("  plant: {solver: newton}", "plant.solver"),
+    ],
+)
+def test_file_mistakes_name_the_field_and_the_file(tmp_path, extra, field):
+    """A wrong value or an unknown field in the file names the field and the file."""
+    path = write(tmp_path, BASE + extra + "\n")
+    with pytest.raises(ScenarioError, match=field) as error:
+        load_scenario(path, "A")
+    assert str(path) in str(error.value) and "scenario A" in str(error.value)
+
+
+@pytest.mark.parametrize(
+    "points, message",
+    [
+        ("[[0, 0], [0.1, 0]]", "expected 10 points"),
+        (
+            "[[0, 0], [1, 0], [2, 0], [3, 0], [4, 0], [5, 0], [6, 0], [7, 0], [8, 0], [9, 0]]",
+            "segment",
+        ),
+        ("[[0, 0, 0]]", "task.desired.points"),
+    ],
+)
+def test_bad_point_lists_name_the_field(tmp_path, points, message):
+    """A point list of the wrong size or with unequal segments names task.desired.points."""
+    path = write(tmp_path, BASE)
+    with pytest.raises(ScenarioError, match="task.desired") as error:
+        task_shapes(load_scenario(path, "A", "{task: {desired: {points: %s}}}" % points))
+    assert message in str(error.value)
+
+
+def test_self_intersecting_shape_is_rejected(tmp_path):
+    """A desired shape that crosses itself is refused."""
+    ls = 0.7 / 9
+    square = [[0, 0], [ls, 0], [ls, ls], [0, ls], [0, 0.0001]]  # closes on itself
+    path = write(tmp_path, BASE + "  dlo: {num_points: 5, length: %r}\n" % (4 * ls))
+    with pytest.raises(ScenarioError, match="crosses itself"):
+        task_shapes(load_scenario(path, "A", "{task: {desired: {points: %s}}}" % square))
+
+
+def test_file_mistakes(tmp_path):
+    """A missing file, bad YAML, a wrong layout and an unknown scenario name are explained."""
+    with pytest.raises(ScenarioError, match="no such scenario file"):
+        load_scenario(tmp_path / "missing.yaml", "A")
+    with pytest.raises(ScenarioError, match="not valid YAML"):
+        load_scenario(write(tmp_path, "A: [unclosed"), "A")
+    with pytest.raises(ScenarioError, match="must map scenario names"):
+        load_scenario(write(tmp_path, "- 1\n- 2\n"), "A")
+    with pytest.raises(ScenarioError, match="no scenario 'B'"):
+        load_scenario(write(tmp_path, BASE), "B")
+    with pytest.raises(ScenarioError, match="--override"):
+        load_scenario(write(tmp_path, BASE), "A", "[1, 2")
