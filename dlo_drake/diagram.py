@@ -97,6 +97,7 @@ def build_diagram(
         (planner, "desired_points"),
         (planner, "done"),
         (planner, "plan_status"),
+        (planner, "planned_shapes"),
         (controller, "gripper_velocity_command"),
         (controller, "solver_status"),
     ):

@@ -16,6 +16,7 @@ EXPORTED = {
     "desired_points",
     "done",
     "plan_status",
+    "planned_shapes",
     "gripper_velocity_command",
     "solver_status",
 }

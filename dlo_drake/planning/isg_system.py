@@ -44,10 +44,12 @@ class IntermediaryShapePlanner(LeafSystem):
         - desired_points
         - done
         - plan_status
+        - planned_shapes
 
     Ports: ``dlo_points`` and ``target_points``/``desired_points`` are [x1, y1, ...] in m (2N);
     ``done`` is 1.0 once converged or out of iterations, else 0.0; ``plan_status`` is
-    [kappa (1-based), K, total iterations].
+    [kappa (1-based), K, total iterations]; ``planned_shapes`` (abstract) is the (K, N, 2) array
+    of planned shapes in m, the last being the desired shape.
 
     Args:
         desired: the desired shape s, (N, 2) in m.
@@ -107,6 +109,12 @@ class IntermediaryShapePlanner(LeafSystem):
         )
         self.DeclareVectorOutputPort(
             "plan_status", 3, self._calc_status, prerequisites_of_calc=state_tickets
+        )
+        self.DeclareAbstractOutputPort(
+            "planned_shapes",
+            lambda: AbstractValue.Make(np.zeros((1,) + self._desired.shape)),
+            lambda context, output: output.set_value(self.plan(context).shapes),
+            prerequisites_of_calc={self.abstract_state_ticket(self._plan_index)},
         )
 
     def plan(self, context) -> Plan:

@@ -33,6 +33,7 @@ def test_plans_from_the_measured_points_at_initialization():
     planner.ExecuteInitializationEvents(context)
     expected = generate_intermediary_shapes(INITIAL, DESIRED, 0.01)
     np.testing.assert_array_equal(planner.plan(context).shapes, expected)
+    np.testing.assert_array_equal(planner.GetOutputPort("planned_shapes").Eval(context), expected)
     np.testing.assert_array_equal(
         planner.GetOutputPort("target_points").Eval(context), expected[0].reshape(-1)
     )
