@@ -21,6 +21,14 @@ class JacobianMemory:
     jacobian: np.ndarray  # (2N, 6), the one the OCP used.
     correction: np.ndarray  # (2N, 6), B.
 
+    def __post_init__(self):
+        for array in (self.points, self.poses, self.target, self.jacobian, self.correction):
+            array.flags.writeable = False
+
+    def __deepcopy__(self, memo):
+        # Immutable (frozen, read-only arrays): Drake's state copies may share it.
+        return self
+
 
 class ShapeController(LeafSystem):
     """Every ``period`` seconds, solves the OCP towards ``target_points`` and holds the gripper

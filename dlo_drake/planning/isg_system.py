@@ -25,6 +25,13 @@ class Plan:
     settings: SchemeSettings
     progress: Progress
 
+    def __post_init__(self):
+        self.shapes.flags.writeable = False
+
+    def __deepcopy__(self, memo):
+        # Immutable (frozen, read-only array): Drake's state copies may share it.
+        return self
+
 
 class IntermediaryShapePlanner(LeafSystem):
     """Plans the intermediary shapes and outputs the target of each control iteration.
