@@ -72,7 +72,7 @@ def _run(args) -> int:
         raise ScenarioError(f"--out {out}: cannot create the directory: {error}") from None
 
     # Imported here so that `list` and scenario errors answer without loading Drake systems.
-    from dlo_drake.io.report import plot_run
+    from dlo_drake.io.report import write_report
     from dlo_drake.simulation import run
 
     def progress(iteration: int, budget: int) -> None:
@@ -82,7 +82,7 @@ def _run(args) -> int:
     result = run(scenario, name=name, progress=progress)
     summary = result.summary
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    plot_run(result, out / "shapes.png")
+    write_report(result.record, out)
     print(
         f"{name}: {summary['outcome']} "
         f"e_mean={summary['e_mean_m'] * 1e3:.2f} mm e_std={summary['e_std_m'] * 1e3:.2f} mm "

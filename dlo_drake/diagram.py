@@ -29,10 +29,13 @@ class ClosedLoop:
     controller: ShapeController
     initial_points: np.ndarray  # The commanded initial shape, (N, 2) in m.
     desired_points: np.ndarray  # (N, 2) in m.
-    # Samples at every control tick (before its updates): the points the controller saw and
-    # the plan status [kappa, K, iterations].
-    points_log: VectorLogSink
-    status_log: VectorLogSink
+    # Samples at every control tick, before its updates (what the controller saw at the tick).
+    points_log: VectorLogSink  # dlo_points
+    status_log: VectorLogSink  # plan_status [kappa, K, iterations]
+    targets_log: VectorLogSink  # target_points
+    poses_log: VectorLogSink  # gripper_poses
+    commands_log: VectorLogSink  # gripper_velocity_command (held since the previous tick)
+    solver_log: VectorLogSink  # solver_status
 
 
 def build_diagram(
@@ -102,19 +105,17 @@ def build_diagram(
         (controller, "solver_status"),
     ):
         builder.ExportOutput(system.GetOutputPort(port), port)
-    points_log = LogVectorOutput(plant.GetOutputPort("dlo_points"), builder, control.period)
-    status_log = LogVectorOutput(planner.GetOutputPort("plan_status"), builder, control.period)
-    points_log.set_name("points_log")
-    status_log.set_name("status_log")
+    logs = {}
+    for name, port in (
+        ("points_log", plant.GetOutputPort("dlo_points")),
+        ("status_log", planner.GetOutputPort("plan_status")),
+        ("targets_log", planner.GetOutputPort("target_points")),
+        ("poses_log", plant.GetOutputPort("gripper_poses")),
+        ("commands_log", controller.GetOutputPort("gripper_velocity_command")),
+        ("solver_log", controller.GetOutputPort("solver_status")),
+    ):
+        logs[name] = LogVectorOutput(port, builder, control.period)
+        logs[name].set_name(name)
     diagram = builder.Build()
     diagram.set_name("dlo_shape_control")
-    return ClosedLoop(
-        diagram,
-        plant,
-        planner,
-        controller,
-        initial_points,
-        desired_points,
-        points_log,
-        status_log,
-    )
+    return ClosedLoop(diagram, plant, planner, controller, initial_points, desired_points, **logs)

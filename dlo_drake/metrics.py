@@ -26,3 +26,33 @@ def std_error(points: np.ndarray, desired: np.ndarray) -> float:
 def simulation_threshold(length: float) -> float:
     """The paper's simulation convergence threshold 0.01 L, in m."""
     return 0.01 * length
+
+
+def iteration_metrics(
+    time: float,
+    points: np.ndarray,
+    target: np.ndarray,
+    desired: np.ndarray,
+    plan_status: np.ndarray,
+    solver_status: np.ndarray,
+) -> dict:
+    """The metrics of one control tick, as logged and plotted (SI units).
+
+    Args:
+        time: simulation time of the tick, s.
+        points, target, desired: (N, 2) shapes in m.
+        plan_status: the planner's [kappa (1-based), K, iterations so far].
+        solver_status: the controller's [last solve time s, success 1/0, failed solves].
+    """
+    return {
+        "time_s": float(time),
+        "iteration": int(plan_status[2]),
+        "kappa": int(plan_status[0]),
+        "K": int(plan_status[1]),
+        "e_mean_m": mean_error(points, desired),
+        "e_std_m": std_error(points, desired),
+        "e_target_m": mean_error(points, target),
+        "ocp_solve_time_s": float(solver_status[0]),
+        "solver_success": bool(solver_status[1] > 0.5),
+        "failed_solves": int(solver_status[2]),
+    }

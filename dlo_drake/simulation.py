@@ -5,11 +5,13 @@ import time
 import typing
 
 import numpy as np
+from pydrake.common.yaml import yaml_dump_typed
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
 from dlo_drake.diagram import ClosedLoop, build_diagram
-from dlo_drake.metrics import mean_error, std_error
+from dlo_drake.io.run_record import RunRecord
+from dlo_drake.metrics import iteration_metrics, mean_error, std_error
 from dlo_drake.plants.mass_spring import EquilibriumError
 from dlo_drake.scenario import Scenario
 from dlo_drake.task import task_shapes
@@ -17,21 +19,10 @@ from dlo_drake.task import task_shapes
 
 @dataclasses.dataclass(frozen=True)
 class RunResult:
-    """A finished closed-loop run.
-
-    Attributes:
-        summary: the fields of summary.json (see `summarize`).
-        times: (T,) control tick times in s.
-        points: (T, N, 2) the shape the controller saw at each tick, in m.
-        kappas: (T,) the 1-based target index worked on at each tick.
-        shapes: (K, N, 2) the planned shapes, in m.
-    """
+    """A finished closed-loop run: its summary (the fields of summary.json) and its record."""
 
     summary: dict
-    times: np.ndarray
-    points: np.ndarray
-    kappas: np.ndarray
-    shapes: np.ndarray
+    record: RunRecord
 
 
 def run(
@@ -104,8 +95,6 @@ def _result(
     status = loop.controller.GetOutputPort("solver_status").Eval(
         loop.controller.GetMyContextFromRoot(context)
     )
-    points_log = loop.points_log.FindLog(context)
-    status_log = loop.status_log.FindLog(context)
     e_mean = mean_error(final, loop.desired_points)
     converged = bool(e_mean < scenario.threshold())
     if failure is not None:
@@ -138,10 +127,53 @@ def _result(
         "desired_points": loop.desired_points.tolist(),
         "final_points": final.tolist(),
     }
-    return RunResult(
-        summary=summary,
-        times=points_log.sample_times(),
-        points=points_log.data().T.reshape(len(points_log.sample_times()), -1, 2),
-        kappas=status_log.data()[0].astype(int),
-        shapes=plan.shapes,
+    return RunResult(summary=summary, record=_record(scenario, loop, context, plan, summary))
+
+
+def _record(scenario: Scenario, loop: ClosedLoop, context, plan, summary: dict) -> RunRecord:
+    """The per-tick history of the run from the diagram's logs, plus the final state."""
+
+    logs = (
+        loop.points_log,
+        loop.targets_log,
+        loop.status_log,
+        loop.solver_log,
+        loop.poses_log,
+        loop.commands_log,
     )
+    # An interrupt can land between two loggers' publishes of one tick: keep complete ticks.
+    ticks = min(log.FindLog(context).num_samples() for log in logs)
+
+    def samples(log, port: str) -> np.ndarray:
+        """The log's samples (one row per tick) and, as a last row, the port's final value."""
+        final = loop.diagram.GetOutputPort(port).Eval(context)
+        return np.vstack([log.FindLog(context).data().T[:ticks], final])
+
+    times = np.append(loop.points_log.FindLog(context).sample_times()[:ticks], context.get_time())
+    points = samples(loop.points_log, "dlo_points").reshape(len(times), -1, 2)
+    targets = samples(loop.targets_log, "target_points").reshape(len(times), -1, 2)
+    statuses = samples(loop.status_log, "plan_status")
+    solver = samples(loop.solver_log, "solver_status")
+    metrics = [
+        iteration_metrics(t, c, target, loop.desired_points, status, solve)
+        for t, c, target, status, solve in zip(
+            times, points, targets, statuses, solver, strict=True
+        )
+    ]
+    return RunRecord(
+        times=times,
+        points=points,
+        targets=targets,
+        desired=loop.desired_points,
+        planned_shapes=plan.shapes,
+        gripper_poses=samples(loop.poses_log, "gripper_poses"),
+        commands=samples(loop.commands_log, "gripper_velocity_command"),
+        metrics=metrics,
+        scenario_yaml=scenario_yaml(scenario),
+        summary=summary,
+    )
+
+
+def scenario_yaml(scenario: Scenario) -> str:
+    """The resolved scenario as YAML text (loads back with load_scenario's schema)."""
+    return yaml_dump_typed(scenario)

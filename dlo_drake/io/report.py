@@ -1,53 +1,109 @@
-"""Plots of a run: the shapes and the error curve."""
+"""Figures and a table of a run, from its RunRecord (in memory or read back from its log)."""
 
 from pathlib import Path
 
 import matplotlib
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
+matplotlib.use("Agg")  # Headless: reports are written to files, never shown.
+import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from dlo_drake.metrics import point_errors  # noqa: E402
+from dlo_drake.io.run_record import RunRecord  # noqa: E402
 
 
-def plot_run(result, path: Path) -> None:
-    """Write a PNG: left the shapes (settled initial, intermediary, desired, final), right the
-    mean error to the desired shape per control iteration with the threshold.
-
-    Args:
-        result: a dlo_drake.simulation.RunResult.
-        path: the PNG file to write.
-    """
-    summary = result.summary
-    desired = np.asarray(summary["desired_points"])
-    figure, (shapes_axes, error_axes) = plt.subplots(1, 2, figsize=(12, 5))
-    for index, shape in enumerate(result.shapes[:-1]):
-        shapes_axes.plot(
-            *shape.T, color="0.8", lw=0.8, label="intermediary" if index == 0 else None
+def plot_shapes(record: RunRecord, path: Path) -> None:
+    """The shapes in the paper's style: initial red, intermediary blue, desired green, final
+    black; equal axes in metres."""
+    figure, axes = plt.subplots(figsize=(6.5, 5.5))
+    for index, shape in enumerate(record.planned_shapes[:-1]):
+        axes.plot(
+            *shape.T,
+            color="tab:blue",
+            lw=0.6,
+            alpha=0.35,
+            label="intermediary" if index == 0 else None,
         )
-    for key, style, label in (
-        ("settled_initial_points", "o-", "initial (settled)"),
-        ("desired_points", "s--", "desired"),
-        ("final_points", ".-", "final"),
-    ):
-        shapes_axes.plot(*np.asarray(summary[key]).T, style, ms=4, label=label)
-    shapes_axes.set_aspect("equal")
-    shapes_axes.set_xlabel("x (m)")
-    shapes_axes.set_ylabel("y (m)")
-    shapes_axes.set_title(f"{summary['scenario']} ({summary['method']}, K={summary['num_shapes']})")
-    shapes_axes.legend(loc="best", fontsize=8)
-
-    errors = np.array([point_errors(points, desired).mean() for points in result.points])
-    error_axes.semilogy(np.arange(len(errors)), errors * 1e3, label="e_mean to desired")
-    error_axes.axhline(summary["threshold_m"] * 1e3, color="k", ls=":", label="threshold")
-    error_axes.set_xlabel("control iteration")
-    error_axes.set_ylabel("e_mean (mm)")
-    verdict = "converged" if summary["converged"] else "not converged"
-    error_axes.set_title(
-        f"{verdict}: e_mean {summary['e_mean_m'] * 1e3:.2f} mm after {summary['iterations']} it."
-    )
-    error_axes.legend(loc="best", fontsize=8)
+    axes.plot(*record.points[0].T, "o-", color="red", ms=4, label="initial")
+    axes.plot(*record.desired.T, "s-", color="green", ms=4, label="desired")
+    axes.plot(*record.points[-1].T, ".-", color="black", ms=5, label="final")
+    for pose, name in ((record.gripper_poses[-1][:3], "1"), (record.gripper_poses[-1][3:], "2")):
+        axes.annotate(
+            f"gripper {name}", pose[:2], fontsize=7, xytext=(4, 4), textcoords="offset points"
+        )
+    axes.set_aspect("equal")
+    axes.set_xlabel("x (m)")
+    axes.set_ylabel("y (m)")
+    axes.set_title(_title(record))
+    axes.legend(loc="best", fontsize=8)
     figure.tight_layout()
-    figure.savefig(path, dpi=110)
+    figure.savefig(path, dpi=120)
     plt.close(figure)
+
+
+def plot_error(record: RunRecord, path: Path) -> None:
+    """e_mean to the desired shape and to the current target per control iteration, with the
+    convergence threshold; the target index kappa on a second axis."""
+    iterations = np.array([m["iteration"] for m in record.metrics])
+    figure, axes = plt.subplots(figsize=(7, 4))
+    axes.semilogy(
+        iterations, [m["e_mean_m"] * 1e3 for m in record.metrics], label="e_mean to desired"
+    )
+    axes.semilogy(
+        iterations,
+        [m["e_target_m"] * 1e3 for m in record.metrics],
+        lw=0.8,
+        label="e_mean to current target",
+    )
+    if record.summary:
+        axes.axhline(record.summary["threshold_m"] * 1e3, color="k", ls=":", label="threshold")
+    axes.set_xlabel("control iteration")
+    axes.set_ylabel("error (mm)")
+    kappa_axes = axes.twinx()
+    kappa_axes.plot(iterations, [m["kappa"] for m in record.metrics], color="0.6", lw=0.8)
+    kappa_axes.set_ylabel("target kappa", color="0.5")
+    axes.set_title(_title(record))
+    axes.legend(loc="upper right", fontsize=8)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+
+
+def report_markdown(record: RunRecord) -> str:
+    """A small markdown table of the run's outcome."""
+    final = record.metrics[-1]
+    rows = [
+        ("outcome", (record.summary or {}).get("outcome", "unknown")),
+        ("iterations", final["iteration"]),
+        ("shapes K", final["K"]),
+        ("e_mean (mm)", f"{final['e_mean_m'] * 1e3:.2f}"),
+        ("e_std (mm)", f"{final['e_std_m'] * 1e3:.2f}"),
+        ("failed OCP solves", final["failed_solves"]),
+        (
+            "median OCP solve (ms)",
+            f"{np.median([m['ocp_solve_time_s'] for m in record.metrics[1:]] or [0.0]) * 1e3:.3f}",
+        ),
+    ]
+    if record.summary:
+        rows.insert(4, ("threshold (mm)", f"{record.summary['threshold_m'] * 1e3:.2f}"))
+        rows.append(("wall time of the loop (s)", f"{record.summary['wall_time_s']:.3f}"))
+    lines = ["| quantity | value |", "|---|---|"] + [f"| {k} | {v} |" for k, v in rows]
+    return "\n".join(lines) + "\n"
+
+
+def write_report(record: RunRecord, out: Path) -> list[Path]:
+    """Write shapes.png, error.png and report.md into `out`; returns their paths."""
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / "shapes.png", out / "error.png", out / "report.md"]
+    plot_shapes(record, paths[0])
+    plot_error(record, paths[1])
+    paths[2].write_text(report_markdown(record))
+    return paths
+
+
+def _title(record: RunRecord) -> str:
+    summary = record.summary or {}
+    final = record.metrics[-1]
+    return (
+        f"{summary.get('scenario', 'run')} ({summary.get('method', '?')}): "
+        f"e_mean {final['e_mean_m'] * 1e3:.2f} mm after {final['iteration']} iterations"
+    )
