@@ -12,6 +12,7 @@ field.
 
 import dataclasses
 import math
+import types
 import typing
 from pathlib import Path
 
@@ -89,7 +90,23 @@ class ControllerConfig:
 
 @dataclasses.dataclass
 class MassSpring:
-    """The quasi-static mass-spring plant (dlo_drake.plants.mass_spring)."""
+    """`plant: !MassSpring {}`, the quasi-static mass-spring plant: the grippers follow the
+    commands exactly (dlo_drake.plants.mass_spring)."""
+
+
+@dataclasses.dataclass
+class IiwaSim:
+    """`plant: !IiwaSim {...}`, two simulated KUKA iiwa 14 arms carry the DLO
+    (dlo_drake.plants.iiwa_station); the mass-spring DLO follows the measured clamp poses."""
+
+    # Model directives with iiwa_left / iiwa_right, tool_left / tool_right (clamp frames) and
+    # the table; package://dlo_drake_models/ is the project's models/ folder.
+    directives: str = "package://dlo_drake_models/dual_iiwa_table.dmd.yaml"
+    time_step: float = 0.001  # MultibodyPlant discrete time step, s.
+    ik_period: float = 0.005  # Differential IK and driver command period, s (iiwa status rate).
+    dlo_period: float = 0.05  # Period of the DLO equilibrium following the clamps, s.
+    clamp_height: float = 0.05  # Height of the DLO plane above the table top, m.
+    realtime_rate: float = 0.0  # Pace the simulation at this multiple of real time; 0 = free.
 
 
 @dataclasses.dataclass
@@ -100,7 +117,7 @@ class Scenario:
     task: TaskConfig = dataclasses.field(default_factory=TaskConfig)
     isg: IsgConfig = dataclasses.field(default_factory=IsgConfig)
     controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
-    plant: MassSpring = dataclasses.field(default_factory=MassSpring)
+    plant: MassSpring | IiwaSim = dataclasses.field(default_factory=MassSpring)
 
     def dlo_params(self) -> DloParams:
         """The DLO's parameters."""
@@ -147,7 +164,7 @@ def load_scenario(
     )
     if override:
         try:
-            override_raw = yaml.safe_load(override)
+            override_raw = _yaml_load(override)
         except yaml.YAMLError as error:
             raise ScenarioError(f"--override is not valid YAML or JSON: {error}") from None
         if not isinstance(override_raw, dict):
@@ -161,11 +178,34 @@ def load_scenario(
     return scenario
 
 
+class _Tagged(dict):
+    """A YAML mapping with a type tag (`!IiwaSim {...}`), as read for error messages."""
+
+    tag = ""
+
+
+class _TagLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, also reading Drake's variant tags `!Name {...}`."""
+
+
+def _construct_tagged(loader: _TagLoader, suffix: str, node: yaml.Node) -> _Tagged:
+    value = _Tagged(loader.construct_mapping(node, deep=True) if node.id == "mapping" else {})
+    value.tag = suffix
+    return value
+
+
+_TagLoader.add_multi_constructor("!", _construct_tagged)
+
+
+def _yaml_load(text: str):
+    return yaml.load(text, Loader=_TagLoader)  # noqa: S506  (a safe loader plus tags)
+
+
 def _read_raw(path: Path) -> dict:
     if not path.is_file():
         raise ScenarioError(f"{path}: no such scenario file")
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = _yaml_load(path.read_text())
     except (OSError, UnicodeDecodeError) as error:
         raise ScenarioError(f"{path}: cannot be read: {error}") from None
     except yaml.YAMLError as error:
@@ -192,16 +232,25 @@ def _find_type_problem(schema, value, field: str) -> str | None:
     if dataclasses.is_dataclass(schema):
         if not isinstance(value, dict):
             return f"{name}: expected a mapping of fields, got {value!r}"
-        types = typing.get_type_hints(schema)
+        field_types = typing.get_type_hints(schema)
         for key, item in value.items():
-            if key not in types:
-                known = ", ".join(types) or "none"
-                return f"{field + '.' if field else ''}{key}: unknown field (known: {known})"
-            problem = _find_type_problem(types[key], item, f"{field + '.' if field else ''}{key}")
+            path = f"{field}.{key}" if field else key
+            if key not in field_types:
+                known = ", ".join(field_types) or "none"
+                return f"{path}: unknown field (known: {known})"
+            problem = _find_type_problem(field_types[key], item, path)
             if problem:
                 return problem
         return None
     origin = typing.get_origin(schema)
+    if origin in (typing.Union, types.UnionType):
+        options = typing.get_args(schema)
+        tag = getattr(value, "tag", "")
+        chosen = next((o for o in options if o.__name__ == tag), None) if tag else options[0]
+        if chosen is None:
+            names = ", ".join("!" + o.__name__ for o in options)
+            return f"{name}: unknown type tag !{tag} (known: {names})"
+        return _find_type_problem(chosen, value, field)
     if origin is list:
         if not isinstance(value, list):
             return f"{name}: expected a list, got {value!r}"
@@ -279,6 +328,12 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
     if scenario.controller.solver == "osqp" and scenario.controller.cost != "squared":
         fail("controller.solver", "clarabel or scs for cost sum_of_norms (osqp solves QPs)", "osqp")
     positive("isg.step", scenario.isg.step)
+    if isinstance(scenario.plant, IiwaSim):
+        for key in ("time_step", "ik_period", "dlo_period", "clamp_height"):
+            positive(f"plant.{key}", getattr(scenario.plant, key))
+        rate = scenario.plant.realtime_rate
+        if not (math.isfinite(rate) and rate >= 0):
+            fail("plant.realtime_rate", "a number >= 0 (0: as fast as possible)", rate)
     for role in ("initial", "desired"):
         _validate_shape(getattr(scenario.task, role), f"task.{role}", fail)
 

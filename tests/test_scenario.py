@@ -155,3 +155,19 @@ def test_file_mistakes(tmp_path):
         load_scenario(write(tmp_path, BASE), "B")
     with pytest.raises(ScenarioError, match="--override"):
         load_scenario(write(tmp_path, BASE), "A", "[1, 2")
+
+
+def test_plant_is_a_tagged_union(tmp_path):
+    """`plant: !IiwaSim {...}` selects the arms, an untagged or !MassSpring plant the
+    mass-spring model, and an unknown tag or field is named."""
+    from dlo_drake.scenario import IiwaSim, MassSpring
+
+    path = write(tmp_path, BASE)
+    assert isinstance(load_scenario(path, "A").plant, MassSpring)
+    assert isinstance(load_scenario(path, "A", "{plant: !MassSpring {}}").plant, MassSpring)
+    arms = load_scenario(path, "A", "{plant: !IiwaSim {time_step: 0.002}}").plant
+    assert isinstance(arms, IiwaSim) and arms.time_step == 0.002
+    with pytest.raises(ScenarioError, match="unknown type tag !Robot"):
+        load_scenario(path, "A", "{plant: !Robot {}}")
+    with pytest.raises(ScenarioError, match="plant.time_stp"):
+        load_scenario(path, "A", "{plant: !IiwaSim {time_stp: 0.002}}")
