@@ -1,0 +1,50 @@
+import math
+
+import numpy as np
+import pytest
+
+from dlo_drake.geometry import gripper_transform, segment_transform, segment_transforms
+
+
+def test_segment_transform_spans_its_segment():
+    """segment_transform puts the origin at the midpoint and maps the local z axis onto q - p."""
+    cases = [
+        ((0.1, -0.2), (0.35, 0.05), 0.0),
+        ((0.0, 0.0), (-0.07, 0.0), 0.02),
+        ((0.1, 0.2, 0.3), (-0.2, 0.1, 0.5), 0.0),
+    ]
+    for p, q, height in cases:
+        p3 = np.append(p, height) if len(p) == 2 else np.asarray(p)
+        q3 = np.append(q, height) if len(q) == 2 else np.asarray(q)
+        half = 0.5 * np.linalg.norm(q3 - p3)
+        transform = segment_transform(p, q, height)
+        np.testing.assert_allclose(transform.translation(), 0.5 * (p3 + q3), atol=1e-12)
+        np.testing.assert_allclose(transform @ np.array([0.0, 0.0, half]), q3, atol=1e-12)
+        np.testing.assert_allclose(transform @ np.array([0.0, 0.0, -half]), p3, atol=1e-12)
+    degenerate = segment_transform((0.3, 0.4), (0.3, 0.4))
+    np.testing.assert_allclose(degenerate.rotation().matrix(), np.eye(3))
+    np.testing.assert_allclose(degenerate.translation(), [0.3, 0.4, 0.0])
+
+
+def test_segment_transforms_agree_with_segment_transform():
+    """The vectorized poses of a polyline are proper rotations with the same midpoints and axes."""
+    points = np.array([[0.0, 0.0], [0.05, 0.02], [0.05, 0.02], [0.02, 0.09], [-0.03, 0.05]])
+    for i, transform in enumerate(segment_transforms(points, height=0.01)):
+        rotation = transform.rotation().matrix()
+        np.testing.assert_allclose(rotation.T @ rotation, np.eye(3), atol=1e-12)
+        assert np.linalg.det(rotation) == pytest.approx(1.0)
+        expected = segment_transform(points[i], points[i + 1], height=0.01)
+        np.testing.assert_allclose(transform.translation(), expected.translation(), atol=1e-12)
+        if i != 1:  # Segment 1 has zero length: any axis will do.
+            np.testing.assert_allclose(
+                rotation[:, 2], expected.rotation().matrix()[:, 2], atol=1e-12
+            )
+
+
+def test_gripper_transform_rotates_by_phi_about_z():
+    """A gripper's x axis points along phi in the table plane, its z axis stays up."""
+    transform = gripper_transform(0.2, -0.1, 2.5, height=0.01)
+    rotation = transform.rotation().matrix()
+    np.testing.assert_allclose(rotation[:, 0], [math.cos(2.5), math.sin(2.5), 0.0], atol=1e-12)
+    np.testing.assert_allclose(rotation[:, 2], [0.0, 0.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(transform.translation(), [0.2, -0.1, 0.01])
