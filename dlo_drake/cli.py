@@ -1,15 +1,19 @@
 """The `dlo-drake` command line.
 
-    dlo-drake run FILE [--scenario NAME] [--override YAML] [--out DIR]
+    dlo-drake run FILE [--scenario NAME] [--override YAML] [--out DIR] [--meshcat] [--html]
     dlo-drake table FILE [--scenario NAME ...] [--override YAML] [--out DIR]
+    dlo-drake report RUN.mcap [--out DIR]
+    dlo-drake replay RUN.mcap --html OUT.html
     dlo-drake list FILE
 
-`run` simulates one scenario's closed loop, prints one result line and writes DIR/summary.json
-and DIR/shapes.png. `table` runs several (all by default) and prints a markdown table, writing
-DIR/summaries.json and DIR/table.md.
+`run` simulates one scenario's closed loop, prints one result line and writes, in DIR,
+run.mcap (the log, for Foxglove), summary.json, shapes.png, error.png and report.md; with
+--html also replay.html (a Meshcat recording that opens in any browser), with --meshcat it
+shows the run live in Meshcat. `table` runs several scenarios (all by default) and prints a
+markdown table. `report` and `replay` work from a run's log.
 
 Exit status: 0 when the runs completed (converged or not), 2 for a user mistake (the message
-names the file and field), 130 when interrupted.
+names the file and field), 130 when interrupted (the summary and log are still written).
 """
 
 import argparse
@@ -21,6 +25,10 @@ from pathlib import Path
 from dlo_drake.scenario import ScenarioError, load_scenario, scenario_names
 
 
+class _UsageError(Exception):
+    """A command-line mistake that is not about a scenario (a missing or unreadable log)."""
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dlo-drake", description=__doc__.split("\n\n")[0])
     commands = parser.add_subparsers(dest="command", required=True)
@@ -29,12 +37,20 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--scenario", help="scenario name in FILE (needed when it holds several)")
     run.add_argument("--override", help="YAML/JSON mapping applied over the scenario")
     run.add_argument("--out", type=Path, help="output directory (default runs/<scenario>)")
-    run.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    run.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
+    run.add_argument("--html", action="store_true", help="also write DIR/replay.html")
+    run.add_argument("--quiet", action="store_true", help="no status line on a terminal")
     table = commands.add_parser("table", help="run several scenarios and tabulate them")
     table.add_argument("file", type=Path, help="scenario YAML file")
     table.add_argument("--scenario", nargs="+", help="scenario names (default: all)")
     table.add_argument("--override", help="YAML/JSON mapping applied over every scenario")
     table.add_argument("--out", type=Path, help="also write summaries.json and table.md here")
+    report = commands.add_parser("report", help="figures and a table from a run's log")
+    report.add_argument("log", type=Path, help="a run.mcap")
+    report.add_argument("--out", type=Path, help="output directory (default: the log's)")
+    replay = commands.add_parser("replay", help="a self-contained HTML replay of a run's log")
+    replay.add_argument("log", type=Path, help="a run.mcap")
+    replay.add_argument("--html", type=Path, required=True, help="the HTML file to write")
     listing = commands.add_parser("list", help="list the scenarios in a file")
     listing.add_argument("file", type=Path)
     return parser
@@ -47,14 +63,10 @@ def _interrupt(signum, frame):
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     signal.signal(signal.SIGTERM, _interrupt)  # A stop request ends a run like Ctrl-C.
+    commands = {"list": _list, "table": _table, "run": _run, "report": _report, "replay": _replay}
     try:
-        if args.command == "list":
-            print("\n".join(scenario_names(args.file)))
-            return 0
-        if args.command == "table":
-            return _table(args)
-        return _run(args)
-    except ScenarioError as error:
+        return commands[args.command](args)
+    except (ScenarioError, _UsageError) as error:
         print(f"dlo-drake: error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
@@ -62,27 +74,48 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def _list(args) -> int:
+    print("\n".join(scenario_names(args.file)))
+    return 0
+
+
+def _make_dir(path: Path, option: str) -> Path:
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise _UsageError(f"{option} {path}: cannot create the directory: {error}") from None
+    return path
+
+
 def _run(args) -> int:
     scenario = load_scenario(args.file, args.scenario, args.override)
     name = args.scenario or scenario_names(args.file)[0]
-    out = args.out or Path("runs") / name
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise ScenarioError(f"--out {out}: cannot create the directory: {error}") from None
+    out = _make_dir(args.out or Path("runs") / name, "--out")
 
     # Imported here so that `list` and scenario errors answer without loading Drake systems.
     from dlo_drake.io.report import write_report
+    from dlo_drake.plants.iiwa_station import StationError
     from dlo_drake.simulation import run
 
-    def progress(iteration: int, budget: int) -> None:
-        if not args.quiet:
-            print(f"  {name}: iteration {iteration} / {budget}", file=sys.stderr)
-
-    result = run(scenario, name=name, progress=progress)
+    status = _StatusLine(name, enabled=not args.quiet and sys.stderr.isatty())
+    meshcat = _meshcat() if args.meshcat or args.html else None
+    if meshcat is not None and args.html:
+        meshcat.StartRecording(set_visualizations_while_recording=args.meshcat)
+    try:
+        result = run(
+            scenario, name=name, progress=status.show, log_path=out / "run.mcap", meshcat=meshcat
+        )
+    except StationError as error:
+        raise ScenarioError(f"{args.file}, scenario {name}: {error}") from None
+    finally:
+        status.clear()
     summary = result.summary
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     write_report(result.record, out)
+    if meshcat is not None and args.html:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+        (out / "replay.html").write_text(meshcat.StaticHtml())
     print(
         f"{name}: {summary['outcome']} "
         f"e_mean={summary['e_mean_m'] * 1e3:.2f} mm e_std={summary['e_std_m'] * 1e3:.2f} mm "
@@ -90,8 +123,49 @@ def _run(args) -> int:
         f"K={summary['num_shapes']} wall={summary['wall_time_s']:.2f} s -> {out}"
     )
     if summary["interrupted"]:
-        print("dlo-drake: interrupted; the summary holds the state reached", file=sys.stderr)
+        print("dlo-drake: interrupted; the summary and log hold the state reached", file=sys.stderr)
         return 130
+    return 0
+
+
+def _meshcat():
+    from pydrake.geometry import Meshcat
+
+    meshcat = Meshcat()
+    print(f"dlo-drake: Meshcat at {meshcat.web_url()}", file=sys.stderr)
+    return meshcat
+
+
+def _read_log(path: Path):
+    from dlo_drake.io.mcap_log import read_run
+
+    if not path.is_file():
+        raise _UsageError(f"{path}: no such log file")
+    try:
+        record = read_run(path)
+    except Exception as error:  # The reader's errors are many (bad magic, CRC, schema).
+        raise _UsageError(f"{path}: not a readable dlo-drake MCAP log: {error}") from None
+    if len(record.times) == 0:
+        raise _UsageError(f"{path}: the log holds no samples")
+    return record
+
+
+def _report(args) -> int:
+    from dlo_drake.io.report import write_report
+
+    record = _read_log(args.log)
+    out = _make_dir(args.out or args.log.parent, "--out")
+    for path in write_report(record, out):
+        print(path)
+    return 0
+
+
+def _replay(args) -> int:
+    from dlo_drake.viz import replay_html
+
+    record = _read_log(args.log)
+    _make_dir(args.html.parent, "--html")
+    print(replay_html(record, args.html))
     return 0
 
 
@@ -99,17 +173,44 @@ def _table(args) -> int:
     from dlo_drake.sweep import markdown_table, sweep
 
     def progress(name: str, summary: dict) -> None:
-        verdict = "converged" if summary["converged"] else "NOT converged"
-        print(f"  {name}: {verdict} e_mean={summary['e_mean_m'] * 1e3:.2f} mm", file=sys.stderr)
+        print(
+            f"  {name}: {summary['outcome']} e_mean={summary['e_mean_m'] * 1e3:.2f} mm",
+            file=sys.stderr,
+        )
 
     summaries = sweep(args.file, args.override, args.scenario, progress)
     table = markdown_table(summaries)
     print(table)
     if args.out:
-        args.out.mkdir(parents=True, exist_ok=True)
+        _make_dir(args.out, "--out")
         (args.out / "summaries.json").write_text(json.dumps(summaries, indent=2) + "\n")
         (args.out / "table.md").write_text(table + "\n")
     return 0
+
+
+class _StatusLine:
+    """A one-line live status on a terminal: iteration, kappa / K, e_mean."""
+
+    def __init__(self, name: str, enabled: bool):
+        self._name = name
+        self._enabled = enabled
+        self._shown = False
+
+    def show(self, status: dict) -> None:
+        if not self._enabled:
+            return
+        line = (
+            f"{self._name}: iteration {status['iteration']}/{status['budget']}  "
+            f"kappa {status['kappa']}/{status['K']}  e_mean {status['e_mean_m'] * 1e3:.2f} mm"
+        )
+        sys.stderr.write(f"\r\x1b[K{line}")
+        sys.stderr.flush()
+        self._shown = True
+
+    def clear(self) -> None:
+        if self._shown:
+            sys.stderr.write("\r\x1b[K")
+            sys.stderr.flush()
 
 
 if __name__ == "__main__":

@@ -3,20 +3,27 @@
     plant.dlo_points ──▶ planner ──target_points, done──▶ controller ──velocity──▶ plant
     plant.gripper_poses ───────────────────────────────▶ controller
 
-This is the only place that connects systems; the scenario decides which plant is used.
+This is the only place that connects systems; the scenario decides which plant is used (the
+mass-spring model or the two simulated iiwa arms): both have the same ports.
 """
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.common.yaml import yaml_dump_typed
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
+from pydrake.systems.framework import Diagram, DiagramBuilder, System
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from dlo_drake.control.controller import ShapeController
+from dlo_drake.io.mcap_log import McapLogger
 from dlo_drake.planning.isg_system import IntermediaryShapePlanner
+from dlo_drake.plants.iiwa_station import IiwaStation
 from dlo_drake.plants.mass_spring import gripper_poses_from_points
 from dlo_drake.plants.mass_spring_system import MassSpringPlant
-from dlo_drake.scenario import Scenario
+from dlo_drake.scenario import IiwaSim, Scenario
+from dlo_drake.viz.meshcat_viz import DloMeshcatVisualizer
 
 
 @dataclasses.dataclass(frozen=True)
@@ -24,10 +31,11 @@ class ClosedLoop:
     """The built diagram and the subsystems a run reads from."""
 
     diagram: Diagram
-    plant: MassSpringPlant
+    plant: System  # MassSpringPlant, or the iiwa station's Diagram.
     planner: IntermediaryShapePlanner
     controller: ShapeController
     initial_points: np.ndarray  # The commanded initial shape, (N, 2) in m.
+    settled_initial_points: np.ndarray  # The equilibrium it settled to, (N, 2) in m.
     desired_points: np.ndarray  # (N, 2) in m.
     # Samples at every control tick, before its updates (what the controller saw at the tick).
     points_log: VectorLogSink  # dlo_points
@@ -36,24 +44,50 @@ class ClosedLoop:
     poses_log: VectorLogSink  # gripper_poses
     commands_log: VectorLogSink  # gripper_velocity_command (held since the previous tick)
     solver_log: VectorLogSink  # solver_status
+    station: IiwaStation | None = None  # The arms, when the plant is !IiwaSim.
+    logger: McapLogger | None = None  # The run's MCAP log, when one is written.
+
+    def set_initial_state(self, root_context) -> None:
+        """Complete a new context's initial state (the arms' IK integrators); call once."""
+        if self.station is not None:
+            self.station.set_initial_state(self.plant.GetMyMutableContextFromRoot(root_context))
 
 
 def build_diagram(
-    scenario: Scenario, initial_points: np.ndarray, desired_points: np.ndarray
+    scenario: Scenario,
+    initial_points: np.ndarray,
+    desired_points: np.ndarray,
+    *,
+    log_path: Path | None = None,
+    meshcat: Meshcat | None = None,
 ) -> ClosedLoop:
-    """Build the closed loop of `scenario` from its task shapes (see dlo_drake.task)."""
+    """Build the closed loop of `scenario` from its task shapes (see dlo_drake.task).
+
+    Args:
+        scenario: a validated scenario.
+        initial_points, desired_points: (N, 2) shapes in m.
+        log_path: write the run's MCAP log there (the file is created now).
+        meshcat: draw the run live in this Meshcat (and the arms, when there are arms).
+    """
     params = scenario.dlo_params()
     control = scenario.controller
     builder = DiagramBuilder()
-    plant = builder.AddNamedSystem(
-        "plant",
-        MassSpringPlant(
-            params,
-            initial_points,
-            gripper_poses_from_points(initial_points),
-            period=control.period,
-        ),
-    )
+    station = None
+    if isinstance(scenario.plant, IiwaSim):
+        station = IiwaStation(scenario.plant, params, initial_points)
+        plant = builder.AddNamedSystem("plant", station.diagram)
+        settled = station.settled_initial_points
+    else:
+        plant = builder.AddNamedSystem(
+            "plant",
+            MassSpringPlant(
+                params,
+                initial_points,
+                gripper_poses_from_points(initial_points),
+                period=control.period,
+            ),
+        )
+        settled = plant.settled_initial_points()
     planner = builder.AddNamedSystem(
         "planner",
         IntermediaryShapePlanner(
@@ -105,6 +139,38 @@ def build_diagram(
         (controller, "solver_status"),
     ):
         builder.ExportOutput(system.GetOutputPort(port), port)
+    logger = None
+    if log_path is not None:
+        logger = builder.AddNamedSystem(
+            "mcap_logger",
+            McapLogger(
+                log_path,
+                num_points=params.num_points,
+                period=control.period,
+                scenario_yaml=yaml_dump_typed(scenario),
+            ),
+        )
+        _connect_by_name(builder, (plant, planner, controller), logger)
+    if meshcat is not None:
+        visualizer = builder.AddNamedSystem(
+            "dlo_visualizer",
+            DloMeshcatVisualizer(
+                meshcat,
+                num_points=params.num_points,
+                period=control.period,
+                dlo_radius=0.5 * scenario.dlo.diameter,
+                height=scenario.plant.clamp_height if station else 0.0,
+                table=station is None,
+            ),
+        )
+        _connect_by_name(builder, (plant, planner), visualizer)
+        if station is not None:
+            MeshcatVisualizer.AddToBuilder(
+                builder,
+                plant.GetOutputPort("query_object"),
+                meshcat,
+                MeshcatVisualizerParams(publish_period=control.period / 10),
+            )
     logs = {}
     for name, port in (
         ("points_log", plant.GetOutputPort("dlo_points")),
@@ -118,4 +184,23 @@ def build_diagram(
         logs[name].set_name(name)
     diagram = builder.Build()
     diagram.set_name("dlo_shape_control")
-    return ClosedLoop(diagram, plant, planner, controller, initial_points, desired_points, **logs)
+    return ClosedLoop(
+        diagram,
+        plant,
+        planner,
+        controller,
+        initial_points,
+        settled,
+        desired_points,
+        **logs,
+        station=station,
+        logger=logger,
+    )
+
+
+def _connect_by_name(builder: DiagramBuilder, sources, sink) -> None:
+    """Connect each input port of `sink` to the output port of the same name of a source."""
+    for index in range(sink.num_input_ports()):
+        name = sink.get_input_port(index).get_name()
+        source = next(s for s in sources if s.HasOutputPort(name))
+        builder.Connect(source.GetOutputPort(name), sink.get_input_port(index))

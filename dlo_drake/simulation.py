@@ -3,9 +3,11 @@
 import dataclasses
 import time
 import typing
+from pathlib import Path
 
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
+from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
@@ -13,7 +15,7 @@ from dlo_drake.diagram import ClosedLoop, build_diagram
 from dlo_drake.io.run_record import RunRecord
 from dlo_drake.metrics import iteration_metrics, mean_error, std_error
 from dlo_drake.plants.mass_spring import EquilibriumError
-from dlo_drake.scenario import Scenario
+from dlo_drake.scenario import IiwaSim, Scenario
 from dlo_drake.task import task_shapes
 
 
@@ -29,7 +31,9 @@ def run(
     scenario: Scenario,
     *,
     name: str = "scenario",
-    progress: typing.Callable[[int, int], None] | None = None,
+    progress: typing.Callable[[dict], None] | None = None,
+    log_path: Path | None = None,
+    meshcat: Meshcat | None = None,
 ) -> RunResult:
     """Run `scenario` until converged, out of iterations, failed or interrupted.
 
@@ -40,10 +44,32 @@ def run(
     Args:
         scenario: a validated scenario.
         name: the scenario's name, for the summary.
-        progress: called as progress(iteration, budget) about once a second of wall time.
+        progress: called about once a second of wall time with {iteration, budget, kappa, K,
+            e_mean_m}.
+        log_path: write the MCAP log there; it is closed, with the summary, whatever happens.
+        meshcat: draw the run live in this Meshcat.
     """
     initial, desired = task_shapes(scenario, name)
-    loop = build_diagram(scenario, initial, desired)
+    loop = build_diagram(scenario, initial, desired, log_path=log_path, meshcat=meshcat)
+    try:
+        result = _simulate(scenario, name, loop, progress)
+        if loop.logger is not None:
+            loop.logger.write_final(result.context)
+            loop.logger.write_summary(result.run.summary)
+        return result.run
+    finally:
+        if loop.logger is not None:
+            loop.logger.close()
+
+
+@dataclasses.dataclass(frozen=True)
+class _Simulated:
+    run: RunResult
+    context: object
+
+
+def _simulate(scenario: Scenario, name: str, loop: ClosedLoop, progress) -> _Simulated:
+    """Simulate a built loop to its end and summarize it."""
     simulator = Simulator(loop.diagram)
     diagram_context = simulator.get_mutable_context()
     planner_context = loop.planner.GetMyContextFromRoot(diagram_context)
@@ -56,10 +82,22 @@ def run(
         if progress is not None and time.perf_counter() - last_report[0] > 1.0:
             last_report[0] = time.perf_counter()
             plan = loop.planner.plan(planner_context)
-            progress(plan.progress.total_iterations, plan.settings.iteration_budget)
+            points = loop.planner.GetInputPort("dlo_points").Eval(planner_context)
+            progress(
+                {
+                    "iteration": plan.progress.total_iterations,
+                    "budget": plan.settings.iteration_budget,
+                    "kappa": plan.progress.kappa + 1,
+                    "K": len(plan.shapes),
+                    "e_mean_m": mean_error(points.reshape(-1, 2), loop.desired_points),
+                }
+            )
         return EventStatus.Succeeded()
 
     simulator.set_monitor(monitor)
+    loop.set_initial_state(diagram_context)
+    if isinstance(scenario.plant, IiwaSim) and scenario.plant.realtime_rate > 0:
+        simulator.set_target_realtime_rate(scenario.plant.realtime_rate)
     simulator.Initialize()
     budget = loop.planner.plan(planner_context).settings.iteration_budget
     start = time.perf_counter()
@@ -73,7 +111,9 @@ def run(
     except KeyboardInterrupt:
         failure = ("interrupted", "interrupted by the user")
     wall_time = time.perf_counter() - start
-    return _result(scenario, name, loop, simulator, wall_time, failure)
+    return _Simulated(
+        _result(scenario, name, loop, simulator, wall_time, failure), simulator.get_context()
+    )
 
 
 def _result(
@@ -91,7 +131,7 @@ def _result(
         .Eval(loop.plant.GetMyContextFromRoot(context))
         .reshape(-1, 2)
     )
-    settled = loop.plant.settled_initial_points()
+    settled = loop.settled_initial_points
     status = loop.controller.GetOutputPort("solver_status").Eval(
         loop.controller.GetMyContextFromRoot(context)
     )
@@ -131,7 +171,8 @@ def _result(
 
 
 def _record(scenario: Scenario, loop: ClosedLoop, context, plan, summary: dict) -> RunRecord:
-    """The per-tick history of the run from the diagram's logs, plus the final state."""
+    """The per-tick history of the run from the diagram's logs, plus the final state when the
+    run stopped between ticks (a plant failure, an interrupt), as the MCAP log holds it."""
 
     logs = (
         loop.points_log,
@@ -143,13 +184,19 @@ def _record(scenario: Scenario, loop: ClosedLoop, context, plan, summary: dict) 
     )
     # An interrupt can land between two loggers' publishes of one tick: keep complete ticks.
     ticks = min(log.FindLog(context).num_samples() for log in logs)
+    times = loop.points_log.FindLog(context).sample_times()[:ticks]
+    # Runs that end done or out of budget stop at a tick, which is logged already.
+    add_final = ticks == 0 or context.get_time() > times[-1]
+    if add_final:
+        times = np.append(times, context.get_time())
 
     def samples(log, port: str) -> np.ndarray:
-        """The log's samples (one row per tick) and, as a last row, the port's final value."""
-        final = loop.diagram.GetOutputPort(port).Eval(context)
-        return np.vstack([log.FindLog(context).data().T[:ticks], final])
+        """The log's samples (one row per tick), then the port's final value if needed."""
+        rows = log.FindLog(context).data().T[:ticks]
+        if add_final:
+            rows = np.vstack([rows, loop.diagram.GetOutputPort(port).Eval(context)])
+        return rows
 
-    times = np.append(loop.points_log.FindLog(context).sample_times()[:ticks], context.get_time())
     points = samples(loop.points_log, "dlo_points").reshape(len(times), -1, 2)
     targets = samples(loop.targets_log, "target_points").reshape(len(times), -1, 2)
     statuses = samples(loop.status_log, "plan_status")
@@ -169,11 +216,6 @@ def _record(scenario: Scenario, loop: ClosedLoop, context, plan, summary: dict) 
         gripper_poses=samples(loop.poses_log, "gripper_poses"),
         commands=samples(loop.commands_log, "gripper_velocity_command"),
         metrics=metrics,
-        scenario_yaml=scenario_yaml(scenario),
+        scenario_yaml=yaml_dump_typed(scenario),
         summary=summary,
     )
-
-
-def scenario_yaml(scenario: Scenario) -> str:
-    """The resolved scenario as YAML text (loads back with load_scenario's schema)."""
-    return yaml_dump_typed(scenario)

@@ -2,9 +2,12 @@ import json
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
+
+from dlo_drake.io.mcap_log import read_run
 
 ROOT = Path(__file__).parents[1]
 MASS_SPRING = ROOT / "diagrams" / "mass_spring.yaml"
@@ -34,8 +37,9 @@ def dlo_drake(*args, cwd=ROOT):
     )
 
 
-def test_run_writes_summary_and_plot(tmp_path):
-    """`dlo-drake run` exits 0, prints one result line and writes summary.json and a plot."""
+def test_run_writes_summary_log_and_report(tmp_path):
+    """`dlo-drake run` exits 0, prints one result line and writes summary.json, run.mcap and
+    the report; `report` and `replay` remake it from the log."""
     result = dlo_drake("run", MASS_SPRING, "--scenario", "U1", "--out", tmp_path, "--quiet")
     assert result.returncode == 0, result.stderr
     lines = result.stdout.strip().splitlines()
@@ -44,7 +48,16 @@ def test_run_writes_summary_and_plot(tmp_path):
     assert SUMMARY_FIELDS <= summary.keys()
     assert summary["converged"] and summary["e_mean_m"] < summary["threshold_m"]
     assert len(summary["final_points"]) == 10
-    assert (tmp_path / "shapes.png").stat().st_size > 10_000
+    for name in ("shapes.png", "error.png"):
+        assert (tmp_path / name).stat().st_size > 10_000
+    assert "| outcome | converged |" in (tmp_path / "report.md").read_text()
+    assert read_run(tmp_path / "run.mcap").summary == summary
+    again = tmp_path / "again"
+    assert dlo_drake("report", tmp_path / "run.mcap", "--out", again).returncode == 0
+    assert (again / "report.md").read_text() == (tmp_path / "report.md").read_text()
+    replay = dlo_drake("replay", tmp_path / "run.mcap", "--html", tmp_path / "replay.html")
+    assert replay.returncode == 0, replay.stderr
+    assert "<html" in (tmp_path / "replay.html").read_text()[:2000].lower()
 
 
 @pytest.mark.parametrize(
@@ -53,6 +66,8 @@ def test_run_writes_summary_and_plot(tmp_path):
         (["run", "missing.yaml", "--scenario", "U1"], "no such scenario file"),
         (["run", MASS_SPRING], "choose one with --scenario"),
         (["run", MASS_SPRING, "--scenario", "X9"], "no scenario 'X9'"),
+        (["report", "missing.mcap"], "no such log file"),
+        (["report", MASS_SPRING], "not a readable dlo-drake MCAP log"),
         (
             ["run", MASS_SPRING, "--scenario", "U1", "--override", "{dlo: {num_points: 3}}"],
             "dlo.num_points",
@@ -108,8 +123,12 @@ def test_interrupted_run_exits_130_and_leaves_its_summary(tmp_path, signum):
         stderr=subprocess.PIPE,
         text=True,
     )
-    # The first progress line comes a second into the closed loop.
-    assert "iteration" in process.stderr.readline()
+    # The log exists once the loop runs; let it run a second more.
+    log = tmp_path / "run.mcap"
+    deadline = time.monotonic() + 60
+    while not (log.exists() and log.stat().st_size > 0) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(1.0)
     process.send_signal(signum)
     stdout, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr
@@ -117,3 +136,6 @@ def test_interrupted_run_exits_130_and_leaves_its_summary(tmp_path, signum):
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["interrupted"] and summary["outcome"] == "interrupted"
     assert 0 < summary["iterations"] < summary["iteration_budget"]
+    record = read_run(log)
+    assert record.summary == summary
+    assert len(record.metrics) == summary["iterations"] + 1

@@ -43,16 +43,13 @@ def test_u1_converges_from_yaml():
     np.testing.assert_allclose(
         np.linalg.norm(final - summary["desired_points"], axis=1).mean(), summary["e_mean_m"]
     )
-    # The record holds one sample per control tick, the first being the settled initial shape,
-    # and the final state.
+    # One sample per control tick, the first the settled initial shape, the last the final
+    # one (the run stops at the tick where it is done).
     record = result.record
-    assert len(record.points) == summary["iterations"] + 2
+    assert len(record.points) == summary["iterations"] + 1
     np.testing.assert_allclose(record.points[0], summary["settled_initial_points"])
     np.testing.assert_allclose(record.points[-1], final)
-    assert [m["iteration"] for m in record.metrics] == [
-        *range(summary["iterations"] + 1),
-        summary["iterations"],
-    ]
+    assert [m["iteration"] for m in record.metrics] == list(range(summary["iterations"] + 1))
     assert record.metrics[-1]["e_mean_m"] == summary["e_mean_m"]
 
 
