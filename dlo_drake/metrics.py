@@ -10,7 +10,8 @@ import numpy as np
 
 def point_errors(points: np.ndarray, desired: np.ndarray) -> np.ndarray:
     """e_n = ||desired_n - points_n||, shape (N,), in m."""
-    return np.linalg.norm(np.asarray(desired) - np.asarray(points), axis=1)
+    difference = np.asarray(desired) - np.asarray(points)
+    return np.sqrt(np.einsum("ij,ij->i", difference, difference))
 
 
 def mean_error(points: np.ndarray, desired: np.ndarray) -> float:
@@ -44,14 +45,16 @@ def iteration_metrics(
         plan_status: the planner's [kappa (1-based), K, iterations so far].
         solver_status: the controller's [last solve time s, success 1/0, failed solves].
     """
+    errors = point_errors(points, desired)
+    e_mean = errors.sum() / len(errors)
     return {
         "time_s": float(time),
         "iteration": int(plan_status[2]),
         "kappa": int(plan_status[0]),
         "K": int(plan_status[1]),
-        "e_mean_m": mean_error(points, desired),
-        "e_std_m": std_error(points, desired),
-        "e_target_m": mean_error(points, target),
+        "e_mean_m": float(e_mean),
+        "e_std_m": float(np.sqrt(np.sum((errors - e_mean) ** 2) / (len(errors) - 1))),
+        "e_target_m": float(point_errors(points, target).sum() / len(errors)),
         "ocp_solve_time_s": float(solver_status[0]),
         "solver_success": bool(solver_status[1] > 0.5),
         "failed_solves": int(solver_status[2]),

@@ -4,7 +4,7 @@ import dataclasses
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from dlo_drake.planning.isg import generate_intermediary_shapes, number_of_shapes
 from dlo_drake.planning.iteration_scheme import (
@@ -102,6 +102,16 @@ class IntermediaryShapePlanner(LeafSystem):
         self.DeclareInitializationUnrestrictedUpdateEvent(self._make_plan)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._count_iteration)
         state_tickets = {self.all_state_ticket(), self._points_port.ticket()}
+        # The target the loop works on now and whether it is done, computed once per context
+        # change and shared by the outputs.
+        self._current_entry = self.DeclareCacheEntry(
+            description="current progress and done",
+            value_producer=ValueProducer(
+                allocate=AbstractValue.Make((Progress(), False)).Clone,
+                calc=lambda context, value: value.set_value(self._evaluate_current(context)),
+            ),
+            prerequisites_of_calc=state_tickets,
+        )
         self.DeclareVectorOutputPort(
             "target_points", num_coordinates, self._calc_target, prerequisites_of_calc=state_tickets
         )
@@ -139,11 +149,16 @@ class IntermediaryShapePlanner(LeafSystem):
             iteration_budget=iteration_budget,
         )
 
-    def _current(self, context) -> tuple[Plan, Progress, bool]:
+    def _evaluate_current(self, context) -> tuple[Progress, bool]:
         plan = self.plan(context)
         points = self._points(context)
         progress = advance(plan.progress, plan.shapes, points, plan.settings)
-        return plan, progress, is_done(progress, plan.shapes, points, plan.settings)
+        return progress, is_done(progress, plan.shapes, points, plan.settings)
+
+    def _current(self, context) -> tuple[Plan, Progress, bool]:
+        """The plan, the progress with the target of this tick, and whether the run is done."""
+        progress, done = self._current_entry.Eval(context)
+        return self.plan(context), progress, done
 
     def _make_plan(self, context, state):
         initial = self._points(context)
