@@ -139,6 +139,8 @@ def build_diagram(
         (controller, "solver_status"),
     ):
         builder.ExportOutput(system.GetOutputPort(port), port)
+    if station is not None:
+        builder.ExportOutput(plant.GetOutputPort("joint_limit_status"), "joint_limit_status")
     logger = None
     if log_path is not None:
         logger = builder.AddNamedSystem(

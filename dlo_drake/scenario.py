@@ -131,7 +131,8 @@ class Scenario:
 
 
 def scenario_names(path: str | Path) -> list[str]:
-    """The names of the scenarios in a file, in file order."""
+    """The names of the scenarios in a file, in file order (names starting with "_" are
+    templates for YAML anchors, not scenarios)."""
     return list(_read_raw(Path(path)).keys())
 
 
@@ -212,7 +213,7 @@ def _read_raw(path: Path) -> dict:
         raise ScenarioError(f"{path}: is not valid YAML: {error}") from None
     if not isinstance(raw, dict) or not all(isinstance(v, dict) for v in raw.values()):
         raise ScenarioError(f"{path}: must map scenario names to scenarios (mappings)")
-    return raw
+    return {name: value for name, value in raw.items() if not str(name).startswith("_")}
 
 
 def _load_typed(where: str, raw: dict, load: typing.Callable[[], Scenario]) -> Scenario:

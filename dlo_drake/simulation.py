@@ -166,7 +166,15 @@ def _result(
         "settled_initial_points": settled.tolist(),
         "desired_points": loop.desired_points.tolist(),
         "final_points": final.tolist(),
+        "realtime_factor": context.get_time() / wall_time if wall_time > 0 else float("inf"),
     }
+    if loop.station is not None:
+        violations, fastest, samples = loop.diagram.GetOutputPort("joint_limit_status").Eval(
+            context
+        )
+        summary["joint_limit_violations"] = int(violations)
+        summary["max_joint_speed_fraction"] = float(fastest)
+        summary["joint_samples"] = int(samples)
     return RunResult(summary=summary, record=_record(scenario, loop, context, plan, summary))
 
 

@@ -60,3 +60,19 @@ def test_every_shipped_scenario_converges(name):
     summary = run(load_scenario(MASS_SPRING, name), name=name).summary
     assert summary["converged"], f"{name}: e_mean {summary['e_mean_m'] * 1e3:.2f} mm"
     assert summary["failed_solves"] == 0
+
+
+def test_u1_converges_on_the_simulated_arms():
+    """U1 from diagrams/iiwa_sim.yaml converges on the two simulated iiwa arms with the same
+    controller and ports, within the joint position and velocity limits."""
+    iiwa_sim = MASS_SPRING.with_name("iiwa_sim.yaml")
+    scenario = load_scenario(iiwa_sim, "U1")
+    loop = build_diagram(scenario, *task_shapes(scenario))
+    names = {
+        loop.diagram.get_output_port(i).get_name() for i in range(loop.diagram.num_output_ports())
+    }
+    assert EXPORTED <= names
+    summary = run(scenario, name="U1").summary
+    assert summary["converged"], summary["e_mean_m"]
+    assert summary["joint_limit_violations"] == 0
+    assert 0 < summary["max_joint_speed_fraction"] <= 1

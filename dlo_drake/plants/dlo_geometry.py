@@ -75,8 +75,12 @@ class DloGeometry(LeafSystem):
             scene_graph.AssignRole(self.source_id, geometry, perception)
             self._frames.append(frame)
         self._points_port = self.DeclareVectorInputPort("dlo_points", 2 * num_points)
+        # Recomputed only when the points change (SceneGraph asks for it at every plant step).
         self.DeclareAbstractOutputPort(
-            "geometry_pose", lambda: AbstractValue.Make(FramePoseVector()), self._calc_poses
+            "geometry_pose",
+            lambda: AbstractValue.Make(FramePoseVector()),
+            self._calc_poses,
+            prerequisites_of_calc={self._points_port.ticket()},
         )
 
     def _calc_poses(self, context, output):

@@ -44,7 +44,8 @@ from dlo_drake.plants.planar_command import PlanarCommandIntegrator
 
 # (arm model instance, tool model instance) for gripper 1 (holding c_1) and gripper 2 (c_N).
 ARMS = (("iiwa_left", "tool_left"), ("iiwa_right", "tool_right"))
-# Seeds for the initial inverse kinematics: elbow up, tool down, then variations.
+# Seeds for the initial inverse kinematics after the directives' default positions: elbow up
+# with the tool down for a standing arm, then variations.
 _IK_SEEDS = (
     np.array([0.0, 0.6, 0.0, -1.4, 0.0, 1.1, 0.0]),
     np.array([0.8, 0.6, 0.0, -1.4, 0.0, 1.1, 0.0]),
@@ -105,7 +106,9 @@ class IiwaStation:
             "gripper_command",
             PlanarCommandIntegrator(initial_poses, config.clamp_height, config.ik_period),
         )
-        builder.ExportInput(command.GetInputPort("gripper_velocity_command"))
+        builder.ExportInput(
+            command.GetInputPort("gripper_velocity_command"), "gripper_velocity_command"
+        )
         self._integrators = []
         for arm, side in zip(self._arms, ("left", "right"), strict=True):
             plant.SetDefaultPositions(arm.instance, arm.initial_positions)
@@ -178,7 +181,8 @@ class IiwaStation:
         """Start the differential-IK integrators at the arms' initial configurations."""
         for arm, integrator in zip(self._arms, self._integrators, strict=True):
             integrator.SetPositions(
-                integrator.GetMyMutableContextFromRoot(station_context), arm.initial_positions
+                self.diagram.GetMutableSubsystemContext(integrator, station_context),
+                arm.initial_positions,
             )
 
     def _make_arm(self, arm_name: str, tool_name: str, planar: np.ndarray, height: float) -> _Arm:
@@ -214,7 +218,10 @@ class IiwaStation:
         )
         controller_plant.Finalize()
         controller_clamp = controller_plant.GetFrameByName("clamp", controller_tool)
-        q0 = _initial_configuration(controller_plant, controller_clamp, planar, height, arm_name)
+        seeds = (plant.GetDefaultPositions(instance), *_IK_SEEDS)
+        q0 = _initial_configuration(
+            controller_plant, controller_clamp, planar, height, arm_name, seeds
+        )
         return _Arm(
             arm_name,
             instance,
@@ -249,7 +256,12 @@ def _planar_of(plant: MultibodyPlant, frame) -> np.ndarray:
 
 
 def _initial_configuration(
-    plant: MultibodyPlant, clamp_frame, planar: np.ndarray, height: float, arm_name: str
+    plant: MultibodyPlant,
+    clamp_frame,
+    planar: np.ndarray,
+    height: float,
+    arm_name: str,
+    seeds,
 ) -> np.ndarray:
     """Joint positions that put the clamp at the planar pose with the tool vertical.
 
@@ -258,7 +270,7 @@ def _initial_configuration(
     """
     X_WC = gripper_transform(*planar, height)
     lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
-    for seed in _IK_SEEDS:
+    for seed in seeds:
         ik = InverseKinematics(plant)
         ik.AddPositionConstraint(
             clamp_frame,
