@@ -49,6 +49,10 @@ class PlanarCommandIntegrator(LeafSystem):
                 prerequisites_of_calc={self.discrete_state_ticket(self._poses_index)},
             )
 
+    def set_poses(self, context, poses: np.ndarray) -> None:
+        """Set the desired planar poses (6) in m and rad, e.g. to the measured ones at start."""
+        context.SetDiscreteState(self._poses_index, np.asarray(poses, dtype=float))
+
     def _poses(self, context) -> np.ndarray:
         return context.get_discrete_state(self._poses_index).get_value()
 
