@@ -1,6 +1,8 @@
 """The `dlo-drake` command line.
 
     dlo-drake run FILE [--scenario NAME] [--override YAML] [--out DIR] [--meshcat] [--html]
+                       [--lcm-url URL]
+    dlo-drake fake-station FILE --scenario NAME [--lcm-url URL] [--realtime-rate R]
     dlo-drake table FILE [--scenario NAME ...] [--override YAML] [--out DIR]
     dlo-drake report RUN.mcap [--out DIR]
     dlo-drake replay RUN.mcap --html OUT.html
@@ -12,8 +14,11 @@ run.mcap (the log, for Foxglove), summary.json, shapes.png, error.png and report
 shows the run live in Meshcat. `table` runs several scenarios (all by default) and prints a
 markdown table. `report` and `replay` work from a run's log.
 
+`fake-station` stands in for the two robots over LCM until stopped (see README, Deployment).
+
 Exit status: 0 when the runs completed (converged or not), 2 for a user mistake (the message
-names the file and field), 130 when interrupted (the summary and log are still written).
+names the file and field), 3 when a robot or the shape source went silent (the arms hold), 130
+when interrupted (the summary and log are still written).
 """
 
 import argparse
@@ -40,6 +45,19 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--meshcat", action="store_true", help="show the run live in Meshcat")
     run.add_argument("--html", action="store_true", help="also write DIR/replay.html")
     run.add_argument("--quiet", action="store_true", help="no status line on a terminal")
+    run.add_argument("--lcm-url", help="LCM URL of the arms (plant: !IiwaLcm scenarios)")
+    station = commands.add_parser("fake-station", help="stand in for the two arms over LCM")
+    station.add_argument("file", type=Path, help="scenario YAML file with plant: !IiwaLcm")
+    station.add_argument("--scenario", help="scenario name in FILE (its initial shape is used)")
+    station.add_argument("--override", help="YAML/JSON mapping applied over the scenario")
+    station.add_argument("--lcm-url", help="LCM URL (default: the scenario's)")
+    station.add_argument("--realtime-rate", type=float, help="pace, x real time (0: free)")
+    station.add_argument(
+        "--duration",
+        type=float,
+        default=float("inf"),
+        help="stop after this many simulated seconds (default: when stopped)",
+    )
     table = commands.add_parser("table", help="run several scenarios and tabulate them")
     table.add_argument("file", type=Path, help="scenario YAML file")
     table.add_argument("--scenario", nargs="+", help="scenario names (default: all)")
@@ -63,7 +81,14 @@ def _interrupt(signum, frame):
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     signal.signal(signal.SIGTERM, _interrupt)  # A stop request ends a run like Ctrl-C.
-    commands = {"list": _list, "table": _table, "run": _run, "report": _report, "replay": _replay}
+    commands = {
+        "list": _list,
+        "table": _table,
+        "run": _run,
+        "report": _report,
+        "replay": _replay,
+        "fake-station": _fake_station,
+    }
     try:
         return commands[args.command](args)
     except (ScenarioError, _UsageError) as error:
@@ -87,8 +112,42 @@ def _make_dir(path: Path, option: str) -> Path:
     return path
 
 
-def _run(args) -> int:
+def _lcm_scenario(args):
+    """The scenario of an LCM command, with --lcm-url applied."""
+    from dlo_drake.scenario import IiwaLcm
+
     scenario = load_scenario(args.file, args.scenario, args.override)
+    if args.lcm_url is not None:
+        if not isinstance(scenario.plant, IiwaLcm):
+            raise _UsageError("--lcm-url needs a scenario with plant: !IiwaLcm {...}")
+        scenario.plant.lcm_url = args.lcm_url
+    return scenario
+
+
+def _fake_station(args) -> int:
+    from dlo_drake.hardware.fake_station import FakeStation
+    from dlo_drake.plants.arm_rig import StationError
+    from dlo_drake.scenario import IiwaLcm
+    from dlo_drake.task import task_shapes
+
+    scenario = _lcm_scenario(args)
+    if not isinstance(scenario.plant, IiwaLcm):
+        raise _UsageError(f"{args.file}: fake-station needs a scenario with plant: !IiwaLcm")
+    if args.realtime_rate is not None:
+        scenario.plant.realtime_rate = args.realtime_rate
+    initial, _ = task_shapes(scenario)
+    try:
+        station = FakeStation(scenario.plant, scenario.dlo_params(), initial)
+    except StationError as error:
+        raise ScenarioError(f"{args.file}: {error}") from None
+    print(f"dlo-drake: fake station on {scenario.plant.lcm_url}; stop with Ctrl-C", file=sys.stderr)
+    reached = station.run(args.duration)
+    print(f"dlo-drake: fake station stopped at t = {reached:.2f} s", file=sys.stderr)
+    return 0
+
+
+def _run(args) -> int:
+    scenario = _lcm_scenario(args)
     name = args.scenario or scenario_names(args.file)[0]
     out = _make_dir(args.out or Path("runs") / name, "--out")
 
@@ -125,6 +184,9 @@ def _run(args) -> int:
     if summary["interrupted"]:
         print("dlo-drake: interrupted; the summary and log hold the state reached", file=sys.stderr)
         return 130
+    if summary["outcome"] == "fault":
+        print(f"dlo-drake: stopped: {summary['reason']}", file=sys.stderr)
+        return 3
     return 0
 
 

@@ -17,12 +17,13 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, System
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from dlo_drake.control.controller import ShapeController
+from dlo_drake.hardware.lcm_iiwa import IiwaLcmInterface
 from dlo_drake.io.mcap_log import McapLogger
 from dlo_drake.planning.isg_system import IntermediaryShapePlanner
 from dlo_drake.plants.iiwa_station import IiwaStation
 from dlo_drake.plants.mass_spring import gripper_poses_from_points
 from dlo_drake.plants.mass_spring_system import MassSpringPlant
-from dlo_drake.scenario import IiwaSim, Scenario
+from dlo_drake.scenario import IiwaLcm, IiwaSim, Scenario
 from dlo_drake.viz.meshcat_viz import DloMeshcatVisualizer
 
 
@@ -44,7 +45,7 @@ class ClosedLoop:
     poses_log: VectorLogSink  # gripper_poses
     commands_log: VectorLogSink  # gripper_velocity_command (held since the previous tick)
     solver_log: VectorLogSink  # solver_status
-    station: IiwaStation | None = None  # The arms, when the plant is !IiwaSim.
+    station: IiwaStation | IiwaLcmInterface | None = None  # The arms, simulated or real.
     logger: McapLogger | None = None  # The run's MCAP log, when one is written.
 
     def set_initial_state(self, root_context) -> None:
@@ -73,8 +74,13 @@ def build_diagram(
     control = scenario.controller
     builder = DiagramBuilder()
     station = None
-    if isinstance(scenario.plant, IiwaSim):
-        station = IiwaStation(scenario.plant, params, initial_points)
+    if isinstance(scenario.plant, IiwaSim | IiwaLcm):
+        if isinstance(scenario.plant, IiwaSim):
+            station = IiwaStation(scenario.plant, params, initial_points)
+        else:  # Waits for both arms and the shape; the measured shape is the initial one.
+            station = IiwaLcmInterface(
+                scenario.plant, params, control.max_linear_speed, control.max_angular_speed
+            )
         plant = builder.AddNamedSystem("plant", station.diagram)
         settled = station.settled_initial_points
     else:
@@ -139,8 +145,10 @@ def build_diagram(
         (controller, "solver_status"),
     ):
         builder.ExportOutput(system.GetOutputPort(port), port)
-    if station is not None:
+    if isinstance(station, IiwaStation):
         builder.ExportOutput(plant.GetOutputPort("joint_limit_status"), "joint_limit_status")
+    if isinstance(station, IiwaLcmInterface):
+        builder.ExportOutput(plant.GetOutputPort("fault"), "fault")
     logger = None
     if log_path is not None:
         logger = builder.AddNamedSystem(
@@ -162,11 +170,11 @@ def build_diagram(
                 period=control.period,
                 dlo_radius=0.5 * scenario.dlo.diameter,
                 height=scenario.plant.clamp_height if station else 0.0,
-                table=station is None,
+                table=not isinstance(station, IiwaStation),
             ),
         )
         _connect_by_name(builder, (plant, planner), visualizer)
-        if station is not None:
+        if isinstance(station, IiwaStation):
             MeshcatVisualizer.AddToBuilder(
                 builder,
                 plant.GetOutputPort("query_object"),

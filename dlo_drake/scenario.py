@@ -110,6 +110,33 @@ class IiwaSim:
 
 
 @dataclasses.dataclass
+class IiwaLcm:
+    """`plant: !IiwaLcm {...}`, two real iiwa arms over LCM, drake-iiwa-driver protocol
+    (dlo_drake.hardware.lcm_iiwa), or the fake station (`dlo-drake fake-station`)."""
+
+    # The LCM URL; ttl=0 keeps every packet on this host (use ttl=1 to reach the robots' PC).
+    lcm_url: str = "udpm://239.255.76.67:7667?ttl=0"
+    left_channel_suffix: str = "_LEFT"  # IIWA_STATUS_LEFT / IIWA_COMMAND_LEFT: gripper 1.
+    right_channel_suffix: str = "_RIGHT"  # IIWA_STATUS_RIGHT / IIWA_COMMAND_RIGHT: gripper 2.
+    shape_channel: str = "DLO_POINTS"  # drake.lcmt_scope: [x1, y1, ..., xN, yN] in m.
+    directives: str = "package://dlo_drake_models/dual_iiwa_table.dmd.yaml"
+    ik_period: float = 0.005  # Command and differential-IK period, s (200 Hz, the status rate).
+    clamp_height: float = 0.05  # Height of the DLO plane above the table top, m.
+    startup_timeout: float = 5.0  # Wait this long for every link's first message, s.
+    status_timeout: float = 0.1  # Stop (hold position) after this long without a status, s.
+    shape_timeout: float = 0.5  # Stop (hold position) after this long without a shape, s.
+    joint_limit_margin: float = 0.05  # Commands stay this far inside the joint limits, rad.
+    # The clamp points stay in [x_min, x_max, y_min, y_max], m.
+    workspace: list[float] = dataclasses.field(default_factory=lambda: [-0.3, 1.0, -0.8, 0.8])
+    # The grippers stay closer than this fraction of the DLO length (never stretch it).
+    max_gripper_distance_fraction: float = 0.98
+    # The fake station's simulation (ignored with real arms):
+    time_step: float = 0.001  # MultibodyPlant time step, s.
+    dlo_period: float = 0.05  # Period of the DLO following the clamps and of its messages, s.
+    realtime_rate: float = 1.0  # The fake station's pace (0: as fast as possible).
+
+
+@dataclasses.dataclass
 class Scenario:
     """One closed-loop run."""
 
@@ -117,7 +144,7 @@ class Scenario:
     task: TaskConfig = dataclasses.field(default_factory=TaskConfig)
     isg: IsgConfig = dataclasses.field(default_factory=IsgConfig)
     controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
-    plant: MassSpring | IiwaSim = dataclasses.field(default_factory=MassSpring)
+    plant: MassSpring | IiwaSim | IiwaLcm = dataclasses.field(default_factory=MassSpring)
 
     def dlo_params(self) -> DloParams:
         """The DLO's parameters."""
@@ -329,7 +356,24 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
     if scenario.controller.solver == "osqp" and scenario.controller.cost != "squared":
         fail("controller.solver", "clarabel or scs for cost sum_of_norms (osqp solves QPs)", "osqp")
     positive("isg.step", scenario.isg.step)
-    if isinstance(scenario.plant, IiwaSim):
+    if isinstance(scenario.plant, IiwaLcm):
+        for key in (
+            "ik_period",
+            "clamp_height",
+            "startup_timeout",
+            "status_timeout",
+            "shape_timeout",
+            "time_step",
+            "dlo_period",
+            "max_gripper_distance_fraction",
+        ):
+            positive(f"plant.{key}", getattr(scenario.plant, key))
+        box = scenario.plant.workspace
+        if len(box) != 4 or not (box[0] < box[1] and box[2] < box[3]):
+            fail("plant.workspace", "[x_min, x_max, y_min, y_max] with min < max, m", box)
+        if not scenario.plant.lcm_url.startswith(("udpm://", "memq://")):
+            fail("plant.lcm_url", "an LCM URL (udpm://... or memq://...)", scenario.plant.lcm_url)
+    if isinstance(scenario.plant, IiwaSim | IiwaLcm):
         for key in ("time_step", "ik_period", "dlo_period", "clamp_height"):
             positive(f"plant.{key}", getattr(scenario.plant, key))
         rate = scenario.plant.realtime_rate

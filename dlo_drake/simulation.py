@@ -15,8 +15,12 @@ from dlo_drake.diagram import ClosedLoop, build_diagram
 from dlo_drake.io.run_record import RunRecord
 from dlo_drake.metrics import iteration_metrics, mean_error, std_error
 from dlo_drake.plants.mass_spring import EquilibriumError
-from dlo_drake.scenario import IiwaSim, Scenario
+from dlo_drake.scenario import IiwaLcm, IiwaSim, Scenario
 from dlo_drake.task import task_shapes
+
+# After a watchdog fault, the held measured positions are commanded this long before the run
+# stops, s.
+_HOLD_AFTER_FAULT = 0.05
 
 
 @dataclasses.dataclass(frozen=True)
@@ -38,7 +42,8 @@ def run(
     """Run `scenario` until converged, out of iterations, failed or interrupted.
 
     The summary's `outcome` says which: "converged", "budget_exhausted", "plant_failed" (no
-    equilibrium found; `reason` has the message) or "interrupted" (Ctrl-C or SIGTERM raised
+    equilibrium found; `reason` has the message), "fault" (a robot or the shape went silent:
+    the arms hold position; `reason` names the link) or "interrupted" (Ctrl-C or SIGTERM raised
     KeyboardInterrupt). Whatever the outcome, the summary describes the state reached.
 
     Args:
@@ -76,7 +81,19 @@ def _simulate(scenario: Scenario, name: str, loop: ClosedLoop, progress) -> _Sim
     done_port = loop.planner.GetOutputPort("done")
     last_report = [time.perf_counter()]
 
+    fault_port = (
+        loop.diagram.GetOutputPort("fault") if loop.diagram.HasOutputPort("fault") else None
+    )
+    fault_since = [None]
+
     def monitor(root_context):
+        if fault_port is not None and fault_port.Eval(root_context)[0] > 0.5:
+            # The safety layer holds the measured positions; keep sending that for a few
+            # command periods, then stop.
+            fault_since[0] = fault_since[0] or root_context.get_time()
+            if root_context.get_time() - fault_since[0] >= _HOLD_AFTER_FAULT:
+                return EventStatus.ReachedTermination(loop.diagram, "fault")
+            return EventStatus.Succeeded()
         if done_port.Eval(planner_context)[0] > 0.5:
             return EventStatus.ReachedTermination(loop.planner, "done")
         if progress is not None and time.perf_counter() - last_report[0] > 1.0:
@@ -96,7 +113,9 @@ def _simulate(scenario: Scenario, name: str, loop: ClosedLoop, progress) -> _Sim
 
     simulator.set_monitor(monitor)
     loop.set_initial_state(diagram_context)
-    if isinstance(scenario.plant, IiwaSim) and scenario.plant.realtime_rate > 0:
+    if isinstance(scenario.plant, IiwaLcm):
+        simulator.set_target_realtime_rate(1.0)  # Real robots: the diagram's clock is the wall's.
+    elif isinstance(scenario.plant, IiwaSim) and scenario.plant.realtime_rate > 0:
         simulator.set_target_realtime_rate(scenario.plant.realtime_rate)
     simulator.Initialize()
     budget = loop.planner.plan(planner_context).settings.iteration_budget
@@ -110,6 +129,12 @@ def _simulate(scenario: Scenario, name: str, loop: ClosedLoop, progress) -> _Sim
         failure = ("plant_failed", str(error))
     except KeyboardInterrupt:
         failure = ("interrupted", "interrupted by the user")
+    if fault_since[0] is not None:
+        failure = (
+            "fault",
+            loop.station.fault_message(loop.plant.GetMyContextFromRoot(simulator.get_context()))
+            + "; the arms hold their measured positions",
+        )
     wall_time = time.perf_counter() - start
     return _Simulated(
         _result(scenario, name, loop, simulator, wall_time, failure), simulator.get_context()
@@ -168,7 +193,7 @@ def _result(
         "final_points": final.tolist(),
         "realtime_factor": context.get_time() / wall_time if wall_time > 0 else float("inf"),
     }
-    if loop.station is not None:
+    if loop.diagram.HasOutputPort("joint_limit_status"):
         violations, fastest, samples = loop.diagram.GetOutputPort("joint_limit_status").Eval(
             context
         )

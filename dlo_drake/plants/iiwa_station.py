@@ -20,7 +20,7 @@ import dataclasses
 import numpy as np
 from pydrake.manipulation import IiwaDriver, SimIiwaDriver
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 
 from dlo_drake.dlo import DloParams
 from dlo_drake.plants.arm_command_path import ArmCommandPath
@@ -94,6 +94,7 @@ class ArmsAndDlo:
     arms: list[ArmModel]
     initial_positions: list[np.ndarray]  # rad, per arm
     settled_initial_points: np.ndarray  # (N, 2) in m
+    dlo_points: OutputPort  # the DLO follower's points (2N) in m
 
 
 def add_arms_and_dlo(builder: DiagramBuilder, config, params: DloParams, initial_points):
@@ -157,4 +158,4 @@ def add_arms_and_dlo(builder: DiagramBuilder, config, params: DloParams, initial
     builder.ExportOutput(sensor.get_output_port(), "gripper_poses")
     builder.ExportOutput(monitor.get_output_port(), "joint_limit_status")
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
-    return ArmsAndDlo(plant, arms, initial_positions, settled)
+    return ArmsAndDlo(plant, arms, initial_positions, settled, follower.get_output_port())

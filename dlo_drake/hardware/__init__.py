@@ -1,0 +1,2 @@
+"""Deployment to two real iiwa arms over LCM (drake-iiwa-driver protocol) and a fake station
+that speaks the same protocol."""

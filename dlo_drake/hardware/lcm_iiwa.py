@@ -1,0 +1,269 @@
+"""The two real iiwa arms over LCM (`plant: !IiwaLcm {...}`), drake-iiwa-driver protocol.
+
+Per arm: status `IIWA_STATUS<suffix>` in (drake.lcmt_iiwa_status), command
+`IIWA_COMMAND<suffix>` out (position mode, Drake's `IiwaCommandSender`, every 5 ms like the
+200 Hz status). The status is decoded and validated in Python (`IiwaStatusDecoder`) rather than
+by Drake's `IiwaStatusReceiver`, which throws on a status of the wrong size: here such a message
+is ignored with a warning and never stops the controller. The DLO points come from the
+shape channel (drake.lcmt_scope, see lcm_io). Clamp poses are computed from the measured joint
+positions by forward kinematics on the project's model; the same differential IK as the
+simulated arms turns gripper commands into joint commands, and the safety module sits between
+(dlo_drake.hardware.safety). The interface exports the simulated plants' ports
+(`gripper_velocity_command` in, `dlo_points`, `gripper_poses` out) plus `fault`.
+
+Start-up: `IiwaLcmInterface(...)` waits for a status from both arms and a shape (clear error
+naming a silent channel), then `set_initial_state` starts every integrator and the first command
+at the measured positions: no jump.
+"""
+
+import numpy as np
+from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_scope
+from pydrake.common.value import AbstractValue
+from pydrake.lcm import DrakeLcm
+from pydrake.manipulation import IiwaCommandSender, IiwaControlMode
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.lcm import LcmPublisherSystem
+
+from dlo_drake.dlo import DloParams
+from dlo_drake.hardware.lcm_io import LcmMessageInput, dlo_points_problem, iiwa_status_problem
+from dlo_drake.hardware.safety import (
+    GripperCommandSafety,
+    GripperLimits,
+    JointCommandSafety,
+    LinkWatchdog,
+)
+from dlo_drake.plants.arm_command_path import ArmCommandPath
+from dlo_drake.plants.arm_rig import ArmModel, arm_models, load_directives
+from dlo_drake.plants.clamp_pose_sensor import planar_pose
+
+STATUS = "IIWA_STATUS"
+COMMAND = "IIWA_COMMAND"
+
+
+class JointClampPoseSensor(LeafSystem):
+    """Planar gripper poses [x1, y1, phi1, x2, y2, phi2] from the two arms' joint positions by
+    forward kinematics of their controller plants.
+
+    .. pydrake_system::
+
+        name: JointClampPoseSensor
+        input_ports:
+        - iiwa_left.position
+        - iiwa_right.position
+        output_ports:
+        - gripper_poses
+    """
+
+    def __init__(self, arms: list[ArmModel]):
+        super().__init__()
+        self._arms = arms
+        self._contexts = [arm.controller_plant.CreateDefaultContext() for arm in arms]
+        self._ports = [
+            self.DeclareVectorInputPort(
+                f"{arm.name}.position", arm.controller_plant.num_positions()
+            )
+            for arm in arms
+        ]
+        self.DeclareVectorOutputPort("gripper_poses", 6, self._calc)
+
+    def poses(self, positions: list[np.ndarray]) -> np.ndarray:
+        """The planar poses for the joint positions of both arms (rad)."""
+        result = []
+        for arm, context, q in zip(self._arms, self._contexts, positions, strict=True):
+            arm.controller_plant.SetPositions(context, q)
+            result.append(planar_pose(arm.controller_clamp_frame.CalcPoseInWorld(context)))
+        return np.concatenate(result)
+
+    def _calc(self, context, output):
+        output.SetFromVector(self.poses([port.Eval(context) for port in self._ports]))
+
+
+class IiwaStatusDecoder(LeafSystem):
+    """``position_measured`` and ``velocity_estimated`` (7 each, rad and rad/s) of the latest
+    valid lcmt_iiwa_status."""
+
+    def __init__(self):
+        super().__init__()
+        self._message = self.DeclareAbstractInputPort(
+            "message", AbstractValue.Make(lcmt_iiwa_status())
+        )
+        for name, field in (
+            ("position_measured", "joint_position_measured"),
+            ("velocity_estimated", "joint_velocity_estimated"),
+        ):
+            self.DeclareVectorOutputPort(
+                name,
+                7,
+                lambda context, output, field=field: output.SetFromVector(
+                    getattr(self._message.Eval(context), field)
+                ),
+            )
+
+
+class DloPointsDecoder(LeafSystem):
+    """``dlo_points`` (2N, m) from the shape channel's latest lcmt_scope message."""
+
+    def __init__(self, num_points: int):
+        super().__init__()
+        self._message = self.DeclareAbstractInputPort("message", AbstractValue.Make(lcmt_scope()))
+        self.DeclareVectorOutputPort(
+            "dlo_points",
+            2 * num_points,
+            lambda context, output: output.SetFromVector(self._message.Eval(context).value),
+        )
+
+
+class IiwaLcmInterface:
+    """Builds the LCM interface Diagram to the two arms; see the module docstring.
+
+    Args:
+        config: the scenario's IiwaLcm settings.
+        params: the DLO.
+        max_linear_speed, max_angular_speed: the controller's limits (m/s, rad/s), enforced
+            again by the safety layer.
+    """
+
+    def __init__(
+        self, config, params: DloParams, max_linear_speed: float, max_angular_speed: float
+    ):
+        kinematics = MultibodyPlant(0.0)
+        load_directives(kinematics, config.directives)
+        self._arms = arm_models(kinematics)
+        suffixes = (config.left_channel_suffix, config.right_channel_suffix)
+        period = config.ik_period
+        builder = DiagramBuilder()
+        self._status_inputs = [
+            builder.AddNamedSystem(
+                f"{arm.name}.status_input",
+                LcmMessageInput(
+                    config.lcm_url, STATUS + suffix, lcmt_iiwa_status, iiwa_status_problem, period
+                ),
+            )
+            for arm, suffix in zip(self._arms, suffixes, strict=True)
+        ]
+        self._shape_input = builder.AddNamedSystem(
+            "shape_input",
+            LcmMessageInput(
+                config.lcm_url,
+                config.shape_channel,
+                lcmt_scope,
+                lambda message: dlo_points_problem(message, params.num_points),
+                period,
+            ),
+        )
+        # Start-up: every link must speak before anything is commanded.
+        first_status = [s.wait_for_first(config.startup_timeout) for s in self._status_inputs]
+        self._first_shape = self._shape_input.wait_for_first(config.startup_timeout)
+        self._first_status = first_status
+        self.measured_positions = [np.array(m.joint_position_measured) for m in first_status]
+        self.settled_initial_points = np.array(self._first_shape.value).reshape(-1, 2)
+
+        sensor = builder.AddNamedSystem("clamp_pose_sensor", JointClampPoseSensor(self._arms))
+        self.measured_poses = sensor.poses(self.measured_positions)
+        decoder = builder.AddNamedSystem("shape_decoder", DloPointsDecoder(params.num_points))
+        builder.Connect(self._shape_input.GetOutputPort("message"), decoder.get_input_port())
+        limits = GripperLimits(
+            max_linear_speed=max_linear_speed,
+            max_angular_speed=max_angular_speed,
+            workspace=tuple(config.workspace),
+            max_gripper_distance=config.max_gripper_distance_fraction * params.length,
+        )
+        gripper_safety = builder.AddNamedSystem("gripper_safety", GripperCommandSafety(limits))
+        builder.Connect(sensor.get_output_port(), gripper_safety.GetInputPort("gripper_poses"))
+        self._path = ArmCommandPath(
+            builder,
+            self._arms,
+            self.measured_poses,
+            self.measured_positions,
+            config.clamp_height,
+            period,
+        )
+        builder.Connect(gripper_safety.get_output_port(), self._path.velocity_input)
+        watchdog = builder.AddNamedSystem(
+            "watchdog",
+            LinkWatchdog(
+                [(s.channel, config.status_timeout) for s in self._status_inputs]
+                + [(self._shape_input.channel, config.shape_timeout)],
+                period,
+            ),
+        )
+        self._watchdog = watchdog
+        for link in (*self._status_inputs, self._shape_input):
+            builder.Connect(
+                link.GetOutputPort("received_at"),
+                watchdog.GetInputPort(f"{link.channel}.received_at"),
+            )
+        self._joint_safety = []
+        command_lcm = DrakeLcm(config.lcm_url)
+        for index, (arm, status_input, suffix) in enumerate(
+            zip(self._arms, self._status_inputs, suffixes, strict=True)
+        ):
+            receiver = builder.AddNamedSystem(f"{arm.name}.status_decoder", IiwaStatusDecoder())
+            builder.Connect(status_input.GetOutputPort("message"), receiver.get_input_port())
+            builder.Connect(
+                receiver.GetOutputPort("position_measured"),
+                sensor.GetInputPort(f"{arm.name}.position"),
+            )
+            plant = arm.controller_plant
+            safety = builder.AddNamedSystem(
+                f"{arm.name}.joint_safety",
+                JointCommandSafety(
+                    plant.GetPositionLowerLimits(),
+                    plant.GetPositionUpperLimits(),
+                    plant.GetVelocityUpperLimits(),
+                    period,
+                    config.joint_limit_margin,
+                ),
+            )
+            builder.Connect(
+                self._path.joint_positions(index), safety.GetInputPort("position_desired")
+            )
+            builder.Connect(
+                receiver.GetOutputPort("position_measured"),
+                safety.GetInputPort("position_measured"),
+            )
+            builder.Connect(watchdog.get_output_port(), safety.GetInputPort("fault"))
+            sender = builder.AddNamedSystem(
+                f"{arm.name}.command_sender", IiwaCommandSender(7, IiwaControlMode.kPositionOnly)
+            )
+            builder.Connect(safety.get_output_port(), sender.GetInputPort("position"))
+            publisher = builder.AddNamedSystem(
+                f"{arm.name}.command_publisher",
+                LcmPublisherSystem.Make(
+                    COMMAND + suffix,
+                    lcmt_iiwa_command,
+                    command_lcm,
+                    publish_period=period,
+                    use_cpp_serializer=True,
+                ),
+            )
+            builder.Connect(sender.get_output_port(), publisher.get_input_port())
+            self._joint_safety.append(safety)
+        builder.ExportInput(
+            gripper_safety.GetInputPort("gripper_velocity_command"), "gripper_velocity_command"
+        )
+        builder.ExportOutput(decoder.get_output_port(), "dlo_points")
+        builder.ExportOutput(sensor.get_output_port(), "gripper_poses")
+        builder.ExportOutput(watchdog.get_output_port(), "fault")
+        self.diagram: Diagram = builder.Build()
+        self.diagram.set_name("iiwa_lcm")
+
+    def set_initial_state(self, context) -> None:
+        """Start every integrator, the held commands and the inputs at what was measured."""
+        diagram = self.diagram
+        self._path.set_initial_state(diagram, context, self.measured_positions, self.measured_poses)
+        for safety, q in zip(self._joint_safety, self.measured_positions, strict=True):
+            safety.start(diagram.GetMutableSubsystemContext(safety, context), q)
+        for link, message in zip(
+            (*self._status_inputs, self._shape_input),
+            (*self._first_status, self._first_shape),
+            strict=True,
+        ):
+            link.start(diagram.GetMutableSubsystemContext(link, context), message)
+
+    def fault_message(self, context) -> str | None:
+        """Why the watchdog stopped the arms, or None."""
+        return self._watchdog.fault_message(
+            self.diagram.GetSubsystemContext(self._watchdog, context)
+        )

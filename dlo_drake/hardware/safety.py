@@ -1,0 +1,211 @@
+"""Safety between the controller and the robots, in one place.
+
+Two layers, each a pure function and the Drake system that applies it:
+
+- gripper level (`limit_gripper_velocity`, `GripperCommandSafety`): speed limits, a workspace box
+  for the clamp points, and the distance between the grippers kept below a fraction of the DLO
+  length (never stretch the cable): a velocity component that would leave the box or separate
+  the grippers further past the limit is removed.
+- joint level (`limit_joint_step`, `JointCommandSafety`): per-cycle joint steps within the
+  velocity limits and positions within the limits less a margin; on a fault (`fault` input set,
+  e.g. by the watchdog) the command holds the last measured position.
+
+The watchdog (`LinkWatchdog`) latches a fault when a robot's status or the shape stops arriving
+for longer than its timeout.
+"""
+
+import dataclasses
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+
+@dataclasses.dataclass(frozen=True)
+class GripperLimits:
+    """Args:
+    max_linear_speed, max_angular_speed: m/s and rad/s.
+    workspace: [x_min, x_max, y_min, y_max] of the clamp points, m.
+    max_gripper_distance: the largest allowed distance between the clamp points, m.
+    """
+
+    max_linear_speed: float
+    max_angular_speed: float
+    workspace: tuple[float, float, float, float]
+    max_gripper_distance: float
+
+
+def limit_gripper_velocity(
+    velocity: np.ndarray, poses: np.ndarray, limits: GripperLimits
+) -> np.ndarray:
+    """The safe planar velocity (6) for the measured gripper poses (6), m/s and rad/s."""
+    v = np.array(velocity, dtype=float)
+    speed = np.array([limits.max_linear_speed] * 2 + [limits.max_angular_speed])
+    v = np.clip(v, -np.tile(speed, 2), np.tile(speed, 2))
+    x_min, x_max, y_min, y_max = limits.workspace
+    for start in (0, 3):
+        x, y = poses[start], poses[start + 1]
+        if (x <= x_min and v[start] < 0) or (x >= x_max and v[start] > 0):
+            v[start] = 0.0
+        if (y <= y_min and v[start + 1] < 0) or (y >= y_max and v[start + 1] > 0):
+            v[start + 1] = 0.0
+    chord = poses[3:5] - poses[0:2]
+    distance = float(np.linalg.norm(chord))
+    if distance >= limits.max_gripper_distance and distance > 0:
+        direction = chord / distance
+        separating = float((v[3:5] - v[0:2]) @ direction)
+        if separating > 0:  # Remove the separating part, shared by both grippers.
+            v[0:2] += 0.5 * separating * direction
+            v[3:5] -= 0.5 * separating * direction
+    return v
+
+
+def limit_joint_step(
+    command: np.ndarray,
+    last: np.ndarray,
+    max_step: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> np.ndarray:
+    """The next joint command (rad): towards `command`, at most `max_step` from `last`, within
+    [lower, upper]."""
+    step = np.clip(np.asarray(command) - last, -max_step, max_step)
+    return np.clip(last + step, lower, upper)
+
+
+class GripperCommandSafety(LeafSystem):
+    """Applies `limit_gripper_velocity` (direct feedthrough).
+
+    .. pydrake_system::
+
+        name: GripperCommandSafety
+        input_ports:
+        - gripper_velocity_command
+        - gripper_poses
+        output_ports:
+        - safe_gripper_velocity_command
+    """
+
+    def __init__(self, limits: GripperLimits):
+        super().__init__()
+        self._limits = limits
+        self._velocity = self.DeclareVectorInputPort("gripper_velocity_command", 6)
+        self._poses = self.DeclareVectorInputPort("gripper_poses", 6)
+        self.DeclareVectorOutputPort(
+            "safe_gripper_velocity_command",
+            6,
+            lambda context, output: output.SetFromVector(
+                limit_gripper_velocity(
+                    self._velocity.Eval(context), self._poses.Eval(context), self._limits
+                )
+            ),
+        )
+
+
+class JointCommandSafety(LeafSystem):
+    """Every ``period`` seconds, steps the held joint command towards ``position_desired`` by at
+    most the velocity limit x period, within the position limits less ``margin``; on ``fault``
+    (> 0.5) holds ``position_measured`` instead.
+
+    .. pydrake_system::
+
+        name: JointCommandSafety
+        input_ports:
+        - position_desired
+        - position_measured
+        - fault
+        output_ports:
+        - position_command
+
+    Call `start(context, q)` with the measured positions before running (no start-up jump).
+
+    Args:
+        lower, upper: joint position limits, rad.
+        velocity_limits: rad/s.
+        period: s.
+        margin: distance kept from the position limits, rad.
+        velocity_fraction: the fraction of the velocity limits a step may use.
+    """
+
+    def __init__(
+        self,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        velocity_limits: np.ndarray,
+        period: float,
+        margin: float,
+        velocity_fraction: float = 0.9,
+    ):
+        super().__init__()
+        self._lower = np.asarray(lower) + margin
+        self._upper = np.asarray(upper) - margin
+        self._max_step = velocity_fraction * np.asarray(velocity_limits) * period
+        size = len(self._lower)
+        self._desired = self.DeclareVectorInputPort("position_desired", size)
+        self._measured = self.DeclareVectorInputPort("position_measured", size)
+        self._fault = self.DeclareVectorInputPort("fault", 1)
+        self._command_index = self.DeclareDiscreteState(size)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._step)
+        self.DeclareStateOutputPort("position_command", self._command_index)
+
+    def start(self, context, positions: np.ndarray) -> None:
+        """Hold `positions` (the measured ones) until the first update."""
+        context.SetDiscreteState(self._command_index, np.asarray(positions, dtype=float))
+
+    def _step(self, context, discrete_state):
+        last = context.get_discrete_state(self._command_index).get_value()
+        if self._fault.Eval(context)[0] > 0.5:
+            command = self._measured.Eval(context)
+        else:
+            command = limit_joint_step(
+                self._desired.Eval(context), last, self._max_step, self._lower, self._upper
+            )
+        discrete_state.get_mutable_vector(self._command_index).SetFromVector(command)
+
+
+class LinkWatchdog(LeafSystem):
+    """Latches a fault when a link's messages stop: input ``<name>.received_at`` is the time (s,
+    this diagram's clock) of the link's last valid message; a fault when now minus it exceeds the
+    link's timeout, once the link has been heard at least once.
+
+    Output ``fault`` is 1.0 once latched, else 0.0; `fault_message(context)` names the first
+    link that went silent.
+
+    Args:
+        links: (name, timeout in s) for each watched link.
+        period: the checking period, s.
+    """
+
+    def __init__(self, links: list[tuple[str, float]], period: float):
+        super().__init__()
+        self._links = links
+        self._received = [
+            self.DeclareVectorInputPort(f"{name}.received_at", 1) for name, _ in links
+        ]
+        self._fault_index = self.DeclareDiscreteState(np.array([0.0, -1.0]))
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._check)
+        self.DeclareVectorOutputPort(
+            "fault",
+            1,
+            lambda context, output: output.SetFromVector(
+                context.get_discrete_state(self._fault_index).get_value()[:1]
+            ),
+            prerequisites_of_calc={self.discrete_state_ticket(self._fault_index)},
+        )
+
+    def fault_message(self, context) -> str | None:
+        """Which link went silent, or None."""
+        latched, index = context.get_discrete_state(self._fault_index).get_value()
+        if latched < 0.5:
+            return None
+        name, timeout = self._links[int(index)]
+        return f"no message from {name} for more than {timeout * 1e3:.0f} ms"
+
+    def _check(self, context, discrete_state):
+        if context.get_discrete_state(self._fault_index).get_value()[0] > 0.5:
+            return
+        now = context.get_time()
+        for index, (port, (_, timeout)) in enumerate(zip(self._received, self._links, strict=True)):
+            received_at = port.Eval(context)[0]
+            if received_at >= 0 and now - received_at > timeout:
+                discrete_state.get_mutable_vector(self._fault_index).SetFromVector([1.0, index])
+                return
