@@ -81,6 +81,7 @@ def _interrupt(signum, frame):
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     signal.signal(signal.SIGTERM, _interrupt)  # A stop request ends a run like Ctrl-C.
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # Even if started with it ignored.
     commands = {
         "list": _list,
         "table": _table,

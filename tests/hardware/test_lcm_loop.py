@@ -1,0 +1,127 @@
+"""The LCM loop across processes on one machine: the fake station and the controller talk over
+udpm with ttl=0 (every packet stays on this host), a distinct port per test."""
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from drake import lcmt_iiwa_command, lcmt_iiwa_status
+from pydrake.lcm import DrakeLcm
+
+ROOT = Path(__file__).parents[2]
+LCM_FILE = ROOT / "diagrams" / "iiwa_lcm.yaml"
+
+
+def lcm_url(offset: int) -> str:
+    return f"udpm://239.255.76.67:{7800 + (os.getpid() * 7 + offset) % 150}?ttl=0"
+
+
+def dlo_drake(*args) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "dlo_drake.cli", *map(str, args)],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+@pytest.fixture
+def station_factory():
+    started = []
+
+    def start(url: str) -> subprocess.Popen:
+        process = dlo_drake("fake-station", LCM_FILE, "--scenario", "U1", "--lcm-url", url)
+        started.append(process)
+        return process
+
+    yield start
+    for process in started:
+        if process.poll() is None:
+            process.terminate()
+            process.communicate(timeout=20)
+
+
+@pytest.mark.slow
+def test_u1_converges_over_lcm(tmp_path, station_factory):
+    """The fake station and the controller, two processes, converge U1 over LCM."""
+    url = lcm_url(1)
+    station_factory(url)
+    run = dlo_drake("run", LCM_FILE, "--scenario", "U1", "--lcm-url", url, "--out", tmp_path)
+    stdout, stderr = run.communicate(timeout=180)
+    assert run.returncode == 0, stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["converged"], summary["e_mean_m"]
+
+
+def test_start_up_commands_the_measured_positions_and_a_dead_station_stops_the_run(
+    tmp_path, station_factory
+):
+    """The first command of each arm is its measured position (no jump); killing the station
+    makes the controller hold and exit 3, naming the silent status channel, within 1 s."""
+    url = lcm_url(2)
+    station = station_factory(url)
+    listener = DrakeLcm(url)
+    first_command, last_status = {}, {}
+
+    def on_command(channel):
+        def handle(data):
+            first_command.setdefault(channel, lcmt_iiwa_command.decode(data))
+
+        return handle
+
+    def on_status(channel):
+        def handle(data):
+            if channel not in first_command:
+                last_status[channel] = lcmt_iiwa_status.decode(data)
+
+        return handle
+
+    for side in ("LEFT", "RIGHT"):
+        listener.Subscribe(f"IIWA_COMMAND_{side}", on_command(side))
+        listener.Subscribe(f"IIWA_STATUS_{side}", on_status(side))
+    run = dlo_drake("run", LCM_FILE, "--scenario", "OC1", "--lcm-url", url, "--out", tmp_path)
+    deadline = time.monotonic() + 60
+    while len(first_command) < 2 and time.monotonic() < deadline:
+        listener.HandleSubscriptions(10)
+    assert set(first_command) == {"LEFT", "RIGHT"}, run.stderr.read() if run.poll() else ""
+    for side in ("LEFT", "RIGHT"):
+        np.testing.assert_allclose(
+            first_command[side].joint_position,
+            last_status[side].joint_position_measured,
+            atol=1e-3,
+        )
+    time.sleep(2.0)
+    station.kill()
+    killed_at = time.monotonic()
+    stdout, stderr = run.communicate(timeout=30)
+    stopped_after = time.monotonic() - killed_at
+    assert run.returncode == 3, stderr
+    assert "no message from IIWA_STATUS_" in stderr
+    assert stopped_after < 1.0 + 0.5  # 1 s, plus the process's own exit and log writing
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["outcome"] == "fault"
+
+
+def test_a_silent_arm_at_start_up_is_named(tmp_path):
+    """With no station, the run exits 2 naming the silent status channel."""
+    run = dlo_drake(
+        "run",
+        LCM_FILE,
+        "--scenario",
+        "U1",
+        "--lcm-url",
+        lcm_url(3),
+        "--out",
+        tmp_path,
+        "--override",
+        "{plant: !IiwaLcm {startup_timeout: 0.5}}",
+    )
+    stdout, stderr = run.communicate(timeout=60)
+    assert run.returncode == 2
+    assert "IIWA_STATUS_LEFT" in stderr and "Traceback" not in stderr
