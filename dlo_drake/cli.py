@@ -171,6 +171,12 @@ def _run(args) -> int:
         status.clear()
     summary = result.summary
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if summary["outcome"] == "fault":  # Stop now; the figures can be made from the log later.
+        print(
+            f"dlo-drake: stopped: {summary['reason']} (figures: dlo-drake report {out}/run.mcap)",
+            file=sys.stderr,
+        )
+        return 3
     write_report(result.record, out)
     if meshcat is not None and args.html:
         meshcat.StopRecording()
@@ -185,9 +191,6 @@ def _run(args) -> int:
     if summary["interrupted"]:
         print("dlo-drake: interrupted; the summary and log hold the state reached", file=sys.stderr)
         return 130
-    if summary["outcome"] == "fault":
-        print(f"dlo-drake: stopped: {summary['reason']}", file=sys.stderr)
-        return 3
     return 0
 
 

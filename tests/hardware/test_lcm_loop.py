@@ -103,7 +103,7 @@ def test_start_up_commands_the_measured_positions_and_a_dead_station_stops_the_r
     stopped_after = time.monotonic() - killed_at
     assert run.returncode == 3, stderr
     assert "no message from IIWA_STATUS_" in stderr
-    assert stopped_after < 1.0 + 0.5  # 1 s, plus the process's own exit and log writing
+    assert stopped_after < 1.0
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["outcome"] == "fault"
 
