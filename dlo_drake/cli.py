@@ -6,6 +6,8 @@
     dlo-drake table FILE [--scenario NAME ...] [--override YAML] [--out DIR]
     dlo-drake report RUN.mcap [--out DIR]
     dlo-drake replay RUN.mcap --html OUT.html
+    dlo-drake vfp IMAGE --num-points N [--spacing-px S | --calibration FILE] [--json OUT]
+                        [--debug-image OUT.png]
     dlo-drake list FILE
 
 `run` simulates one scenario's closed loop, prints one result line and writes, in DIR,
@@ -69,6 +71,14 @@ def _parser() -> argparse.ArgumentParser:
     replay = commands.add_parser("replay", help="a self-contained HTML replay of a run's log")
     replay.add_argument("log", type=Path, help="a run.mcap")
     replay.add_argument("--html", type=Path, required=True, help="the HTML file to write")
+    vfp = commands.add_parser("vfp", help="virtual feature points of a top-view image")
+    vfp.add_argument("image", type=Path, help="a top-view image (the marked tool, the DLO)")
+    vfp.add_argument("--num-points", type=int, required=True, help="N, the number of points")
+    spacing = vfp.add_mutually_exclusive_group()
+    spacing.add_argument("--spacing-px", type=float, help="the points' spacing in pixels")
+    spacing.add_argument("--calibration", type=Path, help="a plane calibration YAML")
+    vfp.add_argument("--json", type=Path, help="write the points as JSON here")
+    vfp.add_argument("--debug-image", type=Path, help="write the annotated image here")
     listing = commands.add_parser("list", help="list the scenarios in a file")
     listing.add_argument("file", type=Path)
     return parser
@@ -89,6 +99,7 @@ def main(argv: list[str] | None = None) -> int:
         "report": _report,
         "replay": _replay,
         "fake-station": _fake_station,
+        "vfp": _vfp,
     }
     try:
         return commands[args.command](args)
@@ -98,6 +109,26 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("dlo-drake: interrupted", file=sys.stderr)
         return 130
+
+
+def _vfp(args) -> int:
+    from dlo_drake.perception.vfp import vfp_command
+
+    if args.num_points < 2:
+        raise _UsageError(f"--num-points must be at least 2, got {args.num_points}")
+    try:
+        result = vfp_command(
+            args.image,
+            args.num_points,
+            spacing_px=args.spacing_px,
+            calibration_path=args.calibration,
+            json_out=args.json,
+            debug_out=args.debug_image,
+        )
+    except ValueError as error:  # VfpInputError, CalibrationError and every VfpError
+        raise _UsageError(str(error)) from None
+    print(json.dumps({key: result[key] for key in ("points_px", "spacing_px")}))
+    return 0
 
 
 def _list(args) -> int:

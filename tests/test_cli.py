@@ -5,6 +5,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from dlo_drake.io.mcap_log import read_run
@@ -139,3 +140,30 @@ def test_interrupted_run_exits_130_and_leaves_its_summary(tmp_path, signum):
     record = read_run(log)
     assert record.summary == summary
     assert len(record.metrics) == summary["iterations"] + 1
+
+
+def test_vfp_command_writes_points_and_debug_image(tmp_path):
+    """`dlo-drake vfp` finds N points on a rendered frame and writes the JSON and debug image;
+    a missing image exits 2 with one message."""
+    import cv2
+    from perception.synthetic import Scene, render
+
+    frame = render(Scene(family="U"))
+    image = tmp_path / "frame.png"
+    cv2.imwrite(str(image), frame.image)
+    result = dlo_drake(
+        "vfp",
+        image,
+        "--num-points",
+        "10",
+        "--json",
+        tmp_path / "p.json",
+        "--debug-image",
+        tmp_path / "debug.png",
+    )
+    assert result.returncode == 0, result.stderr
+    points = np.array(json.loads((tmp_path / "p.json").read_text())["points_px"])
+    assert points.shape == (10, 2)
+    assert (tmp_path / "debug.png").stat().st_size > 1000
+    missing = dlo_drake("vfp", tmp_path / "none.png", "--num-points", "10")
+    assert missing.returncode == 2 and "Traceback" not in missing.stderr

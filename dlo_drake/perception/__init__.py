@@ -1,0 +1,9 @@
+"""Perception: the DLO's points from a top-view camera (REFERENCE.md section 9).
+
+- `vfp`: virtual feature points, the pure OpenCV detector (`detect`, `VfpConfig`, `VfpResult`,
+  the typed `VfpError`s, `debug_image`, and `vfp_command` for the CLI).
+- `calibration`: `PlaneCalibration`, pixels <-> table-plane metres (a plane homography).
+
+Nothing is imported here, so that importing the package needs neither OpenCV nor Drake; import
+the modules themselves.
+"""

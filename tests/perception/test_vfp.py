@@ -1,0 +1,309 @@
+"""Tests of dlo_drake.perception.vfp: the virtual feature points on synthetic top-view frames.
+
+Truth comes from `synthetic.py`: the points at the same chord spacing along the drawn
+centreline from where it leaves the marker disc. Tolerances are in pixels; the clean-frame
+errors measured when these were written were 0.04-0.2 px mean and 0.08-0.32 px max.
+"""
+
+import dataclasses
+import json
+
+import cv2
+import numpy as np
+import pytest
+from perception.synthetic import Camera, Scene, hairpin, render
+
+from dlo_drake.perception import vfp
+from dlo_drake.perception.calibration import PlaneCalibration
+
+NUM_POINTS = 10
+HD_CAMERA = Camera(image_size=(1280, 720), focal_px=1100.0, tilt_deg=8.0)
+
+
+def point_errors(scene: Scene, num_points: int = NUM_POINTS, config=None):
+    """(per-point pixel errors against the truth, the result, the frame) at nominal spacing."""
+    frame = render(scene)
+    spacing = frame.nominal_spacing(num_points)
+    result = vfp.detect(frame.image, num_points, spacing, config)
+    truth = frame.truth_points(num_points, spacing)
+    return np.linalg.norm(result.points_px - truth, axis=1), result, frame
+
+
+@pytest.mark.parametrize("family", ["U", "S", "L", "M"])
+def test_clean_frame_accuracy(family):
+    """On a clean 640x480 frame every point lies within 1 px of the truth, 0.5 px on average."""
+    errors, result, _ = point_errors(Scene(family=family))
+    assert result.points_px.shape == (NUM_POINTS, 2)
+    assert errors.mean() < 0.5
+    assert errors.max() < 1.0
+
+
+def test_hd_tilted_frame_accuracy():
+    """A 1280x720 frame from a camera tilted 8 degrees gives points within 1 px of the truth."""
+    scene = Scene(family="S", camera=HD_CAMERA, cable_width_px=9.0, marker_radius_px=18.0)
+    errors, _, _ = point_errors(scene)
+    assert errors.mean() < 0.5
+    assert errors.max() < 1.0
+
+
+def test_points_are_at_the_requested_chord():
+    """Consecutive points are exactly spacing_px apart (the circle crossing is interpolated)."""
+    _, result, _ = point_errors(Scene(family="M"))
+    chords = np.linalg.norm(np.diff(result.points_px, axis=0), axis=1)
+    np.testing.assert_allclose(chords, result.spacing_px, rtol=0, atol=1e-9)
+
+
+def test_point_one_is_where_the_cable_leaves_the_marker():
+    """Point 1 is within 0.5 px of where the true centreline crosses the marker disc's edge."""
+    for family in ("U", "L"):
+        _, result, frame = point_errors(Scene(family=family))
+        assert np.linalg.norm(result.points_px[0] - frame.start_px) < 0.5
+        assert np.linalg.norm(result.marker_centroid_px - frame.marker_center_px) < 0.5
+
+
+def test_default_spacing_reaches_the_far_end():
+    """Without a spacing, point N lands at the centreline's far end, all chords equal."""
+    frame = render(Scene(family="U"))
+    result = vfp.detect(frame.image, NUM_POINTS)
+    chords = np.linalg.norm(np.diff(result.points_px, axis=0), axis=1)
+    np.testing.assert_allclose(chords, result.spacing_px, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(result.points_px[-1], result.path_px[-1], atol=1e-3)
+    # The skeleton stops short of the drawn end by about half the cable width.
+    assert np.linalg.norm(result.points_px[-1] - frame.visible_px[-1]) < 7.0
+    assert result.spacing_px <= result.path_length_px / (NUM_POINTS - 1)
+
+
+def test_first_forward_crossing_when_the_circle_meets_the_cable_several_times():
+    """On a hairpin, where a mask circle crosses the cable again ahead, the first crossing wins."""
+    frame = render(Scene(curve_m=hairpin()))
+    spacing, count = 50.0, 8
+    truth = frame.truth_points(count, spacing)
+    # The circles about the first points leave the cable and meet it again on the way back.
+    for point in truth[:3]:
+        ahead = frame.visible_px[np.argmin(np.linalg.norm(frame.visible_px - point, axis=1)) :]
+        signs = np.sign(np.linalg.norm(ahead - point, axis=1) - spacing)
+        assert np.count_nonzero(np.diff(signs)) >= 2
+    result = vfp.detect(frame.image, count, spacing)
+    assert np.linalg.norm(result.points_px - truth, axis=1).max() < 1.0
+
+
+@pytest.mark.parametrize(
+    ("name", "changes", "mean_px", "max_px"),
+    [
+        ("noise sigma 10", {"noise_sigma": 10.0}, 0.5, 1.0),
+        ("blur sigma 2.5 px", {"blur_sigma_px": 2.5}, 0.5, 1.0),
+        ("blur sigma 5 px", {"blur_sigma_px": 5.0}, 1.0, 1.5),
+        ("lighting gradient 45 %", {"gradient": 0.45}, 0.5, 1.0),
+        ("distractors", {"distractors": True}, 0.5, 1.0),
+        ("gap 6 px", {"gap_px": 6.0}, 0.5, 1.0),
+        ("gap 12 px", {"gap_px": 12.0, "gap_at": 0.6}, 0.5, 1.0),
+        ("spur 15 px", {"spur_px": 15.0}, 0.5, 1.0),
+        ("everything", {"noise_sigma": 8.0, "blur_sigma_px": 1.5, "gradient": 0.3,
+                        "distractors": True, "gap_px": 6.0}, 0.5, 1.0),
+    ],
+)  # fmt: skip
+def test_robustness(name, changes, mean_px, max_px):
+    """Noise, blur, uneven light, distractors, small gaps and spurs keep the points accurate."""
+    errors, _, _ = point_errors(dataclasses.replace(Scene(family="U"), **changes))
+    assert errors.mean() < mean_px, name
+    assert errors.max() < max_px, name
+
+
+@pytest.mark.parametrize("family", ["U", "S", "L", "M"])
+@pytest.mark.parametrize("gap_px", [6.0, 12.0])
+def test_gaps_are_bridged_and_distractors_left_out(family, gap_px):
+    """A 6 or 12 px gap is jumped once, and no path point strays onto the distractors."""
+    scene = Scene(family=family, gap_px=gap_px, distractors=True)
+    errors, result, frame = point_errors(scene)
+    assert result.gaps_bridged == 1
+    assert errors.max() < 1.0
+    distance_to_cable = np.min(
+        np.linalg.norm(result.path_px[:, None, :] - frame.visible_px[None, ::4, :], axis=2), axis=1
+    )
+    assert distance_to_cable.max() < 3.0
+
+
+@pytest.mark.parametrize("marker_bgr", [(40.0, 30.0, 215.0), (30.0, 40.0, 215.0)])
+def test_red_marker_on_both_sides_of_hue_zero(marker_bgr):
+    """Red just below hue 180 and just above hue 0 are both found (red wraps in OpenCV's HSV)."""
+    hue = cv2.cvtColor(np.uint8([[marker_bgr]]), cv2.COLOR_BGR2HSV)[0, 0, 0]
+    assert hue < 10 or hue > 170
+    errors, _, _ = point_errors(Scene(family="L", marker_bgr=marker_bgr))
+    assert errors.max() < 1.0
+
+
+@pytest.mark.parametrize(
+    "config",
+    [
+        vfp.VfpConfig(threshold_method="fixed"),
+        vfp.VfpConfig(threshold_method="otsu"),
+        vfp.VfpConfig(threshold_method="adaptive"),
+        vfp.VfpConfig(edge_band_px=3),
+        vfp.VfpConfig(thinning="zhang_suen"),
+        vfp.VfpConfig(start_fit_quadratic=True, start_fit_length_px=35.0),
+    ],
+    ids=["fixed", "otsu", "adaptive", "edge band", "zhang-suen", "parabola start"],
+)
+def test_detector_options(config):
+    """Other thresholds, the edge filter, Zhang-Suen thinning and a parabolic start fit work."""
+    errors, _, _ = point_errors(Scene(family="M"), config=config)
+    assert errors.mean() < 0.5
+    assert errors.max() < 1.0
+
+
+def test_light_cable_on_dark_table():
+    """With dlo_polarity 'light' a white cable on a dark table is sampled as accurately."""
+    scene = Scene(family="U", cable_bgr=(235.0, 235.0, 230.0), table_gray=70.0)
+    errors, _, _ = point_errors(scene, config=vfp.VfpConfig(dlo_polarity="light"))
+    assert errors.max() < 1.0
+
+
+def test_no_marker_error():
+    """A frame without the marker raises NoMarkerError carrying a full-size debug image."""
+    frame = render(Scene(draw_marker=False))
+    with pytest.raises(vfp.NoMarkerError, match="no marker") as caught:
+        vfp.detect(frame.image, NUM_POINTS)
+    assert isinstance(caught.value, vfp.VfpError)
+    assert isinstance(caught.value, ValueError)
+    assert caught.value.debug_image.shape == frame.image.shape
+    assert caught.value.debug_image.dtype == np.uint8
+
+
+def test_no_dlo_error_on_a_blank_table():
+    """A marker on an empty table raises NoDloError with a debug image."""
+    frame = render(Scene(draw_cable=False))
+    with pytest.raises(vfp.NoDloError, match="no cable") as caught:
+        vfp.detect(frame.image, NUM_POINTS)
+    assert caught.value.debug_image.shape == frame.image.shape
+
+
+def test_no_dlo_error_when_the_cable_is_away_from_the_marker():
+    """A cable that does not start at the marker raises NoDloError naming the distance."""
+    frame = render(Scene(family="U", marker_offset_px=(0.0, -70.0)))
+    with pytest.raises(vfp.NoDloError, match="max_start_distance_px") as caught:
+        vfp.detect(frame.image, NUM_POINTS)
+    assert caught.value.debug_image.shape == frame.image.shape
+
+
+def test_too_few_points_error():
+    """Asking for more points than fit raises TooFewPointsError saying how many were found."""
+    frame = render(Scene(family="U"))
+    spacing = frame.nominal_spacing(NUM_POINTS)
+    with pytest.raises(vfp.TooFewPointsError, match=r"only 10 of 15 points") as caught:
+        vfp.detect(frame.image, 15, spacing)
+    error = caught.value
+    assert (error.num_found, error.num_points) == (10, 15)
+    truth = frame.truth_points(NUM_POINTS, spacing)
+    assert np.linalg.norm(error.points_px - truth, axis=1).max() < 1.0
+    assert error.debug_image.shape == frame.image.shape
+
+
+def test_odd_frames_raise_only_vfp_errors():
+    """Black, white, all-red, noise and tiny-blob frames give a VfpError or a result, never an
+    OpenCV exception."""
+    rng = np.random.default_rng(0)
+    frames = [
+        np.zeros((120, 160, 3), np.uint8),
+        np.full((120, 160, 3), 255, np.uint8),
+        np.tile(np.uint8([30, 30, 220]), (120, 160, 1)),
+        rng.integers(0, 256, (120, 160, 3), dtype=np.uint8),
+    ]
+    speck = np.full((120, 160, 3), 200, np.uint8)
+    cv2.circle(speck, (40, 60), 8, (30, 30, 220), -1)
+    cv2.line(speck, (50, 60), (53, 60), (40, 40, 40), 3)
+    frames.append(speck)
+    for image in frames:
+        try:
+            vfp.detect(image, 5)
+        except vfp.VfpError as error:
+            assert error.debug_image.shape == image.shape
+
+
+def test_bad_arguments():
+    """Bad images, counts, spacings and configs raise ValueError naming the argument."""
+    image = render(Scene()).image
+    with pytest.raises(ValueError, match="num_points"):
+        vfp.detect(image, 1)
+    with pytest.raises(ValueError, match="spacing_px"):
+        vfp.detect(image, 5, -3.0)
+    with pytest.raises(ValueError, match="image_bgr"):
+        vfp.detect(image[:, :, 0], 5)
+    with pytest.raises(ValueError, match="image_bgr"):
+        vfp.detect(image.astype(np.float32), 5)
+    with pytest.raises(ValueError, match="threshold_method"):
+        vfp.detect(image, 5, config=vfp.VfpConfig(threshold_method="magic"))
+    with pytest.raises(ValueError, match="marker_hsv_ranges"):
+        vfp.detect(image, 5, config=vfp.VfpConfig(marker_hsv_ranges=[[0, 1, 2]]))
+
+
+def test_result_contents_and_debug_image():
+    """The result orders the path from point 1, times every stage, and draws a debug image."""
+    frame = render(Scene(family="S"))
+    result = vfp.detect(frame.image, NUM_POINTS)
+    np.testing.assert_array_equal(result.path_px[0], result.points_px[0])
+    steps = np.linalg.norm(np.diff(result.path_px, axis=0), axis=1)
+    assert steps.max() < 3.0
+    assert result.path_length_px == pytest.approx(steps.sum())
+    stages = {"marker", "segmentation", "thinning", "path", "sampling", "total"}
+    assert set(result.timings) == stages
+    assert result.timings["total"] >= sum(v for k, v in result.timings.items() if k != "total")
+    assert result.marker_mask.shape == result.dlo_mask.shape == frame.image.shape[:2]
+    picture = vfp.debug_image(frame.image, result)
+    assert picture.shape == frame.image.shape and picture.dtype == np.uint8
+    assert np.count_nonzero(np.any(picture != frame.image, axis=2)) > 1000
+
+
+def test_vfp_command_writes_json_with_metres(tmp_path):
+    """vfp_command writes N x 2 (u, v) points, metres through the calibration, and a picture."""
+    frame = render(Scene(family="U"))
+    image_path = tmp_path / "frame.png"
+    cv2.imwrite(str(image_path), frame.image)
+    calibration_path = tmp_path / "calibration.yaml"
+    frame.calibration.save(calibration_path)
+    spacing = frame.nominal_spacing(NUM_POINTS)
+    output = vfp.vfp_command(
+        image_path,
+        NUM_POINTS,
+        spacing_px=spacing,
+        calibration_path=calibration_path,
+        json_out=tmp_path / "points.json",
+        debug_out=tmp_path / "debug.png",
+    )
+    assert json.loads((tmp_path / "points.json").read_text()) == output
+    assert np.shape(output["points_px"]) == (NUM_POINTS, 2)
+    assert output["spacing_px"] == pytest.approx(spacing)
+    assert "total" in output["timings"]
+    truth_m = frame.calibration.to_metres(frame.truth_points(NUM_POINTS, spacing))
+    assert np.linalg.norm(np.array(output["points_m"]) - truth_m, axis=1).max() < 1e-3
+    assert cv2.imread(str(tmp_path / "debug.png")).shape == frame.image.shape
+
+
+def test_vfp_command_user_errors(tmp_path):
+    """A missing or unreadable image is a VfpInputError (a ValueError) naming the file."""
+    with pytest.raises(vfp.VfpInputError, match="no such image file"):
+        vfp.vfp_command(tmp_path / "missing.png", NUM_POINTS)
+    junk = tmp_path / "junk.png"
+    junk.write_text("not an image")
+    with pytest.raises(ValueError, match="junk.png: cannot read the file as an image"):
+        vfp.vfp_command(junk, NUM_POINTS)
+
+
+def test_vfp_command_writes_the_debug_image_on_failure(tmp_path):
+    """On a detection failure vfp_command still writes the error's debug image, then raises."""
+    image_path = tmp_path / "blank.png"
+    cv2.imwrite(str(image_path), render(Scene(draw_marker=False)).image)
+    with pytest.raises(vfp.NoMarkerError):
+        vfp.vfp_command(image_path, NUM_POINTS, debug_out=tmp_path / "debug.png")
+    assert (tmp_path / "debug.png").is_file()
+
+
+def test_calibration_gives_the_spacing_in_pixels():
+    """spacing_px from the calibration for l_s = L / (N - 1) matches the drawn chord to 2 %."""
+    scene = Scene(family="M")
+    frame = render(scene)
+    calibration: PlaneCalibration = frame.calibration
+    segment = scene.length_m / (NUM_POINTS - 1)
+    spacing = calibration.spacing_px(segment, near_point_m=frame.curve_m.mean(axis=0))
+    truth_m = frame.calibration.to_metres(frame.truth_points(NUM_POINTS - 1, spacing))
+    chords_m = np.linalg.norm(np.diff(truth_m, axis=0), axis=1)
+    np.testing.assert_allclose(chords_m, segment, rtol=0.02)
