@@ -8,6 +8,7 @@
     dlo-drake replay RUN.mcap --html OUT.html
     dlo-drake vfp IMAGE --num-points N [--spacing-px S | --calibration FILE] [--json OUT]
                         [--debug-image OUT.png]
+    dlo-drake reproduce --study STUDY [--out DIR] [--workers K] [--backend local|ray]
     dlo-drake list FILE
 
 `run` simulates one scenario's closed loop, prints one result line and writes, in DIR,
@@ -30,6 +31,7 @@ import sys
 from pathlib import Path
 
 from dlo_drake.scenario import ScenarioError, load_scenario, scenario_names
+from dlo_drake.studies.cli import add_reproduce_parser, reproduce_command
 
 
 class _UsageError(Exception):
@@ -81,6 +83,7 @@ def _parser() -> argparse.ArgumentParser:
     vfp.add_argument("--debug-image", type=Path, help="write the annotated image here")
     listing = commands.add_parser("list", help="list the scenarios in a file")
     listing.add_argument("file", type=Path)
+    add_reproduce_parser(commands)
     return parser
 
 
@@ -100,6 +103,7 @@ def main(argv: list[str] | None = None) -> int:
         "replay": _replay,
         "fake-station": _fake_station,
         "vfp": _vfp,
+        "reproduce": reproduce_command,
     }
     try:
         return commands[args.command](args)
