@@ -198,6 +198,23 @@ def family_curve(family: str, length: float, samples: int = 4000) -> np.ndarray:
     return curve(_check_number(length, "length", "> 0"), _check_count(samples, "samples", 2))
 
 
+def circle_crossing(start: np.ndarray, end: np.ndarray, centre: np.ndarray, radius: float) -> float:
+    """The fraction t in [0, 1] along start -> end where the segment leaves the circle of
+    `radius` about `centre`, for `start` inside (or on) it and `end` outside (or on) it.
+
+    Solves |start + t (end - start) - centre| = radius with the numerically stable form of the
+    quadratic's root.
+    """
+    direction = end - start
+    offset = start - centre
+    a = direction @ direction
+    b = direction @ offset
+    c = offset @ offset - radius**2
+    root = math.sqrt(max(b * b - a * c, 0.0))
+    t = -c / (b + root) if b >= 0.0 else (root - b) / a
+    return min(max(t, 0.0), 1.0)
+
+
 def sample_at_chord(curve: np.ndarray, segment_length: float, num_points: int) -> np.ndarray:
     """Sample N points along a polyline, each at chord distance l_s from the previous one.
 
@@ -241,17 +258,11 @@ def sample_at_chord(curve: np.ndarray, segment_length: float, num_points: int) -
                 f"a curve of arc length {arc:.4f} m (the curve is too short)"
             )
         end = segment + 1 + reached[0]
-        # The distance to `last` is < l_s at `start` and >= l_s at curve[end]: solve
-        # |start + t (curve[end] - start) - last| = l_s for its root t in (0, 1].
+        # The distance to `last` is < l_s at `start` and >= l_s at curve[end].
         start = last if reached[0] == 0 else curve[end - 1]
-        direction = curve[end] - start
-        offset = start - last
-        a = direction @ direction
-        b = direction @ offset
-        c = offset @ offset - segment_length**2
-        root = math.sqrt(max(b * b - a * c, 0.0))
-        t = -c / (b + root) if b >= 0.0 else (root - b) / a  # The stable form of the root.
-        last = start + min(t, 1.0) * direction
+        last = start + circle_crossing(start, curve[end], last, segment_length) * (
+            curve[end] - start
+        )
         points[k] = last
         segment = end - 1
     return points

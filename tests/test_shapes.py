@@ -266,3 +266,18 @@ def test_is_self_intersecting():
     line = shapes.family_shape("I", 0.7, 20, rotation=0.7)
     assert not shapes.is_self_intersecting(line)
     assert shapes.is_self_intersecting([[0, 0], [1, 0], [1, 1], [0.5, -1]])
+
+
+def test_circle_crossing_golden_values():
+    """circle_crossing returns where a segment leaves a circle: golden cases and the
+    distance property on random segments."""
+    centre = np.zeros(2)
+    assert shapes.circle_crossing(np.zeros(2), np.array([2.0, 0.0]), centre, 1.0) == 0.5
+    assert shapes.circle_crossing(np.array([1.0, 0.0]), np.array([3.0, 0.0]), centre, 1.0) == 0.0
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        start = rng.uniform(-0.5, 0.5, 2)
+        end = rng.uniform(-1, 1, 2)
+        end = end / np.linalg.norm(end) * rng.uniform(1.0, 3.0)
+        t = shapes.circle_crossing(start, end, centre, 1.0)
+        assert np.linalg.norm(start + t * (end - start)) == pytest.approx(1.0, abs=1e-12)

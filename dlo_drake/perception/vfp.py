@@ -56,6 +56,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
+from dlo_drake.shapes import circle_crossing
+
 THRESHOLD_METHODS = ("background", "fixed", "otsu", "adaptive")
 THINNING_TYPES = {
     "guo_hall": cv2.ximgproc.THINNING_GUOHALL,
@@ -838,14 +840,7 @@ def _walk(path: np.ndarray, radius: float, num_points: int) -> np.ndarray:
             break
         end = segment + 1 + first
         start = last if first == 0 else path[end - 1]
-        direction = path[end] - start
-        offset = start - last
-        a = direction @ direction
-        b = direction @ offset
-        c = offset @ offset - radius**2
-        root = math.sqrt(max(b * b - a * c, 0.0))
-        t = -c / (b + root) if b >= 0.0 else (root - b) / a
-        last = start + min(max(t, 0.0), 1.0) * direction
+        last = start + circle_crossing(start, path[end], last, radius) * (path[end] - start)
         points.append(last)
         segment = end - 1
     return np.array(points)

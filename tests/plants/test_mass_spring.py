@@ -59,6 +59,16 @@ def u_equilibrium():
 # Energy and derivatives.
 
 
+def _central_differences(function, x: np.ndarray, h: float) -> np.ndarray:
+    """Rows d function / d x_i by central differences, for a function of (N, 2) points."""
+    return np.array(
+        [
+            (function((x + h * e).reshape(-1, 2)) - function((x - h * e).reshape(-1, 2))) / (2 * h)
+            for e in np.eye(x.size)
+        ]
+    )
+
+
 @pytest.mark.parametrize("params", [DLO1, DLO2.with_num_points(7), DLO1.with_num_points(5)])
 def test_gradient_matches_central_differences(params):
     """The analytic gradient equals central differences of the energy (relative error < 1e-6)."""
@@ -68,16 +78,7 @@ def test_gradient_matches_central_differences(params):
     for _ in range(3):
         points = _random_shape(params, rng)
         x = points.reshape(-1)
-        numeric = np.array(
-            [
-                (
-                    model.energy((x + h * e).reshape(-1, 2))
-                    - model.energy((x - h * e).reshape(-1, 2))
-                )
-                / (2 * h)
-                for e in np.eye(x.size)
-            ]
-        )
+        numeric = _central_differences(model.energy, x, h)
         analytic = model.gradient(points)
         assert analytic.shape == (2 * params.num_points,)
         assert np.linalg.norm(analytic - numeric) < 1e-6 * np.linalg.norm(analytic)
@@ -92,16 +93,7 @@ def test_hessian_matches_central_differences_of_gradient(params):
     for _ in range(3):
         points = _random_shape(params, rng)
         x = points.reshape(-1)
-        numeric = np.array(
-            [
-                (
-                    model.gradient((x + h * e).reshape(-1, 2))
-                    - model.gradient((x - h * e).reshape(-1, 2))
-                )
-                / (2 * h)
-                for e in np.eye(x.size)
-            ]
-        )
+        numeric = _central_differences(model.gradient, x, h)
         analytic = model.hessian(points)
         assert np.linalg.norm(analytic - numeric) < 1e-6 * np.linalg.norm(analytic)
         np.testing.assert_array_equal(analytic, analytic.T)
