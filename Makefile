@@ -24,7 +24,8 @@ test: setup
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q
 
 bench: setup
-	$(BIN)/python benchmarks/iteration_cost.py
+	$(BIN)/python -m pip install --quiet -e '.[test,bench]'
+	$(BIN)/python benchmarks/run.py
 
 clean:
 	rm -rf runs .pytest_cache

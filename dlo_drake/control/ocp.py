@@ -79,8 +79,9 @@ class ShapeControlProblem:
         if solver == "scs":  # A first-order method: ask for accuracy comparable to the others.
             for option in ("eps_abs", "eps_rel"):
                 self._options.SetOption(ScsSolver.id(), option, 1e-7)
-        if solver == "osqp":
+        if solver == "osqp":  # Quiet: OSQP prints a polishing note on every solve otherwise.
             self._options.SetOption(OsqpSolver.id(), "verbose", 0)
+            self._options.SetOption(OsqpSolver.id(), "polishing", 0)
         self._step_bounds = step_bounds
         self._result = MathematicalProgramResult()
         self._prog = MathematicalProgram()
