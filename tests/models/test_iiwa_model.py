@@ -67,9 +67,8 @@ INERTIAS = [
 ]
 
 
-def _arm_plant(tool: str | None = None) -> MultibodyPlant:
-    """A lone iiwa (base welded at the world origin), optionally with a tool on the flange."""
-    plant = MultibodyPlant(0.0)
+def _add_lone_arm(plant: MultibodyPlant, tool: str | None) -> None:
+    """Add an iiwa (base welded at the world origin), optionally with a tool on the flange."""
     parser = cw.make_parser(plant)
     parser.AddModels(url=IIWA_URL)
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0"))
@@ -78,6 +77,12 @@ def _arm_plant(tool: str | None = None) -> MultibodyPlant:
         plant.WeldFrames(
             plant.GetFrameByName("iiwa_link_ee"), plant.GetFrameByName("tool_body", instance)
         )
+
+
+def _arm_plant(tool: str | None = None) -> MultibodyPlant:
+    """A finalized plant of a lone iiwa, optionally with a tool on the flange."""
+    plant = MultibodyPlant(0.0)
+    _add_lone_arm(plant, tool)
     plant.Finalize()
     return plant
 
@@ -86,17 +91,10 @@ def _scene(directives: Path | None = None, tool: str | None = None):
     """(diagram, plant, scene_graph) of the directives, or of a lone arm with `tool`."""
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
-    parser = cw.make_parser(plant)
     if directives is not None:
-        ProcessModelDirectives(LoadModelDirectives(str(directives)), plant, parser)
+        ProcessModelDirectives(LoadModelDirectives(str(directives)), plant, cw.make_parser(plant))
     else:
-        parser.AddModels(url=IIWA_URL)
-        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0"))
-        if tool is not None:
-            (instance,) = parser.AddModels(url=TOOL_URLS[tool])
-            plant.WeldFrames(
-                plant.GetFrameByName("iiwa_link_ee"), plant.GetFrameByName("tool_body", instance)
-            )
+        _add_lone_arm(plant, tool)
     plant.Finalize()
     return builder.Build(), plant, scene_graph
 
