@@ -85,6 +85,7 @@ def _simulate(scenario: Scenario, name: str, loop: ClosedLoop, progress) -> _Sim
         loop.diagram.GetOutputPort("fault") if loop.diagram.HasOutputPort("fault") else None
     )
     fault_since = [None]
+    period = scenario.controller.period
 
     def monitor(root_context):
         if fault_port is not None and fault_port.Eval(root_context)[0] > 0.5:
@@ -94,6 +95,9 @@ def _simulate(scenario: Scenario, name: str, loop: ClosedLoop, progress) -> _Sim
             if root_context.get_time() - fault_since[0] >= _HOLD_AFTER_FAULT:
                 return EventStatus.ReachedTermination(loop.diagram, "fault")
             return EventStatus.Succeeded()
+        ticks = root_context.get_time() / period
+        if abs(ticks - round(ticks)) > 1e-9:
+            return EventStatus.Succeeded()  # Done can only change at a control tick.
         if done_port.Eval(planner_context)[0] > 0.5:
             return EventStatus.ReachedTermination(loop.planner, "done")
         if progress is not None and time.perf_counter() - last_report[0] > 1.0:
