@@ -194,7 +194,9 @@ def load_scenario(
         try:
             override_raw = _yaml_load(override)
         except yaml.YAMLError as error:
-            raise ScenarioError(f"--override is not valid YAML or JSON: {error}") from None
+            raise ScenarioError(
+                f"--override is not valid YAML or JSON: {_yaml_problem(error)}"
+            ) from None
         if not isinstance(override_raw, dict):
             raise ScenarioError(f"--override must be a mapping, got {override!r}")
         scenario = _load_typed(
@@ -225,6 +227,13 @@ def _construct_tagged(loader: _TagLoader, suffix: str, node: yaml.Node) -> _Tagg
 _TagLoader.add_multi_constructor("!", _construct_tagged)
 
 
+def _yaml_problem(error: yaml.YAMLError) -> str:
+    """PyYAML's error on one line: the problem and where (line and column, from 1)."""
+    problem = getattr(error, "problem", None) or str(error).splitlines()[0]
+    mark = getattr(error, "problem_mark", None)
+    return f"{problem} at line {mark.line + 1}, column {mark.column + 1}" if mark else problem
+
+
 def _yaml_load(text: str):
     return yaml.load(text, Loader=_TagLoader)  # noqa: S506  (a safe loader plus tags)
 
@@ -237,7 +246,7 @@ def _read_raw(path: Path) -> dict:
     except (OSError, UnicodeDecodeError) as error:
         raise ScenarioError(f"{path}: cannot be read: {error}") from None
     except yaml.YAMLError as error:
-        raise ScenarioError(f"{path}: is not valid YAML: {error}") from None
+        raise ScenarioError(f"{path}: is not valid YAML: {_yaml_problem(error)}") from None
     if not isinstance(raw, dict) or not all(isinstance(v, dict) for v in raw.values()):
         raise ScenarioError(f"{path}: must map scenario names to scenarios (mappings)")
     return {name: value for name, value in raw.items() if not str(name).startswith("_")}

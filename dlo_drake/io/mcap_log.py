@@ -68,12 +68,15 @@ changing doubles are written into a template in place (see `_StampedElements`): 
 setting the fields of reused protobuf messages took ~20 us and building them ~50 us.
 """
 
+import contextlib
 import dataclasses
 import io
 import json
 import math
+import signal
 import struct
 import sys
+import threading
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -384,6 +387,20 @@ class _SceneEncoder:
         return scene, self._transforms.encode(stamp, grippers)
 
 
+@contextlib.contextmanager
+def _signals_deferred():
+    """Block SIGINT and SIGTERM for the block (on the main thread), delivering them after."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    deferred = {signal.SIGINT, signal.SIGTERM}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, deferred)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
 class RunLogWriter:
     """Writes a run log (see the module docstring); the file is written as it goes.
 
@@ -509,14 +526,11 @@ class RunLogWriter:
         if self._closed:
             raise ValueError(f"{self._path}: the run log is closed")
         time_ns = round(time_s * 1e9)
-        self._last_time_ns = time_ns
         points = np.reshape(points, (-1, 2))
         target = np.reshape(target, (-1, 2))
         desired = np.reshape(desired, (-1, 2))
         poses = np.asarray(gripper_poses, dtype=float).reshape(6)
         plan = self._encoder.plan(time_ns, desired, np.asarray(planned_shapes, dtype=float))
-        if plan is not None:
-            self._add(PLAN_TOPIC, time_ns, plan)
         scene, transforms = self._encoder.scene_and_transforms(time_ns, points, target, poses)
         metrics = iteration_metrics(time_s, points, target, desired, plan_status, solver_status)
         command_message = {
@@ -530,8 +544,14 @@ class RunLogWriter:
             (COMMAND_TOPIC, _json_bytes(command_message)),
             (METRICS_TOPIC, _json_bytes(metrics)),
         )
-        for topic, data in messages:
-            self._add(topic, time_ns, data)
+        # A sample is written whole or not at all: a Ctrl-C or SIGTERM (which the CLI turns
+        # into KeyboardInterrupt) waits until its messages are in.
+        with _signals_deferred():
+            if plan is not None:
+                self._add(PLAN_TOPIC, time_ns, plan)
+            for topic, data in messages:
+                self._add(topic, time_ns, data)
+            self._last_time_ns = time_ns
         self._sequence += 1
         if (
             self._pending_bytes >= self._chunk_bytes
