@@ -19,11 +19,13 @@ from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 from dlo_drake.control.controller import ShapeController
 from dlo_drake.hardware.lcm_iiwa import IiwaLcmInterface
 from dlo_drake.io.mcap_log import McapLogger
+from dlo_drake.perception.camera import TopCamera, add_top_camera
+from dlo_drake.perception.vfp_system import VfpShapeSource
 from dlo_drake.planning.isg_system import IntermediaryShapePlanner
 from dlo_drake.plants.iiwa_station import IiwaStation
 from dlo_drake.plants.mass_spring import gripper_poses_from_points
 from dlo_drake.plants.mass_spring_system import MassSpringPlant
-from dlo_drake.scenario import IiwaLcm, IiwaSim, Scenario
+from dlo_drake.scenario import Camera, IiwaLcm, IiwaSim, Scenario
 from dlo_drake.viz.meshcat_viz import DloMeshcatVisualizer
 
 
@@ -122,8 +124,12 @@ def build_diagram(
             broyden_rate=control.broyden_rate,
         ),
     )
-    builder.Connect(plant.GetOutputPort("dlo_points"), planner.GetInputPort("dlo_points"))
-    builder.Connect(plant.GetOutputPort("dlo_points"), controller.GetInputPort("dlo_points"))
+    # What the loop sees: the plant's true points, or the camera's VFP estimate of them.
+    shape_source = plant
+    if isinstance(scenario.shape_source, Camera):
+        shape_source = _add_camera(builder, scenario.shape_source, params, plant)
+    builder.Connect(shape_source.GetOutputPort("dlo_points"), planner.GetInputPort("dlo_points"))
+    builder.Connect(shape_source.GetOutputPort("dlo_points"), controller.GetInputPort("dlo_points"))
     builder.Connect(plant.GetOutputPort("gripper_poses"), controller.GetInputPort("gripper_poses"))
     builder.Connect(
         planner.GetOutputPort("target_points"), controller.GetInputPort("target_points")
@@ -134,7 +140,7 @@ def build_diagram(
         plant.GetInputPort("gripper_velocity_command"),
     )
     for system, port in (
-        (plant, "dlo_points"),
+        (shape_source, "dlo_points"),
         (plant, "gripper_poses"),
         (planner, "target_points"),
         (planner, "desired_points"),
@@ -145,6 +151,8 @@ def build_diagram(
         (controller, "solver_status"),
     ):
         builder.ExportOutput(system.GetOutputPort(port), port)
+    if shape_source is not plant:
+        builder.ExportOutput(plant.GetOutputPort("dlo_points"), "true_dlo_points")
     if isinstance(station, IiwaStation):
         builder.ExportOutput(plant.GetOutputPort("joint_limit_status"), "joint_limit_status")
     if isinstance(station, IiwaLcmInterface):
@@ -160,7 +168,7 @@ def build_diagram(
                 scenario_yaml=yaml_dump_typed(scenario),
             ),
         )
-        _connect_by_name(builder, (plant, planner, controller), logger)
+        _connect_by_name(builder, (shape_source, plant, planner, controller), logger)
     if meshcat is not None:
         visualizer = builder.AddNamedSystem(
             "dlo_visualizer",
@@ -173,7 +181,7 @@ def build_diagram(
                 table=not isinstance(station, IiwaStation),
             ),
         )
-        _connect_by_name(builder, (plant, planner), visualizer)
+        _connect_by_name(builder, (shape_source, plant, planner), visualizer)
         if isinstance(station, IiwaStation):
             MeshcatVisualizer.AddToBuilder(
                 builder,
@@ -183,7 +191,7 @@ def build_diagram(
             )
     logs = {}
     for name, port in (
-        ("points_log", plant.GetOutputPort("dlo_points")),
+        ("points_log", shape_source.GetOutputPort("dlo_points")),
         ("status_log", planner.GetOutputPort("plan_status")),
         ("targets_log", planner.GetOutputPort("target_points")),
         ("poses_log", plant.GetOutputPort("gripper_poses")),
@@ -206,6 +214,41 @@ def build_diagram(
         station=station,
         logger=logger,
     )
+
+
+def _add_camera(builder: DiagramBuilder, config: Camera, params, plant) -> VfpShapeSource:
+    """The simulated top camera of the plant's DLO and the VFP on its frames."""
+    camera = TopCamera(
+        center=tuple(config.center),
+        height=config.height,
+        yaw=np.deg2rad(config.yaw_deg),
+        width=config.width,
+        height_px=config.height_px,
+        focal_px=config.focal_px,
+        marker_radius=config.marker_radius,
+    )
+    sensor = add_top_camera(
+        builder,
+        camera,
+        params,
+        plant.GetOutputPort("dlo_points"),
+        plant.GetOutputPort("gripper_poses"),
+    )
+    # The cable lies on the table: its centreline at z = d/2 (see perception.camera).
+    calibration = camera.calibration(0.5 * params.diameter + 0.001)
+    vfp = builder.AddNamedSystem(
+        "vfp",
+        VfpShapeSource(
+            calibration,
+            params.num_points,
+            params.segment_length,
+            calibration.spacing_px(params.segment_length, config.center),
+            start_offset=0.5 * params.diameter,  # the capsule's end cap before c_1
+            end_extension=0.25 * params.segment_length,
+        ),
+    )
+    builder.Connect(sensor.color_image_output_port(), vfp.GetInputPort("color_image"))
+    return vfp
 
 
 def _connect_by_name(builder: DiagramBuilder, sources, sink) -> None:

@@ -137,6 +137,26 @@ class IiwaLcm:
 
 
 @dataclasses.dataclass
+class GroundTruth:
+    """`shape_source: !GroundTruth {}`: the controller reads the plant's true DLO points."""
+
+
+@dataclasses.dataclass
+class Camera:
+    """`shape_source: !Camera {...}`: the controller reads the DLO points found by the VFP in a
+    rendered top-view frame (dlo_drake.perception). Mass-spring plant only: the overhead arms
+    of the iiwa layout would hide the cable from a camera above them."""
+
+    center: list[float] = dataclasses.field(default_factory=lambda: [0.35, 0.02])  # Look-at, m.
+    height: float = 1.3  # Camera height above the table, m (sees x -0.15..0.85, y -0.66..0.7).
+    yaw_deg: float = 90.0  # Heading of the image x axis on the table, deg.
+    width: int = 640  # Image width, px.
+    height_px: int = 480  # Image height, px.
+    focal_px: float = 615.0  # fx = fy, px (a D435 colour stream at 640x480).
+    marker_radius: float = 0.012  # The start tool's red marker disk, m.
+
+
+@dataclasses.dataclass
 class Scenario:
     """One closed-loop run."""
 
@@ -145,6 +165,7 @@ class Scenario:
     isg: IsgConfig = dataclasses.field(default_factory=IsgConfig)
     controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
     plant: MassSpring | IiwaSim | IiwaLcm = dataclasses.field(default_factory=MassSpring)
+    shape_source: GroundTruth | Camera = dataclasses.field(default_factory=GroundTruth)
 
     def dlo_params(self) -> DloParams:
         """The DLO's parameters."""
@@ -365,6 +386,18 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
     if scenario.controller.solver == "osqp" and scenario.controller.cost != "squared":
         fail("controller.solver", "clarabel or scs for cost sum_of_norms (osqp solves QPs)", "osqp")
     positive("isg.step", scenario.isg.step)
+    if isinstance(scenario.shape_source, Camera):
+        camera = scenario.shape_source
+        for key in ("height", "width", "height_px", "focal_px", "marker_radius"):
+            positive(f"shape_source.{key}", getattr(camera, key))
+        if len(camera.center) != 2 or not np.all(np.isfinite(camera.center)):
+            fail("shape_source.center", "[x, y] in m, finite", camera.center)
+        if not isinstance(scenario.plant, MassSpring):
+            fail(
+                "shape_source",
+                "!GroundTruth with arms (a camera above them sees no cable)",
+                "!Camera",
+            )
     if isinstance(scenario.plant, IiwaLcm):
         for key in (
             "ik_period",

@@ -14,6 +14,7 @@ from pydrake.systems.framework import EventStatus
 from dlo_drake.diagram import ClosedLoop, build_diagram
 from dlo_drake.io.run_record import RunRecord
 from dlo_drake.metrics import iteration_metrics, mean_error, std_error
+from dlo_drake.perception.vfp_system import ShapeSourceError
 from dlo_drake.plants.mass_spring import EquilibriumError
 from dlo_drake.scenario import IiwaLcm, IiwaSim, Scenario
 from dlo_drake.task import task_shapes
@@ -121,16 +122,18 @@ def _simulate(scenario: Scenario, name: str, loop: ClosedLoop, progress) -> _Sim
         simulator.set_target_realtime_rate(1.0)  # Real robots: the diagram's clock is the wall's.
     elif isinstance(scenario.plant, IiwaSim) and scenario.plant.realtime_rate > 0:
         simulator.set_target_realtime_rate(scenario.plant.realtime_rate)
-    simulator.Initialize()
-    budget = loop.planner.plan(planner_context).settings.iteration_budget
     start = time.perf_counter()
     failure = None
     try:
+        simulator.Initialize()
+        budget = loop.planner.plan(planner_context).settings.iteration_budget
         # The monitor ends the run when done; the horizon only bounds it (one tick more than
         # the budget, plus the half-period plant update).
         simulator.AdvanceTo((budget + 2) * scenario.controller.period)
     except EquilibriumError as error:
         failure = ("plant_failed", str(error))
+    except ShapeSourceError as error:
+        failure = ("shape_source_failed", str(error))
     except KeyboardInterrupt:
         failure = ("interrupted", "interrupted by the user")
     if fault_since[0] is not None:
@@ -197,6 +200,12 @@ def _result(
         "final_points": final.tolist(),
         "realtime_factor": context.get_time() / wall_time if wall_time > 0 else float("inf"),
     }
+    if loop.diagram.HasOutputPort("true_dlo_points"):  # The loop saw the camera's estimate.
+        estimate = loop.diagram.GetOutputPort("dlo_points").Eval(context).reshape(-1, 2)
+        summary["vfp_final_points"] = estimate.tolist()
+        summary["vfp_error_mean_m"] = mean_error(estimate, final)
+        summary["vfp_error_max_m"] = float(np.max(np.linalg.norm(estimate - final, axis=1)))
+        summary["vfp_failed_frames"] = loop.diagram.GetSubsystemByName("vfp").failures
     if loop.diagram.HasOutputPort("joint_limit_status"):
         violations, fastest, samples = loop.diagram.GetOutputPort("joint_limit_status").Eval(
             context

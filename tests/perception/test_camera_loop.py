@@ -1,0 +1,77 @@
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from dlo_drake.dlo import DLO1
+from dlo_drake.perception.camera import TopCamera, add_top_camera
+from dlo_drake.perception.vfp_system import VfpShapeSource, points_from_centreline
+from dlo_drake.plants.mass_spring import gripper_poses_from_points
+from dlo_drake.scenario import ScenarioError, load_scenario
+from dlo_drake.shapes import family_shape
+from dlo_drake.simulation import run
+
+CAMERA_LOOP = Path(__file__).parents[2] / "diagrams" / "camera_loop.yaml"
+CAMERA = TopCamera(
+    center=(0.35, 0.02),
+    height=1.3,
+    yaw=np.pi / 2,
+    width=640,
+    height_px=480,
+    focal_px=615.0,
+    marker_radius=0.012,
+)
+
+
+def test_points_from_a_straight_centreline():
+    """On a straight centreline the points start `start_offset` along it, l_s apart, and the
+    far end's extension lets the last point land on it."""
+    path = np.column_stack([np.linspace(-0.004, 0.699, 500), np.zeros(500)])
+    points = points_from_centreline(path, 0.7 / 9, 10, 0.004, 0.02)
+    np.testing.assert_allclose(points[:, 0], np.arange(10) * 0.7 / 9, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "family, position",
+    [("U", (0.1, 0.0)), ("I", (0.0, 0.0)), ("S", (0.1, -0.25)), ("L", (0.1, 0.1))],
+)
+def test_vfp_on_rendered_frames(family, position):
+    """The VFP on the rendered top view finds the true points to 3 mm mean, 4 mm max."""
+    points = family_shape(family, DLO1.length, DLO1.num_points, translation=position)
+    builder = DiagramBuilder()
+    shape = builder.AddSystem(ConstantVectorSource(points.reshape(-1)))
+    poses = builder.AddSystem(ConstantVectorSource(gripper_poses_from_points(points)))
+    sensor = add_top_camera(builder, CAMERA, DLO1, shape.get_output_port(), poses.get_output_port())
+    calibration = CAMERA.calibration(0.5 * DLO1.diameter + 0.001)
+    vfp = builder.AddSystem(
+        VfpShapeSource(
+            calibration,
+            DLO1.num_points,
+            DLO1.segment_length,
+            calibration.spacing_px(DLO1.segment_length, CAMERA.center),
+            0.5 * DLO1.diameter,
+            0.25 * DLO1.segment_length,
+        )
+    )
+    builder.Connect(sensor.color_image_output_port(), vfp.get_input_port())
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    estimate = vfp.get_output_port().Eval(vfp.GetMyContextFromRoot(context)).reshape(-1, 2)
+    errors = np.linalg.norm(estimate - points, axis=1)
+    assert errors.mean() < 0.003 and errors.max() < 0.004, errors
+
+
+def test_u1_converges_through_pixels():
+    """U1 with the controller reading the VFP of rendered frames converges on the true shape,
+    and the summary says how far the estimate was."""
+    summary = run(load_scenario(CAMERA_LOOP, "U1"), name="U1").summary
+    assert summary["converged"], summary["e_mean_m"]
+    assert summary["vfp_error_mean_m"] < 0.004 and summary["vfp_failed_frames"] == 0
+
+
+def test_camera_with_the_arms_is_refused():
+    """A camera source with the overhead arms is a scenario error naming shape_source."""
+    with pytest.raises(ScenarioError, match="shape_source"):
+        load_scenario(CAMERA_LOOP, "U1", "{plant: !IiwaSim {}}")
