@@ -15,6 +15,7 @@ from pydrake.common.yaml import yaml_dump_typed
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.systems.framework import Diagram, DiagramBuilder, System
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+from pydrake.systems.sensors import RgbdSensor
 
 from dlo_drake.control.controller import ShapeController
 from dlo_drake.hardware.lcm_iiwa import IiwaLcmInterface
@@ -125,9 +126,9 @@ def build_diagram(
         ),
     )
     # What the loop sees: the plant's true points, or the camera's VFP estimate of them.
-    shape_source = plant
+    shape_source, camera_sensor = plant, None
     if isinstance(scenario.shape_source, Camera):
-        shape_source = _add_camera(builder, scenario.shape_source, params, plant)
+        shape_source, camera_sensor = _add_camera(builder, scenario.shape_source, params, plant)
     builder.Connect(shape_source.GetOutputPort("dlo_points"), planner.GetInputPort("dlo_points"))
     builder.Connect(shape_source.GetOutputPort("dlo_points"), controller.GetInputPort("dlo_points"))
     builder.Connect(plant.GetOutputPort("gripper_poses"), controller.GetInputPort("gripper_poses"))
@@ -166,9 +167,11 @@ def build_diagram(
                 num_points=params.num_points,
                 period=control.period,
                 scenario_yaml=yaml_dump_typed(scenario),
+                camera=camera_sensor is not None,
             ),
         )
-        _connect_by_name(builder, (shape_source, plant, planner, controller), logger)
+        sources = (shape_source, plant, planner, controller, camera_sensor)
+        _connect_by_name(builder, [s for s in sources if s is not None], logger)
     if meshcat is not None:
         visualizer = builder.AddNamedSystem(
             "dlo_visualizer",
@@ -216,7 +219,9 @@ def build_diagram(
     )
 
 
-def _add_camera(builder: DiagramBuilder, config: Camera, params, plant) -> VfpShapeSource:
+def _add_camera(
+    builder: DiagramBuilder, config: Camera, params, plant
+) -> tuple[VfpShapeSource, RgbdSensor]:
     """The simulated top camera of the plant's DLO and the VFP on its frames."""
     camera = TopCamera(
         center=tuple(config.center),
@@ -248,7 +253,7 @@ def _add_camera(builder: DiagramBuilder, config: Camera, params, plant) -> VfpSh
         ),
     )
     builder.Connect(sensor.color_image_output_port(), vfp.GetInputPort("color_image"))
-    return vfp
+    return vfp, sensor
 
 
 def _connect_by_name(builder: DiagramBuilder, sources, sink) -> None:

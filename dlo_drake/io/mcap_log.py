@@ -83,6 +83,7 @@ from pathlib import Path
 
 import numpy as np
 from foxglove_schemas_protobuf.Color_pb2 import Color
+from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
 from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
@@ -98,6 +99,7 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
+from pydrake.systems.sensors import ImageRgba8U
 
 from dlo_drake.io.run_record import RunRecord
 from dlo_drake.metrics import iteration_metrics
@@ -116,6 +118,7 @@ __all__ = [
 
 SCENE_TOPIC = "/dlo/scene"
 PLAN_TOPIC = "/dlo/plan"
+CAMERA_TOPIC = "/camera/color"  # foxglove.CompressedImage (JPEG), when a camera feeds the loop
 GRIPPERS_TOPIC = "/dlo/grippers"
 METRICS_TOPIC = "/dlo/metrics"
 COMMAND_TOPIC = "/dlo/command"
@@ -559,6 +562,27 @@ class RunLogWriter:
         ):
             self.flush()
 
+    def write_image(self, time_s: float, image_bgr: np.ndarray, frame_id: str = "camera") -> None:
+        """Write a camera frame (H x W x 3 BGR, uint8) on ``/camera/color`` as a JPEG
+        foxglove.CompressedImage stamped `time_s` (s)."""
+        import cv2
+
+        if CAMERA_TOPIC not in self._channels:
+            schema = self._writer.register_schema(
+                CompressedImage.DESCRIPTOR.full_name,
+                "protobuf",
+                _file_descriptor_set(CompressedImage.DESCRIPTOR.file),
+            )
+            self._channels[CAMERA_TOPIC] = self._writer.register_channel(
+                CAMERA_TOPIC, "protobuf", schema
+            )
+        time_ns = round(time_s * 1e9)
+        message = CompressedImage(frame_id=frame_id, format="jpeg")
+        message.timestamp.FromNanoseconds(time_ns)
+        message.data = cv2.imencode(".jpg", image_bgr, [cv2.IMWRITE_JPEG_QUALITY, 90])[1].tobytes()
+        with _signals_deferred():
+            self._add(CAMERA_TOPIC, time_ns, message.SerializeToString())
+
     def _add(self, topic: str, time_ns: int, data: bytes) -> None:
         self._writer.add_message(
             self._channels[topic], time_ns, data, time_ns, sequence=self._sequence
@@ -633,6 +657,7 @@ class McapLogger(LeafSystem):
         scenario_yaml: the resolved scenario, as YAML text.
         frame_id: the frame of the points and the parent of the gripper frames.
         chunk_bytes, flush_interval_s: the chunk cutting policy, see RunLogWriter.
+        camera: also log input ``color_image`` (ImageRgba8U) on ``/camera/color`` each sample.
     """
 
     VECTOR_INPUTS = (
@@ -655,6 +680,7 @@ class McapLogger(LeafSystem):
         frame_id: str = "world",
         chunk_bytes: int = 256 * 1024,
         flush_interval_s: float = 1.0,
+        camera: bool = False,
     ):
         super().__init__()
         sizes = (2 * num_points,) * 3 + (6, 6, 3, 3)
@@ -664,6 +690,11 @@ class McapLogger(LeafSystem):
         ]
         self._shapes_port = self.DeclareAbstractInputPort(
             "planned_shapes", AbstractValue.Make(np.zeros((1, num_points, 2)))
+        )
+        self._image_port = (
+            self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U()))
+            if camera
+            else None
         )
         self.DeclarePeriodicPublishEvent(period, 0.0, self._publish)
         self._log = RunLogWriter(
@@ -730,6 +761,9 @@ class McapLogger(LeafSystem):
             plan_status=plan_status,
             solver_status=solver_status,
         )
+        if self._image_port is not None:
+            rgba = self._image_port.Eval(context).data
+            self._log.write_image(context.get_time(), np.ascontiguousarray(rgba[:, :, 2::-1]))
 
 
 @dataclasses.dataclass

@@ -1,11 +1,15 @@
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
+from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
+from mcap.reader import make_reader
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from dlo_drake.dlo import DLO1
+from dlo_drake.io.mcap_log import schema_names
 from dlo_drake.perception.camera import TopCamera, add_top_camera
 from dlo_drake.perception.vfp_system import VfpShapeSource, points_from_centreline
 from dlo_drake.plants.mass_spring import gripper_poses_from_points
@@ -63,12 +67,22 @@ def test_vfp_on_rendered_frames(family, position):
     assert errors.mean() < 0.003 and errors.max() < 0.004, errors
 
 
-def test_u1_converges_through_pixels():
+def test_u1_converges_through_pixels(tmp_path):
     """U1 with the controller reading the VFP of rendered frames converges on the true shape,
-    and the summary says how far the estimate was."""
-    summary = run(load_scenario(CAMERA_LOOP, "U1"), name="U1").summary
+    the summary says how far the estimate was, and the log holds one JPEG frame per sample."""
+    log = tmp_path / "run.mcap"
+    summary = run(load_scenario(CAMERA_LOOP, "U1"), name="U1", log_path=log).summary
     assert summary["converged"], summary["e_mean_m"]
     assert summary["vfp_error_mean_m"] < 0.004 and summary["vfp_failed_frames"] == 0
+    assert schema_names(log)["/camera/color"] == "foxglove.CompressedImage"
+    with log.open("rb") as stream:
+        frames = [
+            CompressedImage.FromString(message.data)
+            for _, _, message in make_reader(stream).iter_messages(topics=["/camera/color"])
+        ]
+    assert len(frames) == summary["iterations"] + 1
+    image = cv2.imdecode(np.frombuffer(frames[-1].data, np.uint8), cv2.IMREAD_COLOR)
+    assert frames[-1].format == "jpeg" and image.shape == (480, 640, 3)
 
 
 def test_camera_with_the_arms_is_refused():
