@@ -593,7 +593,8 @@ class RunLogWriter:
         """Cut the open chunk and hand everything written so far to the OS."""
         if self._closed:
             return
-        self._writer.flush()
+        with _signals_deferred():  # A chunk is written whole or not at all.
+            self._writer.flush()
         self._pending_bytes = 0
         self._last_flush = time.perf_counter()
 
@@ -603,7 +604,8 @@ class RunLogWriter:
             raise ValueError(f"{self._path}: the run log is closed")
         text = json.dumps(dict(summary), default=_json_default)
         self.flush()  # The samples before the summary, so a cut file without it has them all.
-        self._writer.add_metadata("summary", {"json": text})
+        with _signals_deferred():
+            self._writer.add_metadata("summary", {"json": text})
         self.flush()
 
     def close(self) -> None:
@@ -612,7 +614,8 @@ class RunLogWriter:
             return
         self._closed = True
         try:
-            self._writer.finish()
+            with _signals_deferred():
+                self._writer.finish()
         finally:
             self._stream.close()
 
