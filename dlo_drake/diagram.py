@@ -20,7 +20,7 @@ from pydrake.systems.sensors import RgbdSensor
 from dlo_drake.control.controller import ShapeController
 from dlo_drake.hardware.lcm_iiwa import IiwaLcmInterface
 from dlo_drake.io.mcap_log import McapLogger
-from dlo_drake.perception.camera import TopCamera, add_top_camera
+from dlo_drake.perception.camera import TopCamera, add_top_camera, centreline_height
 from dlo_drake.perception.vfp_system import VfpShapeSource
 from dlo_drake.planning.isg_system import IntermediaryShapePlanner
 from dlo_drake.plants.iiwa_station import IiwaStation
@@ -239,8 +239,7 @@ def _add_camera(
         plant.GetOutputPort("dlo_points"),
         plant.GetOutputPort("gripper_poses"),
     )
-    # The cable lies on the table: its centreline at z = d/2 (see perception.camera).
-    calibration = camera.calibration(0.5 * params.diameter + 0.001)
+    calibration = camera.calibration(centreline_height(params))
     vfp = builder.AddNamedSystem(
         "vfp",
         VfpShapeSource(

@@ -24,11 +24,8 @@ from pydrake.geometry import (
     GeometryFrame,
     GeometryInstance,
     MakeRenderEngineVtk,
-    PerceptionProperties,
     RenderCameraCore,
     RenderEngineVtkParams,
-    RenderLabel,
-    Rgba,
     SceneGraph,
 )
 from pydrake.math import RigidTransform, RotationMatrix
@@ -37,7 +34,7 @@ from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
 from dlo_drake.dlo import DloParams
 from dlo_drake.perception.calibration import PlaneCalibration
-from dlo_drake.plants.dlo_geometry import DloGeometry
+from dlo_drake.plants.dlo_geometry import add_dlo_geometry, perception_properties
 
 _RENDERER = "vtk"
 _TABLE_RGBA = (0.82, 0.82, 0.80, 1.0)
@@ -91,6 +88,12 @@ class TopCamera:
         )
 
 
+def centreline_height(params: DloParams) -> float:
+    """The rendered cable's centreline height, m: it lies on the table (d/2, plus 1 mm off the
+    table's surface). The camera's calibration plane."""
+    return 0.5 * params.diameter + 0.001
+
+
 class MarkerGeometry(LeafSystem):
     """A red disk on the table under gripper 1's clamp point (the colour-marked start tool).
 
@@ -106,7 +109,7 @@ class MarkerGeometry(LeafSystem):
             self._frame,
             GeometryInstance(RigidTransform(), Cylinder(radius, 0.001), "marker"),
         )
-        scene_graph.AssignRole(self.source_id, geometry, _perception(_MARKER_RGBA, 2))
+        scene_graph.AssignRole(self.source_id, geometry, perception_properties(_MARKER_RGBA, 2))
         self._poses = self.DeclareVectorInputPort("gripper_poses", 6)
         self.DeclareAbstractOutputPort(
             "geometry_pose",
@@ -142,19 +145,10 @@ def add_top_camera(
             "table",
         ),
     )
-    scene_graph.AssignRole(table_source, table, _perception(_TABLE_RGBA, 3))
-    dlo = builder.AddNamedSystem(
-        "camera_dlo",
-        DloGeometry(
-            scene_graph,
-            num_points=params.num_points,
-            segment_length=params.segment_length,
-            radius=0.5 * params.diameter,
-            height=0.5 * params.diameter + 0.001,
-        ),
+    scene_graph.AssignRole(table_source, table, perception_properties(_TABLE_RGBA, 3))
+    add_dlo_geometry(
+        builder, scene_graph, params, dlo_points, centreline_height(params), "camera_dlo"
     )
-    builder.Connect(dlo_points, dlo.GetInputPort("dlo_points"))
-    builder.Connect(dlo.get_output_port(), scene_graph.get_source_pose_port(dlo.source_id))
     marker = builder.AddNamedSystem(
         "camera_marker", MarkerGeometry(scene_graph, camera.marker_radius)
     )
@@ -174,10 +168,3 @@ def add_top_camera(
     )
     builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
     return sensor
-
-
-def _perception(rgba, label: int) -> PerceptionProperties:
-    properties = PerceptionProperties()
-    properties.AddProperty("phong", "diffuse", Rgba(*rgba))
-    properties.AddProperty("label", "id", RenderLabel(label))
-    return properties

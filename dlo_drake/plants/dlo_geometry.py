@@ -15,9 +15,45 @@ from pydrake.geometry import (
     SceneGraph,
 )
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 
+from dlo_drake.dlo import DloParams
 from dlo_drake.geometry import segment_transforms
+
+
+def perception_properties(rgba, label: int) -> PerceptionProperties:
+    """What cameras see of a geometry: its diffuse colour (RGBA in [0, 1]) and render label."""
+    properties = PerceptionProperties()
+    properties.AddProperty("phong", "diffuse", Rgba(*rgba))
+    properties.AddProperty("label", "id", RenderLabel(label))
+    return properties
+
+
+def add_dlo_geometry(
+    builder: DiagramBuilder,
+    scene_graph: SceneGraph,
+    params: DloParams,
+    dlo_points: OutputPort,
+    height: float,
+    name: str = "dlo_geometry",
+) -> "DloGeometry":
+    """Add a DloGeometry of the DLO `params` to `builder`, posed from `dlo_points` (2N, m) at
+    `height` (m), and connect it to `scene_graph`."""
+    geometry = builder.AddNamedSystem(
+        name,
+        DloGeometry(
+            scene_graph,
+            num_points=params.num_points,
+            segment_length=params.segment_length,
+            radius=0.5 * params.diameter,
+            height=height,
+        ),
+    )
+    builder.Connect(dlo_points, geometry.GetInputPort("dlo_points"))
+    builder.Connect(
+        geometry.get_output_port(), scene_graph.get_source_pose_port(geometry.source_id)
+    )
+    return geometry
 
 
 class DloGeometry(LeafSystem):
@@ -56,9 +92,7 @@ class DloGeometry(LeafSystem):
         super().__init__()
         self._height = height
         self.source_id = scene_graph.RegisterSource("dlo")
-        perception = PerceptionProperties()
-        perception.AddProperty("phong", "diffuse", Rgba(*color))
-        perception.AddProperty("label", "id", RenderLabel(1))
+        perception = perception_properties(color, label=1)
         self._frames = []
         for index in range(num_points - 1):
             frame = scene_graph.RegisterFrame(self.source_id, GeometryFrame(f"dlo_segment_{index}"))

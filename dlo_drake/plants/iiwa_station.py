@@ -33,7 +33,7 @@ from dlo_drake.plants.arm_rig import (
 )
 from dlo_drake.plants.clamp_pose_sensor import ClampPoseSensor, planar_pose
 from dlo_drake.plants.dlo_follower import DloFollower
-from dlo_drake.plants.dlo_geometry import DloGeometry
+from dlo_drake.plants.dlo_geometry import add_dlo_geometry
 from dlo_drake.plants.joint_limit_monitor import JointLimitMonitor
 from dlo_drake.plants.mass_spring import MassSpringModel, gripper_poses_from_points
 
@@ -135,20 +135,7 @@ def add_arms_and_dlo(builder: DiagramBuilder, config, params: DloParams, initial
     settled = model.equilibrium(measured, np.asarray(initial_points, dtype=float))
     follower = builder.AddNamedSystem("dlo", DloFollower(model, settled, config.dlo_period))
     builder.Connect(sensor.get_output_port(), follower.GetInputPort("gripper_poses"))
-    geometry = builder.AddNamedSystem(
-        "dlo_geometry",
-        DloGeometry(
-            scene_graph,
-            num_points=params.num_points,
-            segment_length=params.segment_length,
-            radius=0.5 * params.diameter,
-            height=config.clamp_height,
-        ),
-    )
-    builder.Connect(follower.get_output_port(), geometry.GetInputPort("dlo_points"))
-    builder.Connect(
-        geometry.get_output_port(), scene_graph.get_source_pose_port(geometry.source_id)
-    )
+    add_dlo_geometry(builder, scene_graph, params, follower.get_output_port(), config.clamp_height)
     monitor = builder.AddNamedSystem(
         "joint_limit_monitor",
         JointLimitMonitor(plant, [arm.instance for arm in arms], config.ik_period),

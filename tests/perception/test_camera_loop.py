@@ -10,7 +10,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from dlo_drake.dlo import DLO1
 from dlo_drake.io.mcap_log import schema_names
-from dlo_drake.perception.camera import TopCamera, add_top_camera
+from dlo_drake.perception.camera import TopCamera, add_top_camera, centreline_height
 from dlo_drake.perception.vfp_system import VfpShapeSource, points_from_centreline
 from dlo_drake.plants.mass_spring import gripper_poses_from_points
 from dlo_drake.scenario import ScenarioError, load_scenario
@@ -48,7 +48,7 @@ def test_vfp_on_rendered_frames(family, position):
     shape = builder.AddSystem(ConstantVectorSource(points.reshape(-1)))
     poses = builder.AddSystem(ConstantVectorSource(gripper_poses_from_points(points)))
     sensor = add_top_camera(builder, CAMERA, DLO1, shape.get_output_port(), poses.get_output_port())
-    calibration = CAMERA.calibration(0.5 * DLO1.diameter + 0.001)
+    calibration = CAMERA.calibration(centreline_height(DLO1))
     vfp = builder.AddSystem(
         VfpShapeSource(
             calibration,
