@@ -30,6 +30,7 @@ import signal
 import sys
 from pathlib import Path
 
+from dlo_drake import stop
 from dlo_drake.scenario import ScenarioError, load_scenario, scenario_names
 from dlo_drake.studies.cli import add_reproduce_parser, reproduce_command
 
@@ -88,13 +89,16 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _interrupt(signum, frame):
-    raise KeyboardInterrupt
+    """SIGINT / SIGTERM: ask a running simulation to stop at its next step (dlo_drake.stop);
+    otherwise, or on a second signal, interrupt."""
+    if not stop.request():
+        raise KeyboardInterrupt
 
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     signal.signal(signal.SIGTERM, _interrupt)  # A stop request ends a run like Ctrl-C.
-    signal.signal(signal.SIGINT, signal.default_int_handler)  # Even if started with it ignored.
+    signal.signal(signal.SIGINT, _interrupt)  # Also when the process started with it ignored.
     commands = {
         "list": _list,
         "table": _table,

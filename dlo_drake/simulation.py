@@ -11,6 +11,7 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
+from dlo_drake import stop
 from dlo_drake.diagram import ClosedLoop, build_diagram
 from dlo_drake.io.run_record import RunRecord
 from dlo_drake.metrics import iteration_metrics, mean_error, std_error
@@ -89,6 +90,8 @@ def _simulate(scenario: Scenario, name: str, loop: ClosedLoop, progress) -> _Sim
     period = scenario.controller.period
 
     def monitor(root_context):
+        if stop.requested():
+            return EventStatus.ReachedTermination(loop.diagram, "stop requested")
         if fault_port is not None and fault_port.Eval(root_context)[0] > 0.5:
             # The safety layer holds the measured positions; keep sending that for a few
             # command periods, then stop.
@@ -125,11 +128,14 @@ def _simulate(scenario: Scenario, name: str, loop: ClosedLoop, progress) -> _Sim
     start = time.perf_counter()
     failure = None
     try:
-        simulator.Initialize()
-        budget = loop.planner.plan(planner_context).settings.iteration_budget
-        # The monitor ends the run when done; the horizon only bounds it (one tick more than
-        # the budget, plus the half-period plant update).
-        simulator.AdvanceTo((budget + 2) * scenario.controller.period)
+        with stop.running():
+            simulator.Initialize()
+            budget = loop.planner.plan(planner_context).settings.iteration_budget
+            # The monitor ends the run when done; the horizon only bounds it (one tick more
+            # than the budget, plus the half-period plant update).
+            simulator.AdvanceTo((budget + 2) * scenario.controller.period)
+            if stop.requested():
+                failure = ("interrupted", "interrupted by the user")
     except EquilibriumError as error:
         failure = ("plant_failed", str(error))
     except ShapeSourceError as error:

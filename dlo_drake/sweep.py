@@ -38,6 +38,8 @@ def sweep(
     summaries = []
     for name, scenario in scenarios:
         summary = run(scenario, name=name).summary
+        if summary["interrupted"]:
+            raise KeyboardInterrupt  # A stop request ends the sweep, not only this run.
         summaries.append(summary)
         if progress is not None:
             progress(name, summary)

@@ -11,9 +11,10 @@ import numpy as np
 from pydrake.lcm import DrakeLcm, DrakeLcmParams
 from pydrake.manipulation import BuildIiwaControl, IiwaDriver
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.lcm import LcmInterfaceSystem
 
+from dlo_drake import stop
 from dlo_drake.dlo import DloParams
 from dlo_drake.hardware.lcm_io import DloPointsPublisher
 from dlo_drake.plants.iiwa_station import add_arms_and_dlo
@@ -59,13 +60,18 @@ class FakeStation:
         self.diagram = builder.Build()
         self.simulator = Simulator(self.diagram)
         self.simulator.set_target_realtime_rate(config.realtime_rate)
+        self.simulator.set_monitor(
+            lambda context: (
+                EventStatus.ReachedTermination(self.diagram, "stop requested")
+                if stop.requested()
+                else EventStatus.Succeeded()
+            )
+        )
         self.simulator.Initialize()
 
     def run(self, duration: float = float("inf")) -> float:
         """Simulate until `duration` s of simulated time or until interrupted; returns the time
         reached."""
-        try:
+        with stop.running():
             self.simulator.AdvanceTo(duration)
-        except KeyboardInterrupt:
-            pass
         return self.simulator.get_context().get_time()
