@@ -128,7 +128,12 @@ def build_diagram(
     # What the loop sees: the plant's true points, or the camera's VFP estimate of them.
     shape_source, camera_sensor = plant, None
     if isinstance(scenario.shape_source, Camera):
-        shape_source, camera_sensor = _add_camera(builder, scenario.shape_source, params, plant)
+        shape_source, camera_sensor = _add_camera(
+            builder, scenario.shape_source, params, plant, control.period
+        )
+        builder.Connect(
+            shape_source.GetOutputPort("shape_valid"), controller.GetInputPort("shape_valid")
+        )
     builder.Connect(shape_source.GetOutputPort("dlo_points"), planner.GetInputPort("dlo_points"))
     builder.Connect(shape_source.GetOutputPort("dlo_points"), controller.GetInputPort("dlo_points"))
     builder.Connect(plant.GetOutputPort("gripper_poses"), controller.GetInputPort("gripper_poses"))
@@ -220,7 +225,7 @@ def build_diagram(
 
 
 def _add_camera(
-    builder: DiagramBuilder, config: Camera, params, plant
+    builder: DiagramBuilder, config: Camera, params, plant, period: float
 ) -> tuple[VfpShapeSource, RgbdSensor]:
     """The simulated top camera of the plant's DLO and the VFP on its frames."""
     camera = TopCamera(
@@ -249,6 +254,7 @@ def _add_camera(
             calibration.spacing_px(params.segment_length, config.center),
             start_offset=0.5 * params.diameter,  # the capsule's end cap before c_1
             end_extension=0.25 * params.segment_length,
+            period=period,
         ),
     )
     builder.Connect(sensor.color_image_output_port(), vfp.GetInputPort("color_image"))

@@ -43,7 +43,8 @@ def iteration_metrics(
         time: simulation time of the tick, s.
         points, target, desired: (N, 2) shapes in m.
         plan_status: the planner's [kappa (1-based), K, iterations so far].
-        solver_status: the controller's [last solve time s, success 1/0, failed solves].
+        solver_status: the controller's [last solve time s, success 1/0, failed solves, ticks
+            held without a valid shape].
     """
     errors = point_errors(points, desired)
     e_mean = errors.sum() / len(errors)
@@ -58,4 +59,5 @@ def iteration_metrics(
         "ocp_solve_time_s": float(solver_status[0]),
         "solver_success": bool(solver_status[1] > 0.5),
         "failed_solves": int(solver_status[2]),
+        "held_ticks": int(solver_status[3]),
     }

@@ -197,6 +197,7 @@ def _result(
         "wall_time_s": wall_time,
         "simulated_time_s": context.get_time(),
         "failed_solves": int(status[2]),
+        "held_ticks": int(status[3]),
         "num_points": scenario.dlo.num_points,
         "dlo_length_m": scenario.dlo.length,
         "step_m": scenario.isg.step,
@@ -211,7 +212,10 @@ def _result(
         summary["vfp_final_points"] = estimate.tolist()
         summary["vfp_error_mean_m"] = mean_error(estimate, final)
         summary["vfp_error_max_m"] = float(np.max(np.linalg.norm(estimate - final, axis=1)))
-        summary["vfp_failed_frames"] = loop.diagram.GetSubsystemByName("vfp").failures
+        vfp = loop.diagram.GetSubsystemByName("vfp")
+        vfp_context = vfp.GetMyContextFromRoot(context)
+        summary["vfp_failed_frames"] = vfp.failed_frames(vfp_context)
+        summary["vfp_last_error"] = vfp.last_error(vfp_context)
     if loop.diagram.HasOutputPort("joint_limit_status"):
         violations, fastest, samples = loop.diagram.GetOutputPort("joint_limit_status").Eval(
             context

@@ -27,7 +27,7 @@ def test_iteration_metrics_fields():
     """iteration_metrics reports the tick's errors and the planner's and solver's status."""
     desired = np.zeros((3, 2))
     points = np.array([[3.0, 4.0], [0.0, 1.0], [0.0, 0.0]])
-    metrics = iteration_metrics(2.0, points, points, desired, [4, 9, 17], [1e-4, 1.0, 2])
+    metrics = iteration_metrics(2.0, points, points, desired, [4, 9, 17], [1e-4, 1.0, 2, 3])
     assert metrics == {
         "time_s": 2.0,
         "iteration": 17,
@@ -39,4 +39,5 @@ def test_iteration_metrics_fields():
         "ocp_solve_time_s": 1e-4,
         "solver_success": True,
         "failed_solves": 2,
+        "held_ticks": 3,
     }

@@ -32,8 +32,9 @@ class JacobianMemory:
 
 class ShapeController(LeafSystem):
     """Every ``period`` seconds, solves the OCP towards ``target_points`` and holds the gripper
-    velocity ``dr / period`` until the next solve. Holds still (zero velocity) when ``done`` or
-    when the solver fails.
+    velocity ``dr / period`` until the next solve. Holds still (zero velocity) when ``done``,
+    when the solver fails, or when ``shape_valid`` is 0.0: the shape source has no fresh shape
+    (a failed or missing camera frame), so the points are stale and nothing is solved on them.
 
     .. pydrake_system::
 
@@ -43,14 +44,16 @@ class ShapeController(LeafSystem):
         - gripper_poses
         - target_points
         - done
+        - shape_valid (optional)
         output_ports:
         - gripper_velocity_command
         - solver_status
 
     Ports: points are [x1, y1, ...] in m (2N); ``gripper_poses`` [x1, y1, phi1, x2, y2, phi2] in m
-    and rad; ``done`` 1.0 to stop; ``gripper_velocity_command`` (6) in m/s and rad/s;
-    ``solver_status`` [solve time in s, 1.0 if the last solve succeeded else 0.0, number of
-    failed solves].
+    and rad; ``done`` 1.0 to stop; ``shape_valid`` 1.0 when ``dlo_points`` is a fresh measurement
+    (unconnected: always); ``gripper_velocity_command`` (6) in m/s and rad/s; ``solver_status``
+    [solve time in s, 1.0 if the last solve succeeded else 0.0, number of failed solves, number
+    of ticks held without a valid shape].
 
     Args:
         num_points: N.
@@ -89,8 +92,9 @@ class ShapeController(LeafSystem):
         self._poses_port = self.DeclareVectorInputPort("gripper_poses", 6)
         self._target_port = self.DeclareVectorInputPort("target_points", 2 * num_points)
         self._done_port = self.DeclareVectorInputPort("done", 1)
+        self._shape_valid_port = self.DeclareVectorInputPort("shape_valid", 1)
         self._command_index = self.DeclareDiscreteState(6)
-        self._status_index = self.DeclareDiscreteState(3)
+        self._status_index = self.DeclareDiscreteState(4)
         self._memory_index = self.DeclareAbstractState(AbstractValue.Make(None))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._solve)
         self.DeclareStateOutputPort("gripper_velocity_command", self._command_index)
@@ -115,6 +119,11 @@ class ShapeController(LeafSystem):
         if self._done_port.Eval(context)[0] > 0.5:
             command.SetZero()
             return
+        port = self._shape_valid_port
+        if port.HasValue(context) and port.Eval(context)[0] < 0.5:
+            command.SetZero()  # The Jacobian memory stays: the next fresh shape updates it.
+            status.SetAtIndex(3, status.GetAtIndex(3) + 1.0)
+            return
         points = self._points_port.Eval(context)
         poses = self._poses_port.Eval(context)
         target = self._target_port.Eval(context)
@@ -126,7 +135,9 @@ class ShapeController(LeafSystem):
         solution = self._problem.solve(points.reshape(-1, 2), target.reshape(-1, 2), jacobian)
         command.SetFromVector(solution.step / self._period)
         failures = status.GetAtIndex(2) + (0.0 if solution.success else 1.0)
-        status.SetFromVector([solution.solve_time_s, float(solution.success), failures])
+        status.SetFromVector(
+            [solution.solve_time_s, float(solution.success), failures, status.GetAtIndex(3)]
+        )
         state.get_mutable_abstract_state(self._memory_index).set_value(
             JacobianMemory(points.copy(), poses.copy(), target.copy(), jacobian, correction)
         )

@@ -524,7 +524,7 @@ class RunLogWriter:
             gripper_poses: (6,) [x1, y1, phi1, x2, y2, phi2], m and rad.
             command: (6,) the gripper velocity command, m/s and rad/s.
             plan_status: [kappa (1-based), K, iterations].
-            solver_status: [last solve time s, success 1/0, failed solves].
+            solver_status: [last solve time s, success 1/0, failed solves, held ticks].
         """
         if self._closed:
             raise ValueError(f"{self._path}: the run log is closed")
@@ -646,8 +646,8 @@ class McapLogger(LeafSystem):
     Ports: ``dlo_points``, ``target_points``, ``desired_points`` [x1, y1, ...] in m (2N);
     ``gripper_poses`` [x1, y1, phi1, x2, y2, phi2] in m and rad; ``gripper_velocity_command``
     (6) in m/s and rad/s; ``plan_status`` [kappa (1-based), K, total iterations];
-    ``solver_status`` [last solve time s, success 1/0, failed-solve count]; ``planned_shapes``
-    (abstract) the (K, N, 2) np.ndarray of planned shapes in m.
+    ``solver_status`` [last solve time s, success 1/0, failed solves, held ticks];
+    ``planned_shapes`` (abstract) the (K, N, 2) np.ndarray of planned shapes in m.
 
     A periodic publish every ``period`` s from t = 0 writes a sample; `write_final` writes the
     state the simulation stopped in; `write_summary` then `close` finish the file (or use the
@@ -686,7 +686,7 @@ class McapLogger(LeafSystem):
         camera: bool = False,
     ):
         super().__init__()
-        sizes = (2 * num_points,) * 3 + (6, 6, 3, 3)
+        sizes = (2 * num_points,) * 3 + (6, 6, 3, 4)
         self._vector_ports = [
             self.DeclareVectorInputPort(name, size)
             for name, size in zip(self.VECTOR_INPUTS, sizes, strict=True)

@@ -1,8 +1,10 @@
 """The VFP as a Drake system: camera frames in, DLO points in metres out."""
 
+import dataclasses
+
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import LeafSystem, ValueProducer
 from pydrake.systems.sensors import ImageRgba8U
 
 from dlo_drake.perception.calibration import PlaneCalibration
@@ -42,11 +44,23 @@ def points_from_centreline(
     return sample_at_chord(curve, segment_length, num_points)
 
 
+@dataclasses.dataclass(frozen=True)
+class FrameShape:
+    """What the VFP made of one frame: the points (2N,) in m, or why there are none."""
+
+    points: np.ndarray | None
+    error: str = ""
+
+
 class VfpShapeSource(LeafSystem):
     """Runs the VFP on each new ``color_image`` and outputs ``dlo_points`` (2N, m) on the
     calibrated table plane: the centreline from the marked tool, in metres, sampled at chord
-    l_s from the clamp point. A frame that fails (no marker, no cable, too short) keeps the last
-    good points and is counted in `failures`; a failure before any good frame raises
+    l_s from the clamp point.
+
+    A frame that fails (no frame, no marker, no cable, too short; an empty image means no new
+    frame arrived) sets ``shape_valid`` to 0.0 and ``dlo_points`` keeps the last good shape:
+    the controller holds still on it. The last good shape and the number of failed frames are
+    state, recorded at each control tick; a failure before any good frame raises
     ShapeSourceError.
 
     .. pydrake_system::
@@ -56,6 +70,7 @@ class VfpShapeSource(LeafSystem):
         - color_image
         output_ports:
         - dlo_points
+        - shape_valid
 
     Args:
         calibration: pixels <-> metres on the DLO's plane.
@@ -64,6 +79,8 @@ class VfpShapeSource(LeafSystem):
         spacing_px: the VFP mask radius, px (l_s through the calibration).
         start_offset: m from the cable's visible start to c_1 (d/2 for the simulated scene).
         end_extension: m the far end of the centreline is extended (about d/2).
+        period: the control period, s: the failed-frame count and last good shape are
+            recorded at each tick.
     """
 
     def __init__(
@@ -74,6 +91,7 @@ class VfpShapeSource(LeafSystem):
         spacing_px: float,
         start_offset: float,
         end_extension: float,
+        period: float,
     ):
         super().__init__()
         self._calibration = calibration
@@ -82,18 +100,43 @@ class VfpShapeSource(LeafSystem):
         self._spacing_px = spacing_px
         self._start_offset = start_offset
         self._end_extension = end_extension
-        self._last_good: np.ndarray | None = None
-        self.failures = 0
         self._image = self.DeclareAbstractInputPort(
             "color_image", AbstractValue.Make(ImageRgba8U())
         )
+        self._frame_shape = self.DeclareCacheEntry(
+            "frame_shape",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(FrameShape(None)), calc=self._calc_frame_shape
+            ),
+            prerequisites_of_calc={self._image.ticket()},
+        )
+        # [last good points (2N), 1.0 once a frame was good, failed frames so far]
+        self._good_index, self._failed_index = 2 * num_points, 2 * num_points + 1
+        self._memory_index = self.DeclareDiscreteState(2 * num_points + 2)
+        self._last_error_index = self.DeclareAbstractState(AbstractValue.Make(""))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._record)
+        shape_tickets = {self._frame_shape.ticket(), self.discrete_state_ticket(self._memory_index)}
         self.DeclareVectorOutputPort(
-            "dlo_points", 2 * num_points, self._calc, prerequisites_of_calc={self._image.ticket()}
+            "dlo_points", 2 * num_points, self._calc_points, prerequisites_of_calc=shape_tickets
+        )
+        self.DeclareVectorOutputPort(
+            "shape_valid", 1, self._calc_valid, prerequisites_of_calc={self._frame_shape.ticket()}
         )
 
-    def _calc(self, context, output):
-        rgba = self._image.Eval(context).data
-        bgr = np.ascontiguousarray(rgba[:, :, 2::-1])
+    def failed_frames(self, context) -> int:
+        """Frames that gave no shape, counted at control ticks."""
+        return int(context.get_discrete_state(self._memory_index).GetAtIndex(self._failed_index))
+
+    def last_error(self, context) -> str:
+        """Why the last failed frame gave no shape ("" if none failed)."""
+        return context.get_abstract_state(self._last_error_index).get_value()
+
+    def _calc_frame_shape(self, context, value):
+        image = self._image.Eval(context)
+        if image.width() == 0 or image.height() == 0:
+            value.set_value(FrameShape(None, "no frame arrived"))
+            return
+        bgr = np.ascontiguousarray(image.data[:, :, 2::-1])
         try:
             result = detect(bgr, 2, self._spacing_px)  # The ordered centreline is what is used.
             points = points_from_centreline(
@@ -104,11 +147,29 @@ class VfpShapeSource(LeafSystem):
                 self._end_extension,
             )
         except (VfpError, ShapeError) as error:
-            if self._last_good is None:
-                raise ShapeSourceError(
-                    f"the camera's first frame gives no DLO shape: {error}"
-                ) from None
-            self.failures += 1
+            value.set_value(FrameShape(None, f"{type(error).__name__}: {error}"))
         else:
-            self._last_good = points.reshape(-1)
-        output.SetFromVector(self._last_good)
+            value.set_value(FrameShape(points.reshape(-1)))
+
+    def _calc_points(self, context, output):
+        shape = self._frame_shape.Eval(context)
+        if shape.points is not None:
+            output.SetFromVector(shape.points)
+            return
+        memory = context.get_discrete_state(self._memory_index).get_value()
+        if memory[self._good_index] < 0.5:
+            raise ShapeSourceError(f"the camera's first frame gives no DLO shape: {shape.error}")
+        output.SetFromVector(memory[: self._good_index])
+
+    def _calc_valid(self, context, output):
+        output.SetAtIndex(0, 0.0 if self._frame_shape.Eval(context).points is None else 1.0)
+
+    def _record(self, context, state):
+        shape = self._frame_shape.Eval(context)
+        memory = state.get_mutable_discrete_state(self._memory_index)
+        if shape.points is not None:
+            failed = memory.GetAtIndex(self._failed_index)
+            memory.SetFromVector(np.concatenate([shape.points, [1.0, failed]]))
+        else:
+            memory.SetAtIndex(self._failed_index, memory.GetAtIndex(self._failed_index) + 1.0)
+            state.get_mutable_abstract_state(self._last_error_index).set_value(shape.error)

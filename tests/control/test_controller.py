@@ -14,7 +14,7 @@ def poses_of(points):
     return np.array([*points[0], np.arctan2(d1[1], d1[0]), *points[-1], np.arctan2(d2[1], d2[0])])
 
 
-def run_controller(done: float, broyden_rate=0.0):
+def run_controller(done: float, broyden_rate=0.0, shape_valid: float | None = None):
     controller = ShapeController(
         num_points=N,
         segment_length=L / (N - 1),
@@ -29,6 +29,8 @@ def run_controller(done: float, broyden_rate=0.0):
     controller.GetInputPort("gripper_poses").FixValue(context, poses_of(POINTS))
     controller.GetInputPort("target_points").FixValue(context, TARGET.reshape(-1))
     controller.GetInputPort("done").FixValue(context, [done])
+    if shape_valid is not None:
+        controller.GetInputPort("shape_valid").FixValue(context, [shape_valid])
     simulator.AdvanceTo(0.25)  # the solve at t = 0
     return controller, context
 
@@ -44,6 +46,22 @@ def test_command_is_bounded_and_heads_for_the_target():
     assert command[:2] @ direction > 0.02 and command[3:5] @ direction > 0.02
     status = controller.GetOutputPort("solver_status").Eval(context)
     assert status[1] == 1.0 and status[2] == 0.0
+
+
+def test_holds_still_without_a_valid_shape_and_counts_it():
+    """With shape_valid 0 nothing is solved on the stale points: zero command, one held tick
+    per period, no solve recorded; a valid shape moves again."""
+    controller, context = run_controller(done=0.0, shape_valid=0.0)
+    command = controller.GetOutputPort("gripper_velocity_command")
+    np.testing.assert_array_equal(command.Eval(context), np.zeros(6))
+    status = controller.GetOutputPort("solver_status").Eval(context)
+    np.testing.assert_array_equal(status, [0.0, 0.0, 0.0, 1.0])
+    controller.GetInputPort("shape_valid").FixValue(context, [1.0])
+    simulator = Simulator(controller, context)
+    simulator.AdvanceTo(0.75)  # the solve at t = 0.5
+    assert np.abs(command.Eval(context)).max() > 0.02
+    status = controller.GetOutputPort("solver_status").Eval(context)
+    assert status[1] == 1.0 and status[3] == 1.0
 
 
 def test_holds_still_when_done():

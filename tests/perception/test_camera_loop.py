@@ -5,13 +5,19 @@ import numpy as np
 import pytest
 from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 from mcap.reader import make_reader
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
+from pydrake.systems.sensors import ImageRgba8U
 
 from dlo_drake.dlo import DLO1
 from dlo_drake.io.mcap_log import schema_names
 from dlo_drake.perception.camera import TopCamera, add_top_camera, centreline_height
-from dlo_drake.perception.vfp_system import VfpShapeSource, points_from_centreline
+from dlo_drake.perception.vfp_system import (
+    ShapeSourceError,
+    VfpShapeSource,
+    points_from_centreline,
+)
 from dlo_drake.plants.mass_spring import gripper_poses_from_points
 from dlo_drake.scenario import ScenarioError, load_scenario
 from dlo_drake.shapes import family_shape
@@ -57,14 +63,76 @@ def test_vfp_on_rendered_frames(family, position):
             calibration.spacing_px(DLO1.segment_length, CAMERA.center),
             0.5 * DLO1.diameter,
             0.25 * DLO1.segment_length,
+            period=1.0,
         )
     )
     builder.Connect(sensor.color_image_output_port(), vfp.get_input_port())
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
-    estimate = vfp.get_output_port().Eval(vfp.GetMyContextFromRoot(context)).reshape(-1, 2)
+    estimate = (
+        vfp.GetOutputPort("dlo_points").Eval(vfp.GetMyContextFromRoot(context)).reshape(-1, 2)
+    )
     errors = np.linalg.norm(estimate - points, axis=1)
     assert errors.mean() < 0.003 and errors.max() < 0.004, errors
+
+
+def rendered_frame(points: np.ndarray) -> ImageRgba8U:
+    """The top camera's frame of the DLO lying in `points`."""
+    builder = DiagramBuilder()
+    shape = builder.AddSystem(ConstantVectorSource(points.reshape(-1)))
+    poses = builder.AddSystem(ConstantVectorSource(gripper_poses_from_points(points)))
+    sensor = add_top_camera(builder, CAMERA, DLO1, shape.get_output_port(), poses.get_output_port())
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    return sensor.color_image_output_port().Eval(sensor.GetMyContextFromRoot(context))
+
+
+def vfp_source() -> VfpShapeSource:
+    calibration = CAMERA.calibration(centreline_height(DLO1))
+    spacing = calibration.spacing_px(DLO1.segment_length, CAMERA.center)
+    return VfpShapeSource(
+        calibration, DLO1.num_points, DLO1.segment_length, spacing, 0.0035, 0.02, period=1.0
+    )
+
+
+def test_a_failed_frame_keeps_the_last_good_shape_and_is_not_valid():
+    """A good frame is valid and recorded at the tick; then an empty frame (none arrived) and a
+    blank one keep those points with shape_valid 0, and each failed tick is counted with its
+    reason; a good frame is valid again."""
+    points = family_shape("U", DLO1.length, DLO1.num_points, translation=(0.1, 0.0))
+    good = rendered_frame(points)
+    blank = ImageRgba8U(640, 480)
+    blank.mutable_data[:] = 200
+    source = vfp_source()
+    simulator = Simulator(source)
+    context = simulator.get_mutable_context()
+    image, shape, valid = (
+        source.GetInputPort("color_image"),
+        source.GetOutputPort("dlo_points"),
+        source.GetOutputPort("shape_valid"),
+    )
+    image.FixValue(context, good)
+    simulator.AdvanceTo(0.5)  # the tick at 0 records the good shape
+    measured = shape.Eval(context).copy()
+    assert valid.Eval(context)[0] == 1.0 and np.abs(measured - points.reshape(-1)).max() < 0.005
+    for tick, frame in ((1, ImageRgba8U(0, 0)), (2, blank)):
+        image.FixValue(context, frame)
+        assert valid.Eval(context)[0] == 0.0
+        np.testing.assert_array_equal(shape.Eval(context), measured)
+        simulator.AdvanceTo(tick + 0.5)
+        assert source.failed_frames(context) == tick
+    assert "NoMarkerError" in source.last_error(context)
+    image.FixValue(context, good)
+    assert valid.Eval(context)[0] == 1.0
+
+
+def test_no_shape_from_the_first_frame_is_a_shape_source_error():
+    """With no good frame yet there is nothing to hold: ShapeSourceError saying why."""
+    source = vfp_source()
+    context = source.CreateDefaultContext()
+    source.GetInputPort("color_image").FixValue(context, ImageRgba8U(0, 0))
+    with pytest.raises(ShapeSourceError, match="no frame arrived"):
+        source.GetOutputPort("dlo_points").Eval(context)
 
 
 def test_u1_converges_through_pixels(tmp_path):
