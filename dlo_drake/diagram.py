@@ -23,10 +23,14 @@ from dlo_drake.io.mcap_log import McapLogger
 from dlo_drake.perception.camera import TopCamera, add_top_camera, centreline_height
 from dlo_drake.perception.vfp_system import VfpShapeSource
 from dlo_drake.planning.isg_system import IntermediaryShapePlanner
+from dlo_drake.plants.feature_points import FeaturePoints
+from dlo_drake.plants.gripper_slip import Slip
 from dlo_drake.plants.iiwa_station import IiwaStation
 from dlo_drake.plants.mass_spring import gripper_poses_from_points
 from dlo_drake.plants.mass_spring_system import MassSpringPlant
 from dlo_drake.scenario import Camera, IiwaLcm, IiwaSim, Scenario
+from dlo_drake.shapes import resample_by_arc_length
+from dlo_drake.task import plant_initial_shape
 from dlo_drake.viz.meshcat_viz import DloMeshcatVisualizer
 
 
@@ -36,6 +40,7 @@ class ClosedLoop:
 
     diagram: Diagram
     plant: System  # MassSpringPlant, or the iiwa station's Diagram.
+    truth: System  # Outputs the true dlo_points at the controller's N: the plant or its sampler.
     planner: IntermediaryShapePlanner
     controller: ShapeController
     initial_points: np.ndarray  # The commanded initial shape, (N, 2) in m.
@@ -76,27 +81,17 @@ def build_diagram(
     params = scenario.dlo_params()
     control = scenario.controller
     builder = DiagramBuilder()
-    station = None
-    if isinstance(scenario.plant, IiwaSim | IiwaLcm):
-        if isinstance(scenario.plant, IiwaSim):
-            station = IiwaStation(scenario.plant, params, initial_points)
-        else:  # Waits for both arms and the shape; the measured shape is the initial one.
-            station = IiwaLcmInterface(
-                scenario.plant, params, control.max_linear_speed, control.max_angular_speed
-            )
-        plant = builder.AddNamedSystem("plant", station.diagram)
-        settled = station.settled_initial_points
-    else:
-        plant = builder.AddNamedSystem(
-            "plant",
-            MassSpringPlant(
-                params,
-                initial_points,
-                gripper_poses_from_points(initial_points),
-                period=control.period,
-            ),
+    plant, station, settled = _add_plant(builder, scenario, initial_points)
+    # The true shape at the controller's N points: the plant's, or its feature points when the
+    # plant simulates the DLO with another number of masses (plant_dlo).
+    truth = plant
+    plant_params = scenario.plant_dlo_params()
+    if plant_params.num_points != params.num_points:
+        truth = builder.AddNamedSystem(
+            "feature_points", FeaturePoints(plant_params.num_points, params.num_points)
         )
-        settled = plant.settled_initial_points()
+        builder.Connect(plant.GetOutputPort("dlo_points"), truth.GetInputPort("plant_dlo_points"))
+        settled = resample_by_arc_length(settled, params.num_points)
     planner = builder.AddNamedSystem(
         "planner",
         IntermediaryShapePlanner(
@@ -125,11 +120,11 @@ def build_diagram(
             broyden_rate=control.broyden_rate,
         ),
     )
-    # What the loop sees: the plant's true points, or the camera's VFP estimate of them.
-    shape_source, camera_sensor = plant, None
+    # What the loop sees: the true points, or the camera's VFP estimate of them.
+    shape_source, camera_sensor = truth, None
     if isinstance(scenario.shape_source, Camera):
         shape_source, camera_sensor = _add_camera(
-            builder, scenario.shape_source, params, plant, control.period
+            builder, scenario.shape_source, params, plant_params, plant, control.period
         )
         builder.Connect(
             shape_source.GetOutputPort("shape_valid"), controller.GetInputPort("shape_valid")
@@ -157,8 +152,8 @@ def build_diagram(
         (controller, "solver_status"),
     ):
         builder.ExportOutput(system.GetOutputPort(port), port)
-    if shape_source is not plant:
-        builder.ExportOutput(plant.GetOutputPort("dlo_points"), "true_dlo_points")
+    if shape_source is not truth:
+        builder.ExportOutput(truth.GetOutputPort("dlo_points"), "true_dlo_points")
     if isinstance(station, IiwaStation):
         builder.ExportOutput(plant.GetOutputPort("joint_limit_status"), "joint_limit_status")
     if isinstance(station, IiwaLcmInterface):
@@ -213,6 +208,7 @@ def build_diagram(
     return ClosedLoop(
         diagram,
         plant,
+        truth,
         planner,
         controller,
         initial_points,
@@ -224,10 +220,43 @@ def build_diagram(
     )
 
 
+def _add_plant(builder: DiagramBuilder, scenario: Scenario, initial_points: np.ndarray):
+    """The scenario's plant, its station (arms) if any, and the settled initial shape (in the
+    plant's number of points)."""
+    control = scenario.controller
+    params = scenario.dlo_params()
+    plant_params = scenario.plant_dlo_params()
+    if plant_params != params:
+        initial_points = plant_initial_shape(scenario)
+    if isinstance(scenario.plant, IiwaSim):
+        station = IiwaStation(scenario.plant, plant_params, initial_points)
+    elif isinstance(scenario.plant, IiwaLcm):  # Waits for both arms and the shape.
+        station = IiwaLcmInterface(
+            scenario.plant, params, control.max_linear_speed, control.max_angular_speed
+        )
+    else:
+        slips = tuple(
+            Slip(slip.time, slip.gripper, np.deg2rad(slip.angle_deg))
+            for slip in scenario.gripper_slips
+        )
+        plant = MassSpringPlant(
+            plant_params,
+            initial_points,
+            gripper_poses_from_points(initial_points),
+            period=control.period,
+            slips=slips,
+        )
+        builder.AddNamedSystem("plant", plant)
+        return plant, None, plant.settled_initial_points()
+    plant = builder.AddNamedSystem("plant", station.diagram)
+    return plant, station, station.settled_initial_points
+
+
 def _add_camera(
-    builder: DiagramBuilder, config: Camera, params, plant, period: float
+    builder: DiagramBuilder, config: Camera, params, plant_params, plant, period: float
 ) -> tuple[VfpShapeSource, RgbdSensor]:
-    """The simulated top camera of the plant's DLO and the VFP on its frames."""
+    """The simulated top camera of the plant's DLO (`plant_params`: the DLO as it is) and the
+    VFP on its frames (`params`: the DLO as the controller assumes it)."""
     camera = TopCamera(
         center=tuple(config.center),
         height=config.height,
@@ -240,11 +269,11 @@ def _add_camera(
     sensor = add_top_camera(
         builder,
         camera,
-        params,
+        plant_params,
         plant.GetOutputPort("dlo_points"),
         plant.GetOutputPort("gripper_poses"),
     )
-    calibration = camera.calibration(centreline_height(params))
+    calibration = camera.calibration(centreline_height(plant_params))
     vfp = builder.AddNamedSystem(
         "vfp",
         VfpShapeSource(

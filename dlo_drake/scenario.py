@@ -39,6 +39,28 @@ class DloConfig:
 
 
 @dataclasses.dataclass
+class PlantDloConfig:
+    """`plant_dlo: {...}`: the DLO the simulated plant holds, when it is not the one the
+    controller assumes (`dlo`): a model-mismatch study. A field left out is `dlo`'s. The
+    controller then sees the true cable's N feature points at equal fractions of its length."""
+
+    length: float | None = None  # m.
+    diameter: float | None = None  # m.
+    youngs_modulus: float | None = None  # Pa.
+    num_points: int | None = None  # Masses of the plant's mass-spring model (>= 5).
+
+
+@dataclasses.dataclass
+class GripperSlip:
+    """One `gripper_slips` entry: at `time` the DLO's end turns in a simulated tool (it slips)
+    and stays turned; the gripper itself does not move."""
+
+    time: float = 0.0  # s.
+    gripper: int = 1  # 1 (the tool at c_1) or 2 (the tool at c_N).
+    angle_deg: float = 5.0  # Counter-clockwise turn of the DLO end, deg.
+
+
+@dataclasses.dataclass
 class ShapeConfig:
     """A planar shape: a named family placed in the plane, or an explicit point list."""
 
@@ -166,11 +188,24 @@ class Scenario:
     controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
     plant: MassSpring | IiwaSim | IiwaLcm = dataclasses.field(default_factory=MassSpring)
     shape_source: GroundTruth | Camera = dataclasses.field(default_factory=GroundTruth)
+    # Faults and model errors of a simulated plant (never with real arms):
+    plant_dlo: PlantDloConfig = dataclasses.field(default_factory=PlantDloConfig)
+    gripper_slips: list[GripperSlip] = dataclasses.field(default_factory=list)
 
     def dlo_params(self) -> DloParams:
-        """The DLO's parameters."""
+        """The DLO's parameters, as the controller assumes them."""
         return DloParams(
             self.dlo.length, self.dlo.diameter, self.dlo.youngs_modulus, self.dlo.num_points
+        )
+
+    def plant_dlo_params(self) -> DloParams:
+        """The DLO the simulated plant holds: `dlo` with the fields `plant_dlo` gives."""
+        true = self.plant_dlo
+        return DloParams(
+            *(
+                getattr(self.dlo, key) if getattr(true, key) is None else getattr(true, key)
+                for key in ("length", "diameter", "youngs_modulus", "num_points")
+            )
         )
 
     def threshold(self) -> float:
@@ -303,6 +338,8 @@ def _find_type_problem(schema, value, field: str) -> str | None:
     origin = typing.get_origin(schema)
     if origin in (typing.Union, types.UnionType):
         options = typing.get_args(schema)
+        if value is None and type(None) in options:
+            return None
         tag = getattr(value, "tag", "")
         chosen = next((o for o in options if o.__name__ == tag), None) if tag else options[0]
         if chosen is None:
@@ -423,6 +460,30 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
             fail("plant.realtime_rate", "a number >= 0 (0: as fast as possible)", rate)
     for role in ("initial", "desired"):
         _validate_shape(getattr(scenario.task, role), f"task.{role}", fail)
+    _validate_plant_faults(scenario, fail, positive)
+
+
+def _validate_plant_faults(scenario: Scenario, fail, positive) -> None:
+    true = scenario.plant_dlo
+    given = [key for key, value in dataclasses.asdict(true).items() if value is not None]
+    simulated = isinstance(scenario.plant, MassSpring | IiwaSim)
+    if given and not simulated:
+        fail("plant_dlo", "no plant_dlo with real arms (the cable is what it is)", given)
+    for key in ("length", "diameter", "youngs_modulus"):
+        if getattr(true, key) is not None:
+            positive(f"plant_dlo.{key}", getattr(true, key))
+    if true.num_points is not None and true.num_points < 5:
+        fail("plant_dlo.num_points", "an integer >= 5", true.num_points)
+    if scenario.gripper_slips and not isinstance(scenario.plant, MassSpring):
+        fail("gripper_slips", "slips only on the !MassSpring plant", "a slip")
+    for index, slip in enumerate(scenario.gripper_slips):
+        field = f"gripper_slips[{index}]"
+        if not (math.isfinite(slip.time) and slip.time >= 0):
+            fail(f"{field}.time", "a finite time >= 0 in s", slip.time)
+        if slip.gripper not in (1, 2):
+            fail(f"{field}.gripper", "1 or 2", slip.gripper)
+        if not (math.isfinite(slip.angle_deg) and abs(slip.angle_deg) < 90):
+            fail(f"{field}.angle_deg", "a finite angle in (-90, 90) deg", slip.angle_deg)
 
 
 def _validate_shape(shape: ShapeConfig, field: str, fail) -> None:

@@ -376,6 +376,26 @@ def reverse(points) -> np.ndarray:
     return _as_points(points)[::-1].copy()
 
 
+def resample_by_arc_length(curve, num_points: int) -> np.ndarray:
+    """N points at equal fractions of a polyline's arc length, the ends included: the feature
+    points a model with N points sees on a cable simulated (or measured) with more or fewer.
+
+    Args:
+        curve: `(M, 2)` polyline in m, M >= 2, finite.
+        num_points: N (>= 2).
+
+    Returns:
+        `(N, 2)` points in m, the first `curve[0]` and the last `curve[-1]`.
+    """
+    curve = _as_points(curve, "curve")
+    if curve.shape[0] < 2 or not np.all(np.isfinite(curve)):
+        raise ShapeError(f"curve must be a finite polyline of >= 2 points, got {curve.shape}")
+    num_points = _check_count(num_points, "num_points", 2)
+    arc = np.concatenate([[0.0], np.cumsum(segment_lengths(curve))])
+    fractions = np.linspace(0.0, arc[-1], num_points)
+    return np.column_stack([np.interp(fractions, arc, curve[:, i]) for i in range(2)])
+
+
 def segment_lengths(points) -> np.ndarray:
     """The `(M - 1,)` lengths in m of the segments between consecutive points."""
     return np.linalg.norm(np.diff(_as_points(points), axis=0), axis=1)

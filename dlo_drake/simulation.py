@@ -165,8 +165,8 @@ def _result(
     context = simulator.get_context()
     plan = loop.planner.plan(loop.planner.GetMyContextFromRoot(context))
     final = (
-        loop.plant.GetOutputPort("dlo_points")
-        .Eval(loop.plant.GetMyContextFromRoot(context))
+        loop.truth.GetOutputPort("dlo_points")
+        .Eval(loop.truth.GetMyContextFromRoot(context))
         .reshape(-1, 2)
     )
     settled = loop.settled_initial_points
@@ -200,6 +200,7 @@ def _result(
         "held_ticks": int(status[3]),
         "num_points": scenario.dlo.num_points,
         "dlo_length_m": scenario.dlo.length,
+        "plant_dlo": dataclasses.asdict(scenario.plant_dlo_params()),
         "step_m": scenario.isg.step,
         "initial_points": loop.initial_points.tolist(),
         "settled_initial_points": settled.tolist(),

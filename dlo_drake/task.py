@@ -42,6 +42,13 @@ def make_shape(config: ShapeConfig, params: DloParams, field: str) -> np.ndarray
     return points
 
 
+def plant_initial_shape(scenario: Scenario, where: str = "scenario") -> np.ndarray:
+    """(N', 2) the initial shape for the DLO the plant simulates (`plant_dlo`), in m: the same
+    task, made for that DLO (its length and number of points)."""
+    params = scenario.plant_dlo_params()
+    return make_shape(scenario.task.initial, params, f"{where}: task.initial (plant_dlo)")
+
+
 def task_shapes(scenario: Scenario, where: str = "scenario") -> tuple[np.ndarray, np.ndarray]:
     """The initial and desired shapes (N, 2) of a scenario, in m."""
     params = scenario.dlo_params()
