@@ -1,4 +1,5 @@
-"""The planner as a Drake system: plans at start from the measured shape, then serves targets."""
+"""The planner as a Drake system: plans at start from the measured shape, then serves targets;
+`retarget` re-plans to a new desired shape while the diagram runs."""
 
 import dataclasses
 
@@ -39,7 +40,9 @@ class IntermediaryShapePlanner(LeafSystem):
     At initialization it reads ``dlo_points`` (the settled initial shape, as the paper plans from
     the camera's first frame) and plans with ISG or a baseline. Every ``period`` seconds it counts
     one control iteration on the current target; the outputs depend on the current points, so
-    that the controller at a tick already works on the target it advanced to.
+    that the controller at a tick already works on the target it advanced to. `retarget` plans
+    anew, from the points measured then, to another desired shape (one running diagram can go on
+    through a sequence of desired shapes).
 
     .. pydrake_system::
 
@@ -53,13 +56,14 @@ class IntermediaryShapePlanner(LeafSystem):
         - plan_status
         - planned_shapes
 
-    Ports: ``dlo_points`` and ``target_points``/``desired_points`` are [x1, y1, ...] in m (2N);
-    ``done`` is 1.0 once converged or out of iterations, else 0.0; ``plan_status`` is
-    [kappa (1-based), K, total iterations]; ``planned_shapes`` (abstract) is the (K, N, 2) array
-    of planned shapes in m, the last being the desired shape.
+    Ports: ``dlo_points`` and ``target_points``/``desired_points`` are [x1, y1, ...] in m (2N),
+    ``desired_points`` the current plan's desired shape; ``done`` is 1.0 once converged or out of
+    iterations, else 0.0; ``plan_status`` is [kappa (1-based), K, total iterations];
+    ``planned_shapes`` (abstract) is the (K, N, 2) array of planned shapes in m, the last being
+    the desired shape.
 
     Args:
-        desired: the desired shape s, (N, 2) in m.
+        desired: the desired shape s planned to at initialization, (N, 2) in m.
         step: ISG step lambda in m.
         method: "isg", "linear" or "none".
         pivot: ISG pivot rule, "norm" or "y".
@@ -118,8 +122,8 @@ class IntermediaryShapePlanner(LeafSystem):
         self.DeclareVectorOutputPort(
             "desired_points",
             num_coordinates,
-            lambda context, output: output.SetFromVector(self._desired.reshape(-1)),
-            prerequisites_of_calc={self.nothing_ticket()},
+            lambda context, output: output.SetFromVector(self.plan(context).shapes[-1].reshape(-1)),
+            prerequisites_of_calc={self.abstract_state_ticket(self._plan_index)},
         )
         self.DeclareVectorOutputPort(
             "done", 1, self._calc_done, prerequisites_of_calc=state_tickets
@@ -137,6 +141,26 @@ class IntermediaryShapePlanner(LeafSystem):
     def plan(self, context) -> Plan:
         """The plan held in `context` (shapes and progress)."""
         return context.get_abstract_state(self._plan_index).get_value()
+
+    def retarget(self, context, desired: np.ndarray) -> None:
+        """Plan from the points measured in `context` (the planner's) to `desired` (N, 2) in m,
+        with this planner's method and step, and start the plan's iteration scheme afresh
+        (target 1, no iterations counted, a budget of `budget_per_shape` K of the new plan).
+
+        Raises:
+            ValueError: `desired` is not N finite points.
+        """
+        desired = np.array(desired, dtype=float)
+        if desired.shape != self._desired.shape:
+            raise ValueError(
+                f"retarget: the desired shape must be {self._desired.shape[0]} [x, y] points, "
+                f"got an array of shape {desired.shape}"
+            )
+        if not np.all(np.isfinite(desired)):
+            raise ValueError("retarget: the desired shape has non-finite coordinates")
+        context.get_mutable_abstract_state(self._plan_index).set_value(
+            self._new_plan(self._points(context), desired)
+        )
 
     def _points(self, context) -> np.ndarray:
         return self._points_port.Eval(context).reshape(-1, 2)
@@ -160,15 +184,17 @@ class IntermediaryShapePlanner(LeafSystem):
         progress, done = self._current_entry.Eval(context)
         return self.plan(context), progress, done
 
-    def _make_plan(self, context, state):
-        initial = self._points(context)
+    def _new_plan(self, initial: np.ndarray, desired: np.ndarray) -> Plan:
+        """The plan from `initial` to `desired` (N, 2), m, at its start."""
         shapes = generate_intermediary_shapes(
-            initial, self._desired, self._step, self._method, self._pivot
+            initial, desired, self._step, self._method, self._pivot
         )
-        isg_shapes = number_of_shapes(initial, self._desired, self._step, self._pivot)
-        settings = self._scheme(self._budget_per_shape * isg_shapes)
+        isg_shapes = number_of_shapes(initial, desired, self._step, self._pivot)
+        return Plan(shapes, self._scheme(self._budget_per_shape * isg_shapes), Progress())
+
+    def _make_plan(self, context, state):
         state.get_mutable_abstract_state(self._plan_index).set_value(
-            Plan(shapes, settings, Progress())
+            self._new_plan(self._points(context), self._desired)
         )
 
     def _count_iteration(self, context, state):
