@@ -192,7 +192,7 @@ def _run(args) -> int:
     out = _make_dir(args.out or Path("runs") / name, "--out")
 
     # Imported here so that `list` and scenario errors answer without loading Drake systems.
-    from dlo_drake.io.report import write_report
+    from dlo_drake.io.report import write_camera_overlay, write_report
     from dlo_drake.plants.iiwa_station import StationError
     from dlo_drake.simulation import run
 
@@ -217,6 +217,7 @@ def _run(args) -> int:
         )
         return 3
     write_report(result.record, out)
+    write_camera_overlay(out / "run.mcap", out / "camera.png")
     if meshcat is not None and args.html:
         meshcat.StopRecording()
         meshcat.PublishRecording()
@@ -256,12 +257,14 @@ def _read_log(path: Path):
 
 
 def _report(args) -> int:
-    from dlo_drake.io.report import write_report
+    from dlo_drake.io.report import write_camera_overlay, write_report
 
     record = _read_log(args.log)
     out = _make_dir(args.out or args.log.parent, "--out")
     for path in write_report(record, out):
         print(path)
+    if write_camera_overlay(args.log, out / "camera.png"):
+        print(out / "camera.png")
     return 0
 
 

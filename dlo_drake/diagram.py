@@ -167,11 +167,16 @@ def build_diagram(
                 num_points=params.num_points,
                 period=control.period,
                 scenario_yaml=yaml_dump_typed(scenario),
-                camera=camera_sensor is not None,
+                camera=None if camera_sensor is None else shape_source.calibration,
             ),
         )
         sources = (shape_source, plant, planner, controller, camera_sensor)
-        _connect_by_name(builder, [s for s in sources if s is not None], logger)
+        _connect_by_name(
+            builder,
+            [s for s in sources if s is not None],
+            logger,
+            {"true_dlo_points": truth.GetOutputPort("dlo_points")},
+        )
     if meshcat is not None:
         visualizer = builder.AddNamedSystem(
             "dlo_visualizer",
@@ -290,9 +295,14 @@ def _add_camera(
     return vfp, sensor
 
 
-def _connect_by_name(builder: DiagramBuilder, sources, sink) -> None:
-    """Connect each input port of `sink` to the output port of the same name of a source."""
+def _connect_by_name(builder: DiagramBuilder, sources, sink, named=None) -> None:
+    """Connect each input port of `sink` to the output port `named[name]`, or else to the
+    output port of the same name of the first source that has one."""
+    named = named or {}
     for index in range(sink.num_input_ports()):
         name = sink.get_input_port(index).get_name()
-        source = next(s for s in sources if s.HasOutputPort(name))
-        builder.Connect(source.GetOutputPort(name), sink.get_input_port(index))
+        if name in named:
+            output = named[name]
+        else:
+            output = next(s for s in sources if s.HasOutputPort(name)).GetOutputPort(name)
+        builder.Connect(output, sink.get_input_port(index))

@@ -78,6 +78,7 @@ import struct
 import sys
 import threading
 import time
+import typing
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -86,7 +87,9 @@ from foxglove_schemas_protobuf.Color_pb2 import Color
 from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+from foxglove_schemas_protobuf.ImageAnnotations_pb2 import ImageAnnotations
 from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
+from foxglove_schemas_protobuf.PointsAnnotation_pb2 import PointsAnnotation
 from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from google.protobuf.descriptor import FileDescriptor
@@ -104,7 +107,12 @@ from pydrake.systems.sensors import ImageRgba8U
 from dlo_drake.io.run_record import RunRecord
 from dlo_drake.metrics import iteration_metrics
 
+if typing.TYPE_CHECKING:
+    from dlo_drake.perception.calibration import PlaneCalibration
+
 __all__ = [
+    "ANNOTATIONS_TOPIC",
+    "CAMERA_TOPIC",
     "COMMAND_TOPIC",
     "GRIPPERS_TOPIC",
     "METRICS_TOPIC",
@@ -119,6 +127,8 @@ __all__ = [
 SCENE_TOPIC = "/dlo/scene"
 PLAN_TOPIC = "/dlo/plan"
 CAMERA_TOPIC = "/camera/color"  # foxglove.CompressedImage (JPEG), when a camera feeds the loop
+# foxglove.ImageAnnotations on the camera frames: the VFP's points and the true shape, px.
+ANNOTATIONS_TOPIC = "/camera/annotations"
 GRIPPERS_TOPIC = "/dlo/grippers"
 METRICS_TOPIC = "/dlo/metrics"
 COMMAND_TOPIC = "/dlo/command"
@@ -583,6 +593,43 @@ class RunLogWriter:
         with _signals_deferred():
             self._add(CAMERA_TOPIC, time_ns, message.SerializeToString())
 
+    def write_image_annotations(
+        self,
+        time_s: float,
+        estimate_px: np.ndarray,
+        true_px: np.ndarray | None = None,
+        shape_valid: bool = True,
+    ) -> None:
+        """Write the VFP's points (N x 2, px, (u, v)) over the camera frame on
+        ``/camera/annotations`` as foxglove.ImageAnnotations stamped `time_s` (s): the points
+        and their polyline in orange (grey when the frame gave no shape and the loop holds the
+        last one), and the true shape, when known, as a green polyline."""
+        if ANNOTATIONS_TOPIC not in self._channels:
+            schema = self._writer.register_schema(
+                ImageAnnotations.DESCRIPTOR.full_name,
+                "protobuf",
+                _file_descriptor_set(ImageAnnotations.DESCRIPTOR.file),
+            )
+            self._channels[ANNOTATIONS_TOPIC] = self._writer.register_channel(
+                ANNOTATIONS_TOPIC, "protobuf", schema
+            )
+        time_ns = round(time_s * 1e9)
+        message = ImageAnnotations()
+        colour = (1.0, 0.55, 0.0, 1.0) if shape_valid else (0.6, 0.6, 0.6, 1.0)
+        layers = [(estimate_px, PointsAnnotation.LINE_STRIP, colour, 1.5)]
+        layers.append((estimate_px, PointsAnnotation.POINTS, colour, 7.0))
+        if true_px is not None:
+            layers.insert(0, (true_px, PointsAnnotation.LINE_STRIP, (0.1, 0.8, 0.2, 1.0), 1.5))
+        for points, kind, rgba, thickness in layers:
+            annotation = message.points.add(type=kind, thickness=thickness)
+            _set_time(annotation.timestamp, time_ns)
+            _set_color(annotation.outline_color, rgba)
+            _set_color(annotation.fill_color, rgba)
+            for u, v in np.asarray(points, dtype=float).reshape(-1, 2):
+                annotation.points.add(x=u, y=v)
+        with _signals_deferred():
+            self._add(ANNOTATIONS_TOPIC, time_ns, message.SerializeToString())
+
     def _add(self, topic: str, time_ns: int, data: bytes) -> None:
         self._writer.add_message(
             self._channels[topic], time_ns, data, time_ns, sequence=self._sequence
@@ -660,7 +707,10 @@ class McapLogger(LeafSystem):
         scenario_yaml: the resolved scenario, as YAML text.
         frame_id: the frame of the points and the parent of the gripper frames.
         chunk_bytes, flush_interval_s: the chunk cutting policy, see RunLogWriter.
-        camera: also log input ``color_image`` (ImageRgba8U) on ``/camera/color`` each sample.
+        camera: the calibration of the camera that feeds the loop: also log its input
+            ``color_image`` (ImageRgba8U) on ``/camera/color`` each sample, and annotate it with
+            ``dlo_points`` (the VFP's estimate; grey when input ``shape_valid`` is 0) and input
+            ``true_dlo_points`` (2N, m) projected into the image.
     """
 
     VECTOR_INPUTS = (
@@ -683,7 +733,7 @@ class McapLogger(LeafSystem):
         frame_id: str = "world",
         chunk_bytes: int = 256 * 1024,
         flush_interval_s: float = 1.0,
-        camera: bool = False,
+        camera: "PlaneCalibration | None" = None,
     ):
         super().__init__()
         sizes = (2 * num_points,) * 3 + (6, 6, 3, 4)
@@ -694,11 +744,13 @@ class McapLogger(LeafSystem):
         self._shapes_port = self.DeclareAbstractInputPort(
             "planned_shapes", AbstractValue.Make(np.zeros((1, num_points, 2)))
         )
-        self._image_port = (
-            self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U()))
-            if camera
-            else None
-        )
+        self._camera = camera
+        if camera is not None:
+            self._image_port = self.DeclareAbstractInputPort(
+                "color_image", AbstractValue.Make(ImageRgba8U())
+            )
+            self._true_points_port = self.DeclareVectorInputPort("true_dlo_points", 2 * num_points)
+            self._shape_valid_port = self.DeclareVectorInputPort("shape_valid", 1)
         self.DeclarePeriodicPublishEvent(period, 0.0, self._publish)
         self._log = RunLogWriter(
             path,
@@ -764,9 +816,18 @@ class McapLogger(LeafSystem):
             plan_status=plan_status,
             solver_status=solver_status,
         )
-        if self._image_port is not None:
-            rgba = self._image_port.Eval(context).data
-            self._log.write_image(context.get_time(), np.ascontiguousarray(rgba[:, :, 2::-1]))
+        if self._camera is not None:
+            image = self._image_port.Eval(context)
+            if image.width() > 0 and image.height() > 0:  # An empty image: no frame arrived.
+                bgr = np.ascontiguousarray(image.data[:, :, 2::-1])
+                self._log.write_image(context.get_time(), bgr)
+            to_pixels = self._camera.to_pixels
+            self._log.write_image_annotations(
+                context.get_time(),
+                to_pixels(points.reshape(-1, 2)),
+                to_pixels(self._true_points_port.Eval(context).reshape(-1, 2)),
+                shape_valid=self._shape_valid_port.Eval(context)[0] > 0.5,
+            )
 
 
 @dataclasses.dataclass
@@ -821,6 +882,48 @@ def _read_records(path: str | Path) -> _Records:
         if complete:
             raise
     return records
+
+
+@dataclasses.dataclass(frozen=True)
+class AnnotatedFrame:
+    """A logged camera frame and the annotations stamped with it."""
+
+    time_s: float
+    image_bgr: np.ndarray  # H x W x 3, uint8.
+    # (kind, rgba, (M, 2) points in px): kind is foxglove's PointsAnnotation type name.
+    annotations: list[tuple[str, tuple[float, float, float, float], np.ndarray]]
+
+
+def last_camera_frame(path: str | Path) -> AnnotatedFrame | None:
+    """The last frame on ``/camera/color`` with its ``/camera/annotations`` (None if the log
+    has no camera frames)."""
+    import cv2
+
+    records = _read_records(path)
+    topics = {id: channel.topic for id, channel in records.channels.items()}
+    frames, annotations = {}, {}
+    for message in records.messages:
+        topic = topics[message.channel_id]
+        if topic in (CAMERA_TOPIC, ANNOTATIONS_TOPIC):
+            (frames if topic == CAMERA_TOPIC else annotations)[message.log_time] = message.data
+    if not frames:
+        return None
+    stamp = max(frames)
+    image = cv2.imdecode(
+        np.frombuffer(CompressedImage.FromString(frames[stamp]).data, np.uint8), cv2.IMREAD_COLOR
+    )
+    layers = []
+    if stamp in annotations:
+        for item in ImageAnnotations.FromString(annotations[stamp]).points:
+            colour = item.outline_color
+            layers.append(
+                (
+                    PointsAnnotation.Type.Name(item.type),
+                    (colour.r, colour.g, colour.b, colour.a),
+                    np.array([[point.x, point.y] for point in item.points]),
+                )
+            )
+    return AnnotatedFrame(stamp * 1e-9, image, layers)
 
 
 def schema_names(path: str | Path) -> dict[str, str]:

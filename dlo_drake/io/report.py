@@ -100,6 +100,30 @@ def write_report(record: RunRecord, out: Path) -> list[Path]:
     return paths
 
 
+def write_camera_overlay(log: Path, path: Path) -> bool:
+    """Draw the log's last camera frame with its annotations (the VFP's points, the true
+    shape) into `path` (PNG), as Foxglove's image panel shows them. False if the log has no
+    camera frames."""
+    import cv2
+
+    from dlo_drake.io.mcap_log import last_camera_frame
+
+    frame = last_camera_frame(log)
+    if frame is None:
+        return False
+    image = frame.image_bgr.copy()
+    for kind, rgba, points in frame.annotations:
+        bgr = tuple(int(255 * c) for c in rgba[2::-1])
+        pixels = np.round(points * 4).astype(np.int32)  # 2 bits of sub-pixel precision
+        if kind == "POINTS":
+            for centre in pixels:
+                cv2.circle(image, tuple(centre), 12, bgr, 2, cv2.LINE_AA, shift=2)
+        else:
+            cv2.polylines(image, [pixels], False, bgr, 1, cv2.LINE_AA, shift=2)
+    cv2.imwrite(str(path), image)
+    return True
+
+
 def _title(record: RunRecord) -> str:
     summary = record.summary or {}
     final = record.metrics[-1]

@@ -123,6 +123,11 @@ class VfpShapeSource(LeafSystem):
             "shape_valid", 1, self._calc_valid, prerequisites_of_calc={self._frame_shape.ticket()}
         )
 
+    @property
+    def calibration(self) -> PlaneCalibration:
+        """Pixels <-> metres on the DLO's plane."""
+        return self._calibration
+
     def failed_frames(self, context) -> int:
         """Frames that gave no shape, counted at control ticks."""
         return int(context.get_discrete_state(self._memory_index).GetAtIndex(self._failed_index))

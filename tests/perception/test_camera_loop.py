@@ -11,7 +11,8 @@ from pydrake.systems.primitives import ConstantVectorSource
 from pydrake.systems.sensors import ImageRgba8U
 
 from dlo_drake.dlo import DLO1
-from dlo_drake.io.mcap_log import schema_names
+from dlo_drake.io.mcap_log import last_camera_frame, schema_names
+from dlo_drake.io.report import write_camera_overlay
 from dlo_drake.perception.camera import TopCamera, add_top_camera, centreline_height
 from dlo_drake.perception.vfp_system import (
     ShapeSourceError,
@@ -151,6 +152,24 @@ def test_u1_converges_through_pixels(tmp_path):
     assert len(frames) == summary["iterations"] + 1
     image = cv2.imdecode(np.frombuffer(frames[-1].data, np.uint8), cv2.IMREAD_COLOR)
     assert frames[-1].format == "jpeg" and image.shape == (480, 640, 3)
+    # The last frame's annotations: the true shape, then the VFP's points as a polyline and
+    # as points, at the projections of the summary's shapes.
+    assert schema_names(log)["/camera/annotations"] == "foxglove.ImageAnnotations"
+    frame = last_camera_frame(log)
+    assert [kind for kind, _, _ in frame.annotations] == ["LINE_STRIP", "LINE_STRIP", "POINTS"]
+    calibration = CAMERA.calibration(centreline_height(DLO1))
+    true_px, estimate_px = (
+        calibration.to_pixels(np.array(summary[key]))
+        for key in ("final_points", "vfp_final_points")
+    )
+    np.testing.assert_allclose(frame.annotations[0][2], true_px, atol=1e-6)
+    np.testing.assert_allclose(frame.annotations[2][2], estimate_px, atol=1e-6)
+    # The overlay PNG shows it: orange points where the annotations put them.
+    assert write_camera_overlay(log, tmp_path / "camera.png")
+    overlay = cv2.imread(str(tmp_path / "camera.png"))
+    u, v = np.round(estimate_px[4]).astype(int)
+    patch = overlay[v - 4 : v + 5, u - 4 : u + 5].reshape(-1, 3).astype(int)
+    assert np.any((patch[:, 2] > 200) & (patch[:, 0] < 80)), patch  # orange: red, no blue
 
 
 def test_camera_with_the_arms_is_refused():
