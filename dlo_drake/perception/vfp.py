@@ -3,7 +3,8 @@
 The algorithm of Almaghout & Klimchik (2022b), as summarised in the paper's section 7.1:
 
 1. Marker: colour segmentation (HSV) finds the colour-marked tool of gripper 1, which clamps the
-   DLO's first point c_1. The largest marker-coloured blob wins.
+   DLO's first point c_1. The largest marker-coloured blob wins, unless a second one is
+   comparable (`marker_ambiguity_ratio` of its area): then the marker is ambiguous.
 2. DLO: the cable is segmented (default: darker than the local table brightness, so uneven
    lighting does not matter; fixed, Otsu and adaptive thresholds and an edge filter are
    options), then cleaned by morphology (opening removes noise, closing bridges small gaps).
@@ -37,10 +38,23 @@ crossing); a dark second tool or arm at the far end (its blob joins the cable ma
 may land on it: mask it out first); lens distortion (undistort the frame first); a constant
 mask radius in px, so with a strongly tilted camera chords in metres vary over the image.
 
-Failures raise `VfpError` subclasses (`NoMarkerError`, `NoDloError`, `TooFewPointsError`), each
-carrying a BGR diagnostic image in `error.debug_image`; OpenCV exceptions never escape for a
-valid BGR image. Bad arguments raise ValueError. No Drake here: pure numpy, scipy and OpenCV
-(`opencv-contrib-python-headless`, for `cv2.ximgproc`).
+Every frame that cannot be sampled raises a `VfpError` subclass with a one-line reason: an empty
+(0 x 0) image, the contract for "no frame arrived" (`NoFrameError`); a frame that is not 8-bit
+BGR(A) (`FrameFormatError`); a uniform one, such as an all-black frame (`BlankFrameError`); no
+marker (`NoMarkerError`) or two comparable ones (`AmbiguousMarkerError`); no cable at the
+marker (`NoDloError`); too short a centreline (`TooFewPointsError`). Each carries a BGR
+diagnostic image in `error.debug_image` (None when there is no image to draw on); OpenCV
+exceptions never escape. Bad arguments (N, spacing, config) raise ValueError.
+
+Faulted frames (measured on rendered 640x480 frames, `tests/reliability/perception_fault_cases.py`):
+Gaussian noise up to sigma 20 grey levels and motion blur up to about the cable's width leave
+the points within a few mm; a hidden stretch of cable longer than `gap_bridge_px` shortens the
+centreline, which `TooFewPointsError` (with `spacing_px` given) or the consumer's length check
+reports. Known limit: motion blur over about 1.5 cable widths may shift the points along the
+cable by up to 20 mm without an error (a thin cable smeared to half its contrast).
+
+No Drake here: pure numpy, scipy and OpenCV (`opencv-contrib-python-headless`, for
+`cv2.ximgproc`).
 """
 
 import dataclasses
@@ -87,6 +101,12 @@ class VfpConfig:
     marker_open_px: int = 3  # Opening kernel (ellipse diameter) against speckle; <= 1: none.
     min_marker_area_px: int = 40  # Smallest marker blob, px^2; smaller ones are not the tool.
     marker_margin_px: int = 3  # Cable pixels within this of any marker colour are dropped.
+    # A second marker-coloured blob of at least this fraction of the largest one's area (and
+    # of min_marker_area_px) makes the marker ambiguous (AmbiguousMarkerError); > 1: never.
+    marker_ambiguity_ratio: float = 0.5
+    # A frame whose colour channels all have a standard deviation below this is uniform
+    # (all black, all white, a covered lens): BlankFrameError. Grey levels; 0: no check.
+    min_frame_std: float = 2.0
 
     # DLO segmentation.
     dlo_polarity: str = "dark"  # "dark": cable darker than the table; "light": brighter.
@@ -164,8 +184,14 @@ class VfpConfig:
             value = getattr(self, name)
             if not isinstance(value, (int, np.integer)) or value < 3:
                 raise ValueError(f"VfpConfig.{name} must be an integer >= 3, got {value!r}")
-        positive = ("dlo_contrast", "gap_bridge_angle_deg", "max_start_distance_px")
+        positive = (
+            "dlo_contrast",
+            "gap_bridge_angle_deg",
+            "max_start_distance_px",
+            "marker_ambiguity_ratio",
+        )
         non_negative = (
+            "min_frame_std",
             "adaptive_offset",
             "canny_low",
             "canny_high",
@@ -224,16 +250,43 @@ class VfpError(ValueError):
     """The VFP could not sample the DLO in this image.
 
     Attributes:
-        debug_image: BGR image showing what was found (masks, skeleton, points) and the reason.
+        debug_image: BGR image showing what was found (masks, skeleton, points) and the reason;
+            None when the frame is empty or not an image.
     """
 
-    def __init__(self, message: str, debug_image: np.ndarray):
+    def __init__(self, message: str, debug_image: np.ndarray | None):
         super().__init__(message)
         self.debug_image = debug_image
 
 
+class NoFrameError(VfpError):
+    """An empty (0 x 0) image: no frame arrived."""
+
+
+class FrameFormatError(VfpError):
+    """The frame is not an (H, W, 3) BGR or (H, W, 4) BGRA uint8 image of at least 16 px."""
+
+
+class BlankFrameError(VfpError):
+    """A uniform frame (all black, all white, a covered lens): nothing to see."""
+
+
 class NoMarkerError(VfpError):
     """No marker-coloured blob of at least `min_marker_area_px` in the image."""
+
+
+class AmbiguousMarkerError(VfpError):
+    """Two marker-coloured blobs of comparable size: which one is the tool is unknown.
+
+    Attributes:
+        areas_px: the two largest blobs' areas, px^2, largest first.
+        centroids_px: `(2, 2)` their centroids (u, v).
+    """
+
+    def __init__(self, message: str, debug_image: np.ndarray, areas_px, centroids_px):
+        super().__init__(message, debug_image)
+        self.areas_px = tuple(areas_px)
+        self.centroids_px = np.asarray(centroids_px, float)
 
 
 class NoDloError(VfpError):
@@ -284,7 +337,9 @@ def detect(
         A VfpResult with `points_px` of shape (N, 2).
 
     Raises:
-        NoMarkerError, NoDloError, TooFewPointsError: see the classes; each has `debug_image`.
+        VfpError: the frame cannot be sampled; the subclass says why (NoFrameError,
+            FrameFormatError, BlankFrameError, NoMarkerError, AmbiguousMarkerError, NoDloError,
+            TooFewPointsError: see the module docstring).
         ValueError: bad arguments.
     """
     config = VfpConfig() if config is None else config
@@ -309,6 +364,7 @@ def detect(
         timings[name] = now - clock
         clock = now
 
+    _check_not_blank(image, config)
     marker_colour, marker = _find_marker(image, config)
     marker_mask = marker.mask
     lap("marker")
@@ -360,16 +416,39 @@ def detect(
 
 
 def _check_image(image) -> np.ndarray:
-    """`image` as a contiguous (H, W, 3) uint8 BGR array, else ValueError."""
+    """`image` as a contiguous (H, W, 3) uint8 BGR array, else NoFrameError or
+    FrameFormatError."""
     if not isinstance(image, np.ndarray):
-        raise ValueError(f"image_bgr must be a numpy array, got {type(image).__name__}")
+        raise FrameFormatError(f"image_bgr must be a numpy array, got {type(image).__name__}", None)
+    if image.size == 0:
+        raise NoFrameError(f"no frame: the image is empty (shape {image.shape})", None)
     if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] not in (3, 4):
-        raise ValueError(
-            f"image_bgr must be an (H, W, 3) uint8 BGR image, got {image.dtype} {image.shape}"
+        raise FrameFormatError(
+            f"image_bgr must be an (H, W, 3) uint8 BGR or (H, W, 4) BGRA image, got "
+            f"{image.dtype} {image.shape}",
+            None,
         )
     if min(image.shape[:2]) < 16:
-        raise ValueError(f"image_bgr is too small: {image.shape[1]}x{image.shape[0]} px")
+        raise FrameFormatError(
+            f"image_bgr is too small: {image.shape[1]}x{image.shape[0]} px (at least 16x16)",
+            None,
+        )
     return np.ascontiguousarray(image[:, :, :3])
+
+
+def _check_not_blank(image: np.ndarray, config: VfpConfig) -> None:
+    """BlankFrameError if every channel of `image` is nearly constant."""
+    if config.min_frame_std <= 0:
+        return
+    mean, std = cv2.meanStdDev(image)
+    if float(std.max()) < config.min_frame_std:
+        grey = float(mean.mean())
+        raise BlankFrameError(
+            f"blank frame: uniform at grey level {grey:.0f} (channel std {float(std.max()):.2f} "
+            f"< min_frame_std = {config.min_frame_std}): lens covered, lights off or a dead "
+            "camera",
+            _canvas(image, message=f"blank frame (grey {grey:.0f})"),
+        )
 
 
 def _disc(diameter: int) -> np.ndarray:
@@ -395,15 +474,12 @@ def _find_marker(image: np.ndarray, config: VfpConfig):
         colour |= cv2.inRange(hsv, np.array([h0, s0, v0]), np.array([h1, s1, v1]))
     if config.marker_open_px > 1:
         colour = cv2.morphologyEx(colour, cv2.MORPH_OPEN, _disc(config.marker_open_px))
-    # The marker-coloured blob of largest area (outer contours: a blob's holes count as its).
+    # The marker-coloured blob of largest area (outer contours: a blob's holes count as its),
+    # and the runner-up, which must not be comparable.
     contours, _ = cv2.findContours(colour, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    largest = 0
-    if contours:
-        contour = max(contours, key=cv2.contourArea)
-        x, y, w, h = cv2.boundingRect(contour)
-        roi = np.zeros((h, w), np.uint8)
-        cv2.drawContours(roi, [contour], 0, 255, cv2.FILLED, offset=(-x, -y))
-        largest = cv2.countNonZero(roi)
+    blobs = [_filled(c) for c in sorted(contours, key=cv2.contourArea, reverse=True)[:2]]
+    blobs.sort(key=lambda blob: blob[3], reverse=True)
+    largest = blobs[0][3] if blobs else 0
     if largest < config.min_marker_area_px:
         raise NoMarkerError(
             f"no marker found: the largest marker-coloured blob has {largest} px, fewer than "
@@ -411,18 +487,44 @@ def _find_marker(image: np.ndarray, config: VfpConfig):
             f"{config.marker_hsv_ranges})",
             _canvas(image, marker_mask=colour, message=f"no marker (largest blob {largest} px)"),
         )
+    contour, (x, y), roi, _ = blobs[0]
+    centroid = _centroid(roi, x, y)
+    second = blobs[1][3] if len(blobs) > 1 else 0
+    if second >= max(config.min_marker_area_px, config.marker_ambiguity_ratio * largest):
+        other = _centroid(blobs[1][2], *blobs[1][1])
+        raise AmbiguousMarkerError(
+            f"ambiguous marker: two marker-coloured blobs of {largest} and {second} px at "
+            f"({centroid[0]:.0f}, {centroid[1]:.0f}) and ({other[0]:.0f}, {other[1]:.0f}) px "
+            f"(the second has over marker_ambiguity_ratio = {config.marker_ambiguity_ratio} "
+            "of the first's area)",
+            _canvas(image, marker_mask=colour, message="ambiguous marker: two blobs"),
+            (largest, second),
+            (centroid, other),
+        )
     blob = np.zeros_like(colour)
-    blob[y : y + h, x : x + w] = roi
-    moments = cv2.moments(roi, binaryImage=True)
-    centroid = np.array([x + moments["m10"] / moments["m00"], y + moments["m01"] / moments["m00"]])
+    blob[y : y + roi.shape[0], x : x + roi.shape[1]] = roi
     contour = contour.reshape(-1, 2).astype(float)
     # The marker's own colour, away from its anti-aliased edge.
     inner = cv2.erode(roi, _disc(5))
     if not inner.any():
         inner = roi
-    marker_bgr = np.median(image[y : y + h, x : x + w][inner > 0], axis=0)
+    marker_bgr = np.median(image[y : y + roi.shape[0], x : x + roi.shape[1]][inner > 0], axis=0)
     marker = _Marker(blob, centroid, contour, marker_bgr)
     return colour, marker
+
+
+def _filled(contour):
+    """(contour, (x, y) of its box, the filled blob in the box (uint8 0/255), its area px^2)."""
+    x, y, w, h = cv2.boundingRect(contour)
+    roi = np.zeros((h, w), np.uint8)
+    cv2.drawContours(roi, [contour], 0, 255, cv2.FILLED, offset=(-x, -y))
+    return contour, (x, y), roi, cv2.countNonZero(roi)
+
+
+def _centroid(roi: np.ndarray, x: int, y: int) -> np.ndarray:
+    """The (u, v) centroid of the blob `roi` whose box starts at (x, y)."""
+    moments = cv2.moments(roi, binaryImage=True)
+    return np.array([x + moments["m10"] / moments["m00"], y + moments["m01"] / moments["m00"]])
 
 
 def _segment_dlo(image: np.ndarray, marker_colour: np.ndarray, config: VfpConfig):
@@ -984,7 +1086,7 @@ def vfp_command(
     Raises:
         VfpInputError: the image is missing or unreadable, or a bad argument.
         CalibrationError: a bad calibration file (message names file and field).
-        VfpError: detection failed (NoMarkerError, NoDloError, TooFewPointsError).
+        VfpError: detection failed (NoMarkerError, NoDloError, TooFewPointsError...).
     """
     from dlo_drake.perception.calibration import PlaneCalibration
 
@@ -998,7 +1100,7 @@ def vfp_command(
     try:
         result = detect(image, num_points, spacing_px, config)
     except VfpError as error:
-        if debug_out is not None:
+        if debug_out is not None and error.debug_image is not None:
             _write_image(debug_out, error.debug_image)
         raise
     except ValueError as error:

@@ -234,6 +234,10 @@ def test_bad_arguments():
         vfp.detect(image, 5, config=vfp.VfpConfig(threshold_method="magic"))
     with pytest.raises(ValueError, match="marker_hsv_ranges"):
         vfp.detect(image, 5, config=vfp.VfpConfig(marker_hsv_ranges=[[0, 1, 2]]))
+    with pytest.raises(ValueError, match="marker_ambiguity_ratio"):
+        vfp.detect(image, 5, config=vfp.VfpConfig(marker_ambiguity_ratio=0.0))
+    with pytest.raises(ValueError, match="min_frame_std"):
+        vfp.detect(image, 5, config=vfp.VfpConfig(min_frame_std=-1.0))
 
 
 def test_result_contents_and_debug_image():
@@ -307,3 +311,86 @@ def test_calibration_gives_the_spacing_in_pixels():
     truth_m = frame.calibration.to_metres(frame.truth_points(NUM_POINTS - 1, spacing))
     chords_m = np.linalg.norm(np.diff(truth_m, axis=0), axis=1)
     np.testing.assert_allclose(chords_m, segment, rtol=0.02)
+
+
+def test_empty_frame_is_no_frame_error():
+    """An empty image (no frame arrived) raises NoFrameError, with no debug image."""
+    for shape in ((0, 0, 3), (0, 0, 4), (0, 640, 3)):
+        with pytest.raises(vfp.NoFrameError, match="no frame") as caught:
+            vfp.detect(np.zeros(shape, np.uint8), NUM_POINTS)
+        assert caught.value.debug_image is None
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda image: image.astype(np.float32) / 255,
+        lambda image: image.astype(np.uint16) * 257,
+        lambda image: image[:, :, 0],
+        lambda image: image[:, :, :2].copy(),
+        lambda image: image[:8, :8],
+        lambda image: image.tolist(),
+    ],
+    ids=["float32", "uint16", "grey", "two channels", "8x8", "list"],
+)
+def test_wrong_frame_format_is_frame_format_error(make):
+    """A frame of the wrong dtype, channel count, size or type raises FrameFormatError (a
+    VfpError) naming image_bgr."""
+    with pytest.raises(vfp.FrameFormatError, match="image_bgr"):
+        vfp.detect(make(render(Scene()).image), NUM_POINTS)
+
+
+@pytest.mark.parametrize("bgr", [(0, 0, 0), (255, 255, 255), (128, 128, 128), (30, 30, 220)])
+def test_uniform_frames_are_blank(bgr):
+    """All-black, all-white, grey and all-red frames raise BlankFrameError with a debug image."""
+    image = np.tile(np.uint8(bgr), (120, 160, 1))
+    with pytest.raises(vfp.BlankFrameError, match="blank frame") as caught:
+        vfp.detect(image, 5)
+    assert caught.value.debug_image.shape == image.shape
+
+
+def _with_red_disc(frame, radius_px: float, clearance_px: float = 60.0) -> np.ndarray:
+    """The frame with a red disc of `radius_px` at least `clearance_px` from the cable."""
+    image = frame.image.copy()
+    height, width = image.shape[:2]
+    us, vs = np.meshgrid(np.arange(40, width - 40, 4), np.arange(40, height - 40, 4))
+    spots = np.column_stack([us.ravel(), vs.ravel()])
+    distance = np.min(np.linalg.norm(spots[:, None] - frame.curve_px[None, ::10], axis=2), axis=1)
+    centre = spots[np.argmax(distance >= clearance_px)]
+    cv2.circle(image, tuple(int(c) for c in centre), int(radius_px), (40, 30, 215), -1)
+    return image
+
+
+def test_two_comparable_markers_are_ambiguous():
+    """A second red disc of 0.9 x the marker's radius raises AmbiguousMarkerError with both
+    blobs' areas; with marker_ambiguity_ratio above their ratio the largest (the marker) wins."""
+    scene = Scene(family="U")
+    frame = render(scene)
+    image = _with_red_disc(frame, 0.9 * scene.marker_radius_px)
+    spacing = frame.nominal_spacing(NUM_POINTS)
+    with pytest.raises(vfp.AmbiguousMarkerError, match="ambiguous marker") as caught:
+        vfp.detect(image, NUM_POINTS, spacing)
+    large, small = caught.value.areas_px
+    assert 0.6 < small / large < 0.9  # (10 px / 12 px)^2 plus anti-aliasing
+    assert np.linalg.norm(caught.value.centroids_px[0] - frame.marker_center_px) < 0.5
+    result = vfp.detect(image, NUM_POINTS, spacing, vfp.VfpConfig(marker_ambiguity_ratio=0.95))
+    truth = frame.truth_points(NUM_POINTS, spacing)
+    assert np.linalg.norm(result.points_px - truth, axis=1).max() < 1.0
+
+
+def test_a_small_red_speck_is_not_ambiguous():
+    """A red disc of 0.6 x the marker's radius (area ratio 0.36 < 0.5) is left out."""
+    scene = Scene(family="S")
+    frame = render(scene)
+    spacing = frame.nominal_spacing(NUM_POINTS)
+    result = vfp.detect(_with_red_disc(frame, 0.6 * scene.marker_radius_px), NUM_POINTS, spacing)
+    truth = frame.truth_points(NUM_POINTS, spacing)
+    assert np.linalg.norm(result.points_px - truth, axis=1).max() < 1.0
+
+
+def test_a_hidden_stretch_longer_than_the_bridge_is_too_few_points():
+    """A 40 px gap (over gap_bridge_px = 25) ends the centreline: TooFewPointsError, never
+    points spread over the visible part."""
+    frame = render(Scene(family="U", gap_px=40.0))
+    with pytest.raises(vfp.TooFewPointsError):
+        vfp.detect(frame.image, NUM_POINTS, frame.nominal_spacing(NUM_POINTS))
