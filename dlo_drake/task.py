@@ -33,8 +33,8 @@ def make_shape(config: ShapeConfig, params: DloParams, field: str) -> np.ndarray
                 rotation=np.deg2rad(config.rotation_deg),
                 mirror=config.mirror,
             )
-    except ShapeError as error:
-        raise ScenarioError(f"{field}: {error}") from None
+    except ShapeError as error:  # A point list's error already names `field`.points.
+        raise ScenarioError(str(error) if config.points else f"{field}: {error}") from None
     if config.reverse:
         points = reverse(points)
     if is_self_intersecting(points):
