@@ -161,8 +161,6 @@ def decode_color_image(data: bytes) -> tuple[np.ndarray, int]:
         raise LcmImageError(f"image size {width}x{height}, expected positive")
     if image.channel_type != lcmt_image.CHANNEL_TYPE_UINT8:
         raise LcmImageError(f"channel_type {image.channel_type}, expected UINT8 (8-bit pixels)")
-    if image.size != len(image.data):
-        raise LcmImageError(f"size {image.size} but {len(image.data)} bytes of data")
     method = image.compression_method
     if method in (lcmt_image.COMPRESSION_METHOD_JPEG, lcmt_image.COMPRESSION_METHOD_PNG):
         decoded = cv2.imdecode(np.frombuffer(image.data, np.uint8), cv2.IMREAD_UNCHANGED)
