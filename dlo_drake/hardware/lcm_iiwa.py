@@ -2,18 +2,22 @@
 
 Per arm: status `IIWA_STATUS<suffix>` in (drake.lcmt_iiwa_status), command
 `IIWA_COMMAND<suffix>` out (position mode, Drake's `IiwaCommandSender`, every 5 ms like the
-200 Hz status). The status is decoded and validated in Python (`IiwaStatusDecoder`) rather than
-by Drake's `IiwaStatusReceiver`, which throws on a status of the wrong size: here such a message
-is ignored with a warning and never stops the controller. The DLO points come from the
+200 Hz status). The status is decoded and validated in Python (`lcm_io.LcmMessageInput`,
+`IiwaStatusDecoder`) rather than by Drake's `IiwaStatusReceiver`, which throws on a status of
+the wrong size: here a status that does not decode, has the wrong size, holds positions outside
+the joint limits, is a duplicate or older than the last one used, or jumps further than the
+velocity limits allow, is ignored and counted, and never reaches the controller; when no usable
+status arrives for `status_timeout` the watchdog stops the arms. The DLO points come from the
 shape channel (drake.lcmt_scope, see lcm_io). Clamp poses are computed from the measured joint
 positions by forward kinematics on the project's model; the same differential IK as the
 simulated arms turns gripper commands into joint commands, and the safety module sits between
 (dlo_drake.hardware.safety). The interface exports the simulated plants' ports
 (`gripper_velocity_command` in, `dlo_points`, `gripper_poses` out) plus `fault`.
 
-Start-up: `IiwaLcmInterface(...)` waits for a status from both arms and a shape (clear error
-naming a silent channel), then `set_initial_state` starts every integrator and the first command
-at the measured positions: no jump.
+Start-up: `IiwaLcmInterface(...)` waits for a settled stream (three consistent messages in a
+row) of status from both arms and of shape (clear error naming a silent channel), then
+`set_initial_state` starts every integrator and the first command at the measured positions:
+no jump.
 """
 
 import numpy as np
@@ -26,7 +30,12 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.lcm import LcmPublisherSystem
 
 from dlo_drake.dlo import DloParams
-from dlo_drake.hardware.lcm_io import LcmMessageInput, dlo_points_problem, iiwa_status_problem
+from dlo_drake.hardware.lcm_io import (
+    LcmMessageInput,
+    dlo_points_problem,
+    iiwa_status_problem,
+    joint_motion_problem,
+)
 from dlo_drake.hardware.safety import (
     GripperCommandSafety,
     GripperLimits,
@@ -135,10 +144,7 @@ class IiwaLcmInterface:
         builder = DiagramBuilder()
         self._status_inputs = [
             builder.AddNamedSystem(
-                f"{arm.name}.status_input",
-                LcmMessageInput(
-                    config.lcm_url, STATUS + suffix, lcmt_iiwa_status, iiwa_status_problem, period
-                ),
+                f"{arm.name}.status_input", _status_input(config, STATUS + suffix, arm)
             )
             for arm, suffix in zip(self._arms, suffixes, strict=True)
         ]
@@ -150,14 +156,21 @@ class IiwaLcmInterface:
                 lcmt_scope,
                 lambda message: dlo_points_problem(message, params.num_points),
                 period,
+                clock_slack=0.5 * config.shape_timeout,
             ),
         )
         # Start-up: every link must speak before anything is commanded.
-        first_status = [s.wait_for_first(config.startup_timeout) for s in self._status_inputs]
-        self._first_shape = self._shape_input.wait_for_first(config.startup_timeout)
-        self._first_status = first_status
-        self.measured_positions = [np.array(m.joint_position_measured) for m in first_status]
-        self.settled_initial_points = np.array(self._first_shape.value).reshape(-1, 2)
+        self._first_links = [
+            link.wait_for_stream(config.startup_timeout)
+            for link in (*self._status_inputs, self._shape_input)
+        ]
+        self.measured_positions = [
+            np.array(link.stream.used.message.joint_position_measured)
+            for link in self._first_links[:2]
+        ]
+        self.settled_initial_points = np.array(
+            self._first_links[2].stream.used.message.value
+        ).reshape(-1, 2)
 
         sensor = builder.AddNamedSystem("clamp_pose_sensor", JointClampPoseSensor(self._arms))
         self.measured_poses = sensor.poses(self.measured_positions)
@@ -190,10 +203,10 @@ class IiwaLcmInterface:
         )
         self._watchdog = watchdog
         for link in (*self._status_inputs, self._shape_input):
-            builder.Connect(
-                link.GetOutputPort("received_at"),
-                watchdog.GetInputPort(f"{link.channel}.received_at"),
-            )
+            for port in ("received_at", "since_used"):
+                builder.Connect(
+                    link.GetOutputPort(port), watchdog.GetInputPort(f"{link.channel}.{port}")
+                )
         self._joint_safety = []
         command_lcm = DrakeLcm(config.lcm_url)
         for index, (arm, status_input, suffix) in enumerate(
@@ -255,15 +268,30 @@ class IiwaLcmInterface:
         self._path.set_initial_state(diagram, context, self.measured_positions, self.measured_poses)
         for safety, q in zip(self._joint_safety, self.measured_positions, strict=True):
             safety.start(diagram.GetMutableSubsystemContext(safety, context), q)
-        for link, message in zip(
-            (*self._status_inputs, self._shape_input),
-            (*self._first_status, self._first_shape),
-            strict=True,
+        for link, state in zip(
+            (*self._status_inputs, self._shape_input), self._first_links, strict=True
         ):
-            link.start(diagram.GetMutableSubsystemContext(link, context), message)
+            link.start(diagram.GetMutableSubsystemContext(link, context), state)
 
     def fault_message(self, context) -> str | None:
         """Why the watchdog stopped the arms, or None."""
         return self._watchdog.fault_message(
             self.diagram.GetSubsystemContext(self._watchdog, context)
         )
+
+
+def _status_input(config, channel: str, arm: ArmModel) -> LcmMessageInput:
+    """The status input of one arm: statuses within its joint limits, newer than the last one
+    used and no faster than its velocity limits allow."""
+    plant = arm.controller_plant
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    velocity_limits = plant.GetVelocityUpperLimits()
+    return LcmMessageInput(
+        config.lcm_url,
+        channel,
+        lcmt_iiwa_status,
+        lambda message: iiwa_status_problem(message, lower, upper),
+        config.ik_period,
+        clock_slack=0.5 * config.status_timeout,
+        continuity=lambda earlier, later: joint_motion_problem(earlier, later, velocity_limits),
+    )

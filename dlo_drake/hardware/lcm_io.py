@@ -1,11 +1,16 @@
-"""LCM input and output systems that a bad message cannot crash.
+"""LCM input and output systems that a bad message cannot crash or fool.
 
-`LcmMessageInput` polls one channel, keeps the latest message that decodes and passes its
-validation, and counts (and warns about) the others: garbage bytes or a status of the wrong size
-are ignored, never raised. `DloPointsPublisher` sends the DLO points as `drake.lcmt_scope`
-(utime, size = 2N, value = [x1, y1, x2, y2, ...] in m), the shape source of the fake station.
+`LcmMessageInput` polls one channel and uses a message only when it decodes, passes its type's
+content check (sizes, finite values, ranges) and follows the last used one in the stream
+(`dlo_drake.hardware.message_stream`: newer, on a plausible clock, continuous). Every other
+message is ignored and counted by kind; the first of each kind is logged at once, then a count
+once a second while messages keep being ignored. `DloPointsPublisher` sends the DLO points as
+`drake.lcmt_scope` (utime, size = 2N, value = [x1, y1, x2, y2, ...] in m), the shape source of
+the fake station.
 """
 
+import collections
+import dataclasses
 import logging
 import time
 import typing
@@ -16,28 +21,75 @@ from pydrake.common.value import AbstractValue
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.framework import LeafSystem
 
+from dlo_drake.hardware.message_stream import Arrival, Continuity, Problem, StreamState, judge
 from dlo_drake.plants.arm_rig import StationError
 
 _log = logging.getLogger("dlo_drake.hardware")
 
+# A measured joint may move this many times its velocity limit x the utime step between two
+# statuses (overshoot, timestamp jitter), plus the tolerance (rad) for encoder noise.
+JUMP_FACTOR = 1.5
+JUMP_TOLERANCE = 1e-3
+# Ignored messages are counted in the log once per this period of the diagram's clock, s.
+REPORT_PERIOD = 1.0
 
-def iiwa_status_problem(message: lcmt_iiwa_status, num_joints: int = 7) -> str | None:
-    """Why an iiwa status cannot be used (wrong joint count, array sizes, non-finite), or None."""
+
+def iiwa_status_problem(
+    message: lcmt_iiwa_status, lower: np.ndarray, upper: np.ndarray
+) -> Problem | None:
+    """Why an iiwa status cannot be used: a joint count or array size other than len(lower),
+    non-finite values, or measured positions outside [lower, upper] (rad); else None."""
+    num_joints = len(lower)
     if message.num_joints != num_joints:
-        return f"num_joints {message.num_joints}, expected {num_joints}"
+        return Problem("wrong size", f"num_joints {message.num_joints}, expected {num_joints}")
     for field in ("joint_position_measured", "joint_velocity_estimated"):
         values = getattr(message, field)
-        if len(values) != num_joints or not np.all(np.isfinite(values)):
-            return f"{field} has {len(values)} values or non-finite ones"
+        if len(values) != num_joints:
+            return Problem("wrong size", f"{field} has {len(values)} values")
+        if not np.all(np.isfinite(values)):
+            return Problem("non-finite", f"{field} has non-finite values")
+    q = np.asarray(message.joint_position_measured)
+    outside = np.flatnonzero((q < lower) | (q > upper))
+    if len(outside):
+        joint = outside[0]
+        return Problem(
+            "outside the joint limits",
+            f"joint {joint + 1} at {q[joint]:.3g} rad, limits [{lower[joint]:.3g}, "
+            f"{upper[joint]:.3g}]",
+        )
     return None
 
 
-def dlo_points_problem(message: lcmt_scope, num_points: int) -> str | None:
-    """Why a DLO points message cannot be used, or None."""
+def joint_motion_problem(
+    earlier: Arrival, later: Arrival, velocity_limits: np.ndarray
+) -> Problem | None:
+    """Why `later`'s measured joints cannot follow `earlier`'s: a joint moved more than
+    JUMP_FACTOR x its velocity limit (rad/s) x the utime step, plus JUMP_TOLERANCE; else None."""
+    dt = (later.utime - earlier.utime) * 1e-6
+    moved = np.abs(
+        np.subtract(later.message.joint_position_measured, earlier.message.joint_position_measured)
+    )
+    allowed = JUMP_FACTOR * np.asarray(velocity_limits) * dt + JUMP_TOLERANCE
+    too_far = np.flatnonzero(moved > allowed)
+    if len(too_far):
+        joint = too_far[0]
+        return Problem(
+            "jump",
+            f"joint {joint + 1} moved {moved[joint]:.3g} rad in {dt * 1e3:.0f} ms, "
+            f"limit {velocity_limits[joint]:.3g} rad/s",
+        )
+    return None
+
+
+def dlo_points_problem(message: lcmt_scope, num_points: int) -> Problem | None:
+    """Why a DLO points message cannot be used (its size is not 2N, non-finite values), or
+    None."""
     if message.size != 2 * num_points or len(message.value) != 2 * num_points:
-        return f"size {message.size}, expected {2 * num_points} (N = {num_points} points)"
+        return Problem(
+            "wrong size", f"size {message.size}, expected {2 * num_points} (N = {num_points})"
+        )
     if not np.all(np.isfinite(message.value)):
-        return "non-finite values"
+        return Problem("non-finite", "non-finite values")
     return None
 
 
@@ -51,9 +103,44 @@ def encode_dlo_points(points: np.ndarray, utime: int) -> bytes:
     return message.encode()
 
 
+@dataclasses.dataclass(frozen=True)
+class LinkState:
+    """One channel's messages so far (the abstract state of `LcmMessageInput`).
+
+    Attributes:
+        stream: which message is used (message_stream.StreamState).
+        used: how many messages were used.
+        ignored: how many were ignored, by Problem.kind.
+        ignored_since_used: how many were ignored since the latest used one.
+        latest_problem: why the latest ignored message was, None before any.
+        reported: the total ignored at the latest log report.
+        reported_at: when that was, s on the diagram's clock.
+    """
+
+    stream: StreamState = StreamState()
+    used: int = 0
+    ignored: dict[str, int] = dataclasses.field(default_factory=dict)
+    ignored_since_used: int = 0
+    latest_problem: Problem | None = None
+    reported: int = 0
+    reported_at: float = 0.0
+
+    def total_ignored(self) -> int:
+        return sum(self.ignored.values())
+
+    def since_used(self) -> str:
+        """What arrived since the latest used message, for a fault message."""
+        if self.ignored_since_used == 0:
+            return "nothing arrived since"
+        return (
+            f"{self.ignored_since_used} messages arrived since, all ignored, the latest: "
+            f"{self.latest_problem}"
+        )
+
+
 class LcmMessageInput(LeafSystem):
     """Every ``period`` seconds, handles the channel's pending messages and keeps the latest
-    valid one.
+    one to use (see the module docstring).
 
     .. pydrake_system::
 
@@ -62,16 +149,20 @@ class LcmMessageInput(LeafSystem):
         - message
         - received_at
         - counts
+        - since_used
 
-    ``message`` (abstract) is the latest valid message; ``received_at`` the time (s, on this
-    diagram's clock) it was handled, -1 before any; ``counts`` [valid, rejected].
+    ``message`` (abstract) is the latest used message; ``received_at`` the time (s, on this
+    diagram's clock) it was handled, -1 before any; ``counts`` [used, ignored];
+    ``since_used`` (abstract str) what arrived since the latest used message (LinkState).
 
     Args:
         lcm_url: the LCM URL.
         channel: the channel name.
-        message_type: the LCM Python type (with .decode).
-        problem: returns why a decoded message is unusable, or None.
+        message_type: the LCM Python type (with .decode and a utime field, us).
+        problem: why a decoded message's content is unusable, or None.
         period: the polling period, s.
+        clock_slack: how far a message's utime may run ahead of the receiver's clock, s.
+        continuity: why a message's content cannot follow the previous used one's, or None.
     """
 
     def __init__(
@@ -79,83 +170,157 @@ class LcmMessageInput(LeafSystem):
         lcm_url: str,
         channel: str,
         message_type,
-        problem: typing.Callable[[object], str | None],
+        problem: typing.Callable[[typing.Any], Problem | None],
         period: float,
+        clock_slack: float,
+        continuity: Continuity | None = None,
     ):
         super().__init__()
         self.channel = channel
         self._type = message_type
         self._problem = problem
+        self._clock_slack = clock_slack
+        self._continuity = continuity
         self._lcm = DrakeLcm(lcm_url)
-        self._inbox: list[bytes] = []
-        self._lcm.Subscribe(channel, self._inbox.append)
-        self._message_index = self.DeclareAbstractState(AbstractValue.Make(message_type()))
+        # (received after, received by, bytes): see message_stream.Arrival.
+        self._inbox: list[tuple[float, float, bytes]] = []
+        self._polled_at = time.monotonic()  # When the latest poll of the channel started.
+        self._previous_poll = self._polled_at
+        self._lcm.Subscribe(
+            channel,
+            lambda data: self._inbox.append((self._previous_poll, time.monotonic(), data)),
+        )
+        self._state_index = self.DeclareAbstractState(AbstractValue.Make(LinkState()))
         self._received_index = self.DeclareDiscreteState(np.array([-1.0]))
-        self._counts_index = self.DeclareDiscreteState(np.zeros(2))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._poll)
+        ticket = {self.abstract_state_ticket(self._state_index)}
         self.DeclareAbstractOutputPort(
             "message",
             lambda: AbstractValue.Make(message_type()),
-            lambda context, output: output.set_value(
-                context.get_abstract_state(self._message_index).get_value()
-            ),
-            prerequisites_of_calc={self.abstract_state_ticket(self._message_index)},
+            self._calc_message,
+            prerequisites_of_calc=ticket,
         )
         self.DeclareStateOutputPort("received_at", self._received_index)
-        self.DeclareStateOutputPort("counts", self._counts_index)
+        self.DeclareVectorOutputPort(
+            "counts",
+            2,
+            lambda context, output: output.SetFromVector(
+                [self._link(context).used, self._link(context).total_ignored()]
+            ),
+            prerequisites_of_calc=ticket,
+        )
+        self.DeclareAbstractOutputPort(
+            "since_used",
+            lambda: AbstractValue.Make(""),
+            lambda context, output: output.set_value(self._link(context).since_used()),
+            prerequisites_of_calc=ticket,
+        )
 
-    def wait_for_first(self, timeout: float):
-        """Block (wall clock) until a valid message arrives and return it.
+    def wait_for_stream(self, timeout: float, settled: int = 3) -> LinkState:
+        """Block (wall clock) until `settled` consecutive messages were used, each consistent
+        with the one before, and return the link's state (for `start`).
 
         Raises:
-            StationError: naming the channel, when none arrives within `timeout` s.
+            StationError: naming the channel (and why its messages were ignored, if any were),
+                when the stream does not settle within `timeout` s.
         """
+        link = LinkState()
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            self._lcm.HandleSubscriptions(10)
-            valid, _ = self._take_inbox()
-            if valid:
-                return valid[-1]
+            self._handle(10)
+            link = self._take_inbox(link)
+            if link.stream.settled >= settled:
+                return link
+        heard = (
+            f"; {link.total_ignored()} messages ignored, the latest: {link.latest_problem}"
+            if link.latest_problem is not None
+            else ""
+        )
         raise StationError(
-            f"no valid message on LCM channel {self.channel} within {timeout:.1f} s "
+            f"no valid message stream on LCM channel {self.channel} within {timeout:.1f} s "
             f"(is the robot driver or the fake station running, on {self._lcm.get_lcm_url()}?)"
+            f"{heard}"
         )
 
-    def start(self, context, message) -> None:
-        """Put the message found by `wait_for_first` into a new context, received at t = 0."""
-        context.get_mutable_abstract_state(self._message_index).set_value(message)
+    def start(self, context, link: LinkState) -> None:
+        """Put the state found by `wait_for_stream` into a new context, received now (what start-up
+        ignored is in the log already)."""
+        link = dataclasses.replace(
+            link, reported=link.total_ignored(), reported_at=context.get_time()
+        )
+        context.get_mutable_abstract_state(self._state_index).set_value(link)
         context.SetDiscreteState(self._received_index, [context.get_time()])
-        context.SetDiscreteState(self._counts_index, [1.0, 0.0])
 
-    def _take_inbox(self):
-        valid, rejected = [], 0
-        for data in self._inbox:
+    def _handle(self, timeout_ms: int) -> None:
+        """Handle the pending messages, stamped with the window in which they arrived."""
+        self._previous_poll, self._polled_at = self._polled_at, time.monotonic()
+        self._lcm.HandleSubscriptions(timeout_ms)
+
+    def _link(self, context) -> LinkState:
+        return context.get_abstract_state(self._state_index).get_value()
+
+    def _calc_message(self, context, output):
+        used = self._link(context).stream.used
+        output.set_value(used.message if used is not None else self._type())
+
+    def _take_inbox(self, link: LinkState) -> LinkState:
+        """The link's state after judging every pending message."""
+        stream, used, since_used, latest = (
+            link.stream,
+            link.used,
+            link.ignored_since_used,
+            link.latest_problem,
+        )
+        ignored = collections.Counter(link.ignored)
+        for received_after, received_by, data in self._inbox:
             try:
                 message = self._type.decode(data)
-            except Exception:  # noqa: BLE001  (any decoding failure is a bad message)
-                message, reason = None, "it does not decode"
+            except Exception as error:  # noqa: BLE001  (any decoding failure is a bad message)
+                problem = Problem("does not decode", f"{type(error).__name__}: {error}")
             else:
-                reason = self._problem(message)
-            if reason is None:
-                valid.append(message)
-            else:
-                rejected += 1
-                _log.warning("ignored a message on %s: %s", self.channel, reason)
+                problem = self._problem(message)
+                if problem is None:
+                    arrival = Arrival(message, message.utime, received_after, received_by)
+                    stream, problem = judge(stream, arrival, self._clock_slack, self._continuity)
+            if problem is None:
+                used, since_used = used + 1, 0
+                continue
+            if problem.kind not in ignored:
+                _log.warning("ignored a message on %s: %s", self.channel, problem)
+            ignored[problem.kind] += 1
+            since_used, latest = since_used + 1, problem
         self._inbox.clear()
-        return valid, rejected
+        return dataclasses.replace(
+            link,
+            stream=stream,
+            used=used,
+            ignored=dict(ignored),
+            ignored_since_used=since_used,
+            latest_problem=latest,
+        )
 
     def _poll(self, context, state):
-        self._lcm.HandleSubscriptions(0)
-        valid, rejected = self._take_inbox()
-        counts = context.get_discrete_state(self._counts_index).get_value()
-        state.get_mutable_discrete_state(self._counts_index).SetFromVector(
-            counts + [len(valid), rejected]
-        )
-        if valid:
-            state.get_mutable_abstract_state(self._message_index).set_value(valid[-1])
-            state.get_mutable_discrete_state(self._received_index).SetFromVector(
-                [context.get_time()]
-            )
+        self._handle(0)
+        before = self._link(context)
+        link = self._take_inbox(before)
+        now = context.get_time()
+        if now - link.reported_at >= REPORT_PERIOD:
+            total = link.total_ignored()
+            if total > link.reported:
+                kinds = ", ".join(f"{kind} {count}" for kind, count in link.ignored.items())
+                _log.warning(
+                    "%s: %d messages ignored in the last %.1f s; in all %d ignored (%s), %d used",
+                    self.channel,
+                    total - link.reported,
+                    now - link.reported_at,
+                    total,
+                    kinds,
+                    link.used,
+                )
+            link = dataclasses.replace(link, reported=total, reported_at=now)
+        state.get_mutable_abstract_state(self._state_index).set_value(link)
+        if link.used > before.used:
+            state.get_mutable_discrete_state(self._received_index).SetFromVector([now])
 
 
 class DloPointsPublisher(LeafSystem):

@@ -5,18 +5,21 @@ Two layers, each a pure function and the Drake system that applies it:
 - gripper level (`limit_gripper_velocity`, `GripperCommandSafety`): speed limits, a workspace box
   for the clamp points, and the distance between the grippers kept below a fraction of the DLO
   length (never stretch the cable): a velocity component that would leave the box or separate
-  the grippers further past the limit is removed.
+  the grippers further past the limit is removed; a non-finite command is no motion.
 - joint level (`limit_joint_step`, `JointCommandSafety`): per-cycle joint steps within the
-  velocity limits and positions within the limits less a margin; on a fault (`fault` input set,
-  e.g. by the watchdog) the command holds the last measured position.
+  velocity limits and positions within the limits less a margin, whatever the input (a
+  non-finite target holds); on a fault (`fault` input set, e.g. by the watchdog) the command
+  goes to the last measured position within the same limits, then holds it.
 
-The watchdog (`LinkWatchdog`) latches a fault when a robot's status or the shape stops arriving
-for longer than its timeout.
+The watchdog (`LinkWatchdog`) latches a fault when a robot's status or the shape has not
+brought a usable message for longer than its timeout, and says which link and what arrived
+instead.
 """
 
 import dataclasses
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 
@@ -39,6 +42,8 @@ def limit_gripper_velocity(
 ) -> np.ndarray:
     """The safe planar velocity (6) for the measured gripper poses (6), m/s and rad/s."""
     v = np.array(velocity, dtype=float)
+    if not (np.all(np.isfinite(v)) and np.all(np.isfinite(poses))):
+        return np.zeros(6)
     speed = np.array([limits.max_linear_speed] * 2 + [limits.max_angular_speed])
     v = np.clip(v, -np.tile(speed, 2), np.tile(speed, 2))
     x_min, x_max, y_min, y_max = limits.workspace
@@ -67,8 +72,10 @@ def limit_joint_step(
     upper: np.ndarray,
 ) -> np.ndarray:
     """The next joint command (rad): towards `command`, at most `max_step` from `last`, within
-    [lower, upper]."""
-    step = np.clip(np.asarray(command) - last, -max_step, max_step)
+    [lower, upper]; a joint whose command is not finite holds."""
+    command = np.asarray(command, dtype=float)
+    finite = np.isfinite(command)
+    step = np.clip(np.where(finite, command, last) - last, -max_step, max_step)
     return np.clip(last + step, lower, upper)
 
 
@@ -104,7 +111,7 @@ class GripperCommandSafety(LeafSystem):
 class JointCommandSafety(LeafSystem):
     """Every ``period`` seconds, steps the held joint command towards ``position_desired`` by at
     most the velocity limit x period, within the position limits less ``margin``; on ``fault``
-    (> 0.5) holds ``position_measured`` instead.
+    (> 0.5) towards ``position_measured`` instead, within the same limits (hold position).
 
     .. pydrake_system::
 
@@ -153,22 +160,21 @@ class JointCommandSafety(LeafSystem):
 
     def _step(self, context, discrete_state):
         last = context.get_discrete_state(self._command_index).get_value()
-        if self._fault.Eval(context)[0] > 0.5:
-            command = self._measured.Eval(context)
-        else:
-            command = limit_joint_step(
-                self._desired.Eval(context), last, self._max_step, self._lower, self._upper
-            )
+        target = self._measured if self._fault.Eval(context)[0] > 0.5 else self._desired
+        command = limit_joint_step(
+            target.Eval(context), last, self._max_step, self._lower, self._upper
+        )
         discrete_state.get_mutable_vector(self._command_index).SetFromVector(command)
 
 
 class LinkWatchdog(LeafSystem):
-    """Latches a fault when a link's messages stop: input ``<name>.received_at`` is the time (s,
-    this diagram's clock) of the link's last valid message; a fault when now minus it exceeds the
-    link's timeout, once the link has been heard at least once.
+    """Latches a fault when a link has not brought a usable message for longer than its timeout
+    (once it has brought one): input ``<name>.received_at`` is the time (s, this diagram's clock)
+    of the link's latest used message, ``<name>.since_used`` (abstract str) what arrived since
+    (LcmMessageInput's port of that name).
 
     Output ``fault`` is 1.0 once latched, else 0.0; `fault_message(context)` names the first
-    link that went silent.
+    link that failed, for how long and what arrived instead.
 
     Args:
         links: (name, timeout in s) for each watched link.
@@ -181,31 +187,31 @@ class LinkWatchdog(LeafSystem):
         self._received = [
             self.DeclareVectorInputPort(f"{name}.received_at", 1) for name, _ in links
         ]
-        self._fault_index = self.DeclareDiscreteState(np.array([0.0, -1.0]))
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._check)
-        self.DeclareVectorOutputPort(
-            "fault",
-            1,
-            lambda context, output: output.SetFromVector(
-                context.get_discrete_state(self._fault_index).get_value()[:1]
-            ),
-            prerequisites_of_calc={self.discrete_state_ticket(self._fault_index)},
-        )
+        self._since_used = [
+            self.DeclareAbstractInputPort(f"{name}.since_used", AbstractValue.Make(""))
+            for name, _ in links
+        ]
+        self._fault_index = self.DeclareDiscreteState(np.array([0.0]))
+        self._message_index = self.DeclareAbstractState(AbstractValue.Make(""))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._check)
+        self.DeclareStateOutputPort("fault", self._fault_index)
 
     def fault_message(self, context) -> str | None:
-        """Which link went silent, or None."""
-        latched, index = context.get_discrete_state(self._fault_index).get_value()
-        if latched < 0.5:
-            return None
-        name, timeout = self._links[int(index)]
-        return f"no message from {name} for more than {timeout * 1e3:.0f} ms"
+        """Which link failed, for how long and what arrived instead, or None."""
+        return context.get_abstract_state(self._message_index).get_value() or None
 
-    def _check(self, context, discrete_state):
+    def _check(self, context, state):
         if context.get_discrete_state(self._fault_index).get_value()[0] > 0.5:
             return
         now = context.get_time()
-        for index, (port, (_, timeout)) in enumerate(zip(self._received, self._links, strict=True)):
-            received_at = port.Eval(context)[0]
+        for received, since_used, (name, timeout) in zip(
+            self._received, self._since_used, self._links, strict=True
+        ):
+            received_at = received.Eval(context)[0]
             if received_at >= 0 and now - received_at > timeout:
-                discrete_state.get_mutable_vector(self._fault_index).SetFromVector([1.0, index])
+                state.get_mutable_discrete_state(self._fault_index).SetFromVector([1.0])
+                state.get_mutable_abstract_state(self._message_index).set_value(
+                    f"no valid message on {name} for {(now - received_at) * 1e3:.0f} ms "
+                    f"(timeout {timeout * 1e3:.0f} ms); {since_used.Eval(context)}"
+                )
                 return

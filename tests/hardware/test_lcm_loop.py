@@ -102,7 +102,7 @@ def test_start_up_commands_the_measured_positions_and_a_dead_station_stops_the_r
     stdout, stderr = run.communicate(timeout=30)
     stopped_after = time.monotonic() - killed_at
     assert run.returncode == 3, stderr
-    assert "no message from IIWA_STATUS_" in stderr
+    assert "no valid message on IIWA_STATUS_" in stderr
     assert stopped_after < 1.0
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["outcome"] == "fault"

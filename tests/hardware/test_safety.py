@@ -1,8 +1,18 @@
 import numpy as np
 from drake import lcmt_iiwa_status, lcmt_scope
+from pydrake.common.value import AbstractValue
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 
 from dlo_drake.hardware.lcm_io import dlo_points_problem, iiwa_status_problem
-from dlo_drake.hardware.safety import GripperLimits, limit_gripper_velocity, limit_joint_step
+from dlo_drake.hardware.safety import (
+    GripperLimits,
+    JointCommandSafety,
+    LinkWatchdog,
+    limit_gripper_velocity,
+    limit_joint_step,
+)
 
 LIMITS = GripperLimits(
     max_linear_speed=0.03,
@@ -50,19 +60,89 @@ def test_joint_steps_are_bounded_and_inside_limits():
     assert at_limit[0] == 1.0
 
 
+def test_non_finite_commands_hold():
+    """A NaN or infinite joint target holds that joint; a non-finite gripper command is no
+    motion."""
+    last = np.array([0.1, 0.2, 0.3])
+    step = limit_joint_step([np.nan, np.inf, 1.0], last, np.full(3, 0.01), -np.ones(3), np.ones(3))
+    np.testing.assert_allclose(step, [0.1, 0.2, 0.31])
+    poses = np.array([0.0, 0.0, 0.0, 0.4, 0.0, np.pi])
+    v = limit_gripper_velocity([np.nan, 0.01, 0.0, 0.0, 0.0, 0.0], poses, LIMITS)
+    np.testing.assert_array_equal(v, np.zeros(6))
+
+
+def test_a_fault_goes_to_the_measured_position_within_the_limits():
+    """On a fault the command steps towards the measured position, never more than max_step
+    per period nor outside the limits less the margin, then holds it."""
+    builder = DiagramBuilder()
+    safety = builder.AddSystem(
+        JointCommandSafety(-np.ones(2), np.ones(2), np.full(2, 2.0), 0.005, margin=0.1)
+    )
+    for name, value in (
+        ("position_desired", [0.5, 0.5]),
+        ("position_measured", [0.03, 5.0]),  # joint 2 beyond its limit: a bad measurement
+        ("fault", [1.0]),
+    ):
+        source = builder.AddSystem(ConstantVectorSource(value))
+        builder.Connect(source.get_output_port(), safety.GetInputPort(name))
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    safety_context = safety.GetMyMutableContextFromRoot(context)
+    safety.start(safety_context, np.zeros(2))
+    simulator.AdvanceTo(0.0)  # The update at t = 0: one step of at most 0.9 x 2 x 0.005 rad.
+    np.testing.assert_allclose(safety.get_output_port().Eval(safety_context), [0.009, 0.009])
+    simulator.AdvanceTo(1.0)
+    np.testing.assert_allclose(safety.get_output_port().Eval(safety_context), [0.03, 0.9])
+
+
+def test_the_watchdog_names_the_link_its_silence_and_what_came_instead():
+    """A link without a used message for more than its timeout latches the fault; the message
+    names it, how long it was silent and what arrived instead."""
+    builder = DiagramBuilder()
+    watchdog = builder.AddSystem(LinkWatchdog([("A", 0.1), ("B", 0.1)], 0.005))
+    for name, received_at, since_used in (
+        ("A", 1.0, "nothing arrived since"),
+        ("B", 0.0, "20 messages arrived since, all ignored, the latest: wrong size (...)"),
+    ):
+        source = builder.AddSystem(ConstantVectorSource([received_at]))
+        builder.Connect(source.get_output_port(), watchdog.GetInputPort(f"{name}.received_at"))
+        text = builder.AddSystem(ConstantValueSource(AbstractValue.Make(since_used)))
+        builder.Connect(text.get_output_port(), watchdog.GetInputPort(f"{name}.since_used"))
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    watchdog_context = watchdog.GetMyContextFromRoot(simulator.get_context())
+    simulator.AdvanceTo(0.1)
+    assert watchdog.get_output_port().Eval(watchdog_context)[0] == 0.0
+    assert watchdog.fault_message(watchdog_context) is None
+    simulator.AdvanceTo(0.2)
+    assert watchdog.get_output_port().Eval(watchdog_context)[0] == 1.0
+    assert watchdog.fault_message(watchdog_context) == (
+        "no valid message on B for 105 ms (timeout 100 ms); 20 messages arrived since, all "
+        "ignored, the latest: wrong size (...)"
+    )
+
+
 def test_message_validation():
     """Wrong joint counts, short arrays, NaN and wrong point counts are named; good pass."""
     status = lcmt_iiwa_status()
     status.num_joints = 7
     status.joint_position_measured = [0.0] * 7
     status.joint_velocity_estimated = [0.0] * 7
-    assert iiwa_status_problem(status) is None
+    lower, upper = -np.ones(7), np.ones(7)
+    assert iiwa_status_problem(status, lower, upper) is None
     status.num_joints = 3
-    assert "num_joints 3" in iiwa_status_problem(status)
+    assert str(iiwa_status_problem(status, lower, upper)) == (
+        "wrong size (num_joints 3, expected 7)"
+    )
     status.num_joints = 7
     status.joint_position_measured = [0.0] * 6 + [float("nan")]
-    assert "joint_position_measured" in iiwa_status_problem(status)
+    assert "joint_position_measured" in str(iiwa_status_problem(status, lower, upper))
+    status.joint_position_measured = [0.0] * 6 + [1.5]
+    assert str(iiwa_status_problem(status, lower, upper)) == (
+        "outside the joint limits (joint 7 at 1.5 rad, limits [-1, 1])"
+    )
     scope = lcmt_scope()
     scope.size, scope.value = 20, [0.0] * 20
     assert dlo_points_problem(scope, 10) is None
-    assert "expected 24" in dlo_points_problem(scope, 12)
+    assert "expected 24" in str(dlo_points_problem(scope, 12))
