@@ -6,8 +6,8 @@
     dlo-drake table FILE [--scenario NAME ...] [--override YAML] [--out DIR]
     dlo-drake report RUN.mcap [--out DIR]
     dlo-drake replay RUN.mcap --html OUT.html
-    dlo-drake vfp IMAGE --num-points N [--spacing-px S | --calibration FILE] [--json OUT]
-                        [--debug-image OUT.png]
+    dlo-drake vfp (IMAGE | --source URI [--lcm-url URL] [--timeout S]) --num-points N
+                  [--spacing-px S | --calibration FILE] [--json OUT] [--debug-image OUT.png]
     dlo-drake reproduce --study STUDY [--out DIR] [--workers K] [--backend local|ray]
     dlo-drake list FILE
 
@@ -75,7 +75,18 @@ def _parser() -> argparse.ArgumentParser:
     replay.add_argument("log", type=Path, help="a run.mcap")
     replay.add_argument("--html", type=Path, required=True, help="the HTML file to write")
     vfp = commands.add_parser("vfp", help="virtual feature points of a top-view image")
-    vfp.add_argument("image", type=Path, help="a top-view image (the marked tool, the DLO)")
+    vfp.add_argument(
+        "image", type=Path, nargs="?", help="a top-view image (the marked tool, the DLO)"
+    )
+    vfp.add_argument(
+        "--source",
+        help="instead of IMAGE, one frame from a frame source: video:0, video:FILE, "
+        "folder:DIR, lcm:CHANNEL, realsense[:SERIAL]",
+    )
+    vfp.add_argument("--lcm-url", help="the LCM URL of an lcm: source (default: Drake's)")
+    vfp.add_argument(
+        "--timeout", type=float, default=5.0, help="s to wait for a live source's frame"
+    )
     vfp.add_argument("--num-points", type=int, required=True, help="N, the number of points")
     spacing = vfp.add_mutually_exclusive_group()
     spacing.add_argument("--spacing-px", type=float, help="the points' spacing in pixels")
@@ -124,16 +135,31 @@ def _vfp(args) -> int:
 
     if args.num_points < 2:
         raise _UsageError(f"--num-points must be at least 2, got {args.num_points}")
+    if (args.image is None) == (args.source is None):
+        raise _UsageError("vfp needs an IMAGE or --source URI (one of them)")
+    if not args.timeout > 0:
+        raise _UsageError(f"--timeout must be a number of seconds > 0, got {args.timeout}")
     try:
+        image = None
+        if args.source is not None:
+            from dlo_drake.perception.frame_sources import open_frame_source, read_frame
+
+            # One frame, read at once: a playback source's first, a live one's newest.
+            with open_frame_source(
+                args.source, period=1.0, max_age=1.0, lcm_url=args.lcm_url
+            ) as source:
+                image = read_frame(source, args.timeout)
         result = vfp_command(
-            args.image,
+            args.image or args.source,
             args.num_points,
             spacing_px=args.spacing_px,
             calibration_path=args.calibration,
             json_out=args.json,
             debug_out=args.debug_image,
+            image=image,
         )
-    except ValueError as error:  # VfpInputError, CalibrationError and every VfpError
+    except ValueError as error:  # VfpInputError, CalibrationError, every VfpError and
+        # FrameSourceError
         raise _UsageError(str(error)) from None
     print(json.dumps({key: result[key] for key in ("points_px", "spacing_px")}))
     return 0

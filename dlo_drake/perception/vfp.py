@@ -1064,11 +1064,13 @@ def vfp_command(
     json_out=None,
     debug_out=None,
     config: VfpConfig | None = None,
+    image: np.ndarray | None = None,
 ) -> dict:
     """Run the VFP on an image file: the library side of a `dlo-drake vfp` command.
 
     Args:
-        image_path: the frame (any format cv2.imread reads: PNG, JPEG...).
+        image_path: the frame (any format cv2.imread reads: PNG, JPEG...); with `image`, only
+            its name in the output and the messages (e.g. a frame source's URI).
         num_points: N >= 2.
         spacing_px: mask radius in px; None: the centreline length rule of `detect`.
         calibration_path: a `PlaneCalibration` YAML file; adds `points_m`.
@@ -1076,6 +1078,8 @@ def vfp_command(
         debug_out: where to write the debug image (also on a VfpError, then with the error's
             diagnostic image), or None.
         config: detector settings; None for the defaults.
+        image: the frame as an (H, W, 3) uint8 BGR array already read (e.g. by
+            `dlo_drake.perception.frame_sources.read_frame`), or None to read `image_path`.
 
     Returns:
         {"image": str, "num_points": N, "points_px": [[u, v], ...] (N x 2, px, (column, row)),
@@ -1090,12 +1094,13 @@ def vfp_command(
     """
     from dlo_drake.perception.calibration import PlaneCalibration
 
-    path = Path(image_path)
-    if not path.is_file():
-        raise VfpInputError(f"{path}: no such image file")
-    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    path = str(image_path)
     if image is None:
-        raise VfpInputError(f"{path}: cannot read the file as an image")
+        if not Path(path).is_file():
+            raise VfpInputError(f"{path}: no such image file")
+        image = cv2.imread(path, cv2.IMREAD_COLOR)
+        if image is None:
+            raise VfpInputError(f"{path}: cannot read the file as an image")
     calibration = None if calibration_path is None else PlaneCalibration.load(calibration_path)
     try:
         result = detect(image, num_points, spacing_px, config)
@@ -1108,7 +1113,7 @@ def vfp_command(
             raise
         raise VfpInputError(f"{path}: {error}") from None
     output = {
-        "image": str(path),
+        "image": path,
         "num_points": int(num_points),
         "points_px": result.points_px.tolist(),
         "spacing_px": result.spacing_px,

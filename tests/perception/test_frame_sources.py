@@ -7,6 +7,7 @@ Point tolerances: lossless paths (PNG, raw, zlib) give exactly the original imag
 (MJPG video, JPEG over LCM) moved the VFP points by at most 0.19 px when this was written.
 """
 
+import json
 import math
 import os
 import threading
@@ -21,6 +22,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
+from dlo_drake import cli
 from dlo_drake.perception import vfp
 from dlo_drake.perception.frame_sources import (
     FrameSourceError,
@@ -384,3 +386,32 @@ def test_bad_periods_are_one_line_errors(marked_folder, period, max_age, expecte
     """A non-positive period or max_age, or a max_age below a playback frame period, is refused."""
     with pytest.raises(FrameSourceError, match=expected):
         open_frame_source(f"folder:{marked_folder}", period=period, max_age=max_age)
+
+
+# The command line.
+
+
+def test_cli_vfp_reads_one_frame_from_a_source(cable, tmp_path, capsys):
+    """`dlo-drake vfp --source folder:DIR` prints the points `vfp IMAGE` prints for the file."""
+    frame, _, _ = cable
+    cv2.imwrite(str(tmp_path / "0.png"), frame.image)
+    assert cli.main(["vfp", str(tmp_path / "0.png"), "--num-points", "10"]) == 0
+    from_file = json.loads(capsys.readouterr().out)
+    assert cli.main(["vfp", "--source", f"folder:{tmp_path}", "--num-points", "10"]) == 0
+    assert json.loads(capsys.readouterr().out) == from_file
+
+
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["--source", "camera:0"], "frame source 'camera:0': unknown kind 'camera'"),
+        ([], "vfp needs an IMAGE or --source URI"),
+        (["--source", "lcm:NOBODY", "--timeout", "0.05", "--lcm-url", UDP_URL], "no frame"),
+    ],
+)
+def test_cli_vfp_source_mistakes_exit_2_with_one_line(argv, expected, capsys):
+    """A bad or silent source is exit status 2 with one line on stderr."""
+    assert cli.main(["vfp", *argv, "--num-points", "10"]) == 2
+    error = capsys.readouterr().err
+    assert expected in error
+    assert error.count("\n") == 1
