@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test bench clean
+.PHONY: setup demo test soak bench clean
 
 setup: $(STAMP)
 
@@ -22,6 +22,10 @@ test: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q
+
+# The long reliability runs: the 100,000-iteration soak (a few minutes), progress shown.
+soak: setup
+	MPLBACKEND=Agg $(BIN)/python -m pytest -q -s -m soak tests/reliability
 
 bench: setup
 	$(BIN)/python -m pip install --quiet -e '.[test,bench]'
