@@ -15,12 +15,12 @@ from pydrake.common.yaml import yaml_dump_typed
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.systems.framework import Diagram, DiagramBuilder, System
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
-from pydrake.systems.sensors import RgbdSensor
 
 from dlo_drake.control.controller import ShapeController
 from dlo_drake.hardware.lcm_iiwa import IiwaLcmInterface
 from dlo_drake.io.mcap_log import McapLogger
 from dlo_drake.perception.camera import TopCamera, add_top_camera, centreline_height
+from dlo_drake.perception.frame_faults import FrameFaultInjector, FrameFaults
 from dlo_drake.perception.vfp_system import VfpShapeSource
 from dlo_drake.planning.isg_system import IntermediaryShapePlanner
 from dlo_drake.plants.feature_points import FeaturePoints
@@ -259,9 +259,10 @@ def _add_plant(builder: DiagramBuilder, scenario: Scenario, initial_points: np.n
 
 def _add_camera(
     builder: DiagramBuilder, config: Camera, params, plant_params, plant, period: float
-) -> tuple[VfpShapeSource, RgbdSensor]:
-    """The simulated top camera of the plant's DLO (`plant_params`: the DLO as it is) and the
-    VFP on its frames (`params`: the DLO as the controller assumes it)."""
+) -> tuple[VfpShapeSource, System]:
+    """The simulated top camera of the plant's DLO (`plant_params`: the DLO as it is), the
+    faults injected into its frames if any, and the VFP on them (`params`: the DLO as the
+    controller assumes it). Returns the VFP and the system whose ``color_image`` it sees."""
     camera = TopCamera(
         center=tuple(config.center),
         height=config.height,
@@ -279,6 +280,21 @@ def _add_camera(
         plant.GetOutputPort("gripper_poses"),
     )
     calibration = camera.calibration(centreline_height(plant_params))
+    frames = sensor  # The frames the VFP sees: rendered, then faulted when faults are set.
+    if config.faults != FrameFaults():
+        frames = builder.AddNamedSystem(
+            "frame_faults",
+            FrameFaultInjector(
+                config.faults,
+                calibration,
+                plant_params.num_points,
+                period,
+                config.marker_radius,
+                plant_params.diameter,
+            ),
+        )
+        builder.Connect(sensor.color_image_output_port(), frames.GetInputPort("color_image"))
+        builder.Connect(plant.GetOutputPort("dlo_points"), frames.GetInputPort("dlo_points"))
     vfp = builder.AddNamedSystem(
         "vfp",
         VfpShapeSource(
@@ -291,8 +307,8 @@ def _add_camera(
             period=period,
         ),
     )
-    builder.Connect(sensor.color_image_output_port(), vfp.GetInputPort("color_image"))
-    return vfp, sensor
+    builder.Connect(frames.GetOutputPort("color_image"), vfp.GetInputPort("color_image"))
+    return vfp, frames
 
 
 def _connect_by_name(builder: DiagramBuilder, sources, sink, named=None) -> None:

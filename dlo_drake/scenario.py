@@ -21,6 +21,7 @@ import yaml
 from pydrake.common.yaml import yaml_load_typed
 
 from dlo_drake.dlo import DloParams
+from dlo_drake.perception.frame_faults import FrameFaults, frame_faults_problem
 from dlo_drake.shapes import FAMILIES
 
 
@@ -176,6 +177,8 @@ class Camera:
     height_px: int = 480  # Image height, px.
     focal_px: float = 615.0  # fx = fy, px (a D435 colour stream at 640x480).
     marker_radius: float = 0.012  # The start tool's red marker disk, m.
+    # Faults injected into the rendered frames before the VFP (reliability studies).
+    faults: FrameFaults = dataclasses.field(default_factory=FrameFaults)
 
 
 @dataclasses.dataclass
@@ -429,6 +432,9 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
             positive(f"shape_source.{key}", getattr(camera, key))
         if len(camera.center) != 2 or not np.all(np.isfinite(camera.center)):
             fail("shape_source.center", "[x, y] in m, finite", camera.center)
+        problem = frame_faults_problem(camera.faults, "shape_source.faults")
+        if problem:
+            raise ScenarioError(f"{where}: {problem}")
         if not isinstance(scenario.plant, MassSpring):
             fail(
                 "shape_source",

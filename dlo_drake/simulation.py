@@ -181,6 +181,8 @@ def _result(
         outcome, reason = "converged", "e_mean below the threshold"
     else:
         outcome, reason = "budget_exhausted", "the iteration budget ran out above the threshold"
+    if outcome != "converged" and status[3] > 0:
+        reason += f"; held {int(status[3])} ticks without a valid shape"
     summary = {
         "scenario": name,
         "method": scenario.isg.method,

@@ -193,6 +193,12 @@ CASES = [
         "gripper_slips[0].angle_deg",
         override="{gripper_slips: [{angle_deg: .nan}]}",
     ),
+    Case(
+        "frame drop fraction > 1",
+        "shape_source: !Camera {faults: {drop_fraction: 1.5}}",
+        "shape_source.faults.drop_fraction",
+        override="{shape_source: !Camera {faults: {drop_fraction: 1.5}}}",
+    ),
     Case("override not a mapping", "--override '[1, 2]'", "--override", override="[1, 2]"),
     Case("override not YAML", "--override '{a: [1'", "--override", override="{a: [1"),
     Case("scenario file not YAML", "A: [unclosed", "not valid YAML", file_text="A: [unclosed"),
