@@ -1,12 +1,21 @@
-"""A simulated top-view camera of the table: its scene (table, DLO, the start tool's colour
-marker), a Drake RgbdSensor rendered with VTK, and its plane calibration.
+"""A simulated top-view camera of the table: a Drake RgbdSensor rendered with VTK, its pose and
+its plane calibration, and the scenes it renders.
 
-The camera looks straight down from `height` above the table point `center` (camera z down),
-turned by `yaw` about the vertical: with yaw 0 the image x axis is world +x; the default 90 deg
-puts the image's long side along world y, where the scenarios' workspace is widest. Intrinsics
-like a RealSense D435 colour stream at 640x480 (fx = fy = 615 px). The DLO is drawn as capsules
-lying on the table (its centreline at z = d/2), the marker as a thin red disk on the table under
-gripper 1's clamp point.
+The camera looks at the table point `center` from `height` above the table, its optical axis
+tilted by `tilt` from straight down; with tilt 0 it looks straight down (camera z down). The
+image x axis stays horizontal along the heading `yaw`: with yaw 0 it is world +x; the default
+90 deg of the mass-spring scenarios puts the image's long side along world y. A tilted camera
+stands back from `center` towards the image's bottom edge. Intrinsics like a RealSense D435
+colour stream at 640x480 (fx = fy = 615 px).
+
+Two scenes:
+- `add_top_camera`: a scene of its own for the mass-spring plant: the table, the DLO as capsules
+  lying on the table (centreline at z = d/2) and the marker, a thin red disk on the table under
+  gripper 1's clamp point; lit by VTK's default light at the camera.
+- `add_scene_camera`: any SceneGraph's whole perception scene, e.g. the iiwa station's arms,
+  tools (the red-jawed start tool is the marker), table and DLO; lit evenly from every direction
+  (`even_lighting`), so that curved light surfaces such as the arms' links show no dark
+  silhouette edges that the VFP would take for cable.
 """
 
 import dataclasses
@@ -23,6 +32,7 @@ from pydrake.geometry import (
     FramePoseVector,
     GeometryFrame,
     GeometryInstance,
+    LightParameter,
     MakeRenderEngineVtk,
     RenderCameraCore,
     RenderEngineVtkParams,
@@ -44,12 +54,15 @@ _MARKER_RGBA = (0.9, 0.05, 0.05, 1.0)
 @dataclasses.dataclass(frozen=True)
 class TopCamera:
     """Args:
-    center: the table point (x, y) the camera looks down at, m.
+    center: the table point (x, y) on the optical axis, m.
     height: the camera's height above the table, m.
     yaw: the image x axis's heading in the table plane, rad.
     width, height_px: image size, px.
     focal_px: focal length fx = fy, px.
-    marker_radius: the start tool's colour marker, a disk of this radius, m.
+    marker_radius: the mass-spring scene's marker disk (add_top_camera), m; a scene of arms
+        has the marked tool instead.
+    tilt: the optical axis's angle from straight down, rad, in [0, pi/2): the camera stands
+        back height * tan(tilt) from `center`, towards the image's bottom edge.
     """
 
     center: tuple[float, float]
@@ -58,14 +71,28 @@ class TopCamera:
     width: int
     height_px: int
     focal_px: float
-    marker_radius: float
+    marker_radius: float = 0.012
+    tilt: float = 0.0
+
+    def __post_init__(self):
+        if not 0.0 <= self.tilt < 0.5 * np.pi:
+            raise ValueError(f"TopCamera.tilt must be in [0, pi/2) rad, got {self.tilt!r}")
 
     def pose(self) -> RigidTransform:
-        """X_WC: camera z down, x along the heading `yaw`."""
-        rotation = RotationMatrix.MakeZRotation(self.yaw).multiply(
-            RotationMatrix.MakeXRotation(np.pi)
+        """X_WC: camera z along the optical axis, x along the heading `yaw` (horizontal)."""
+        rotation = (
+            RotationMatrix.MakeZRotation(self.yaw)
+            .multiply(RotationMatrix.MakeXRotation(np.pi))
+            .multiply(RotationMatrix.MakeXRotation(self.tilt))
         )
-        return RigidTransform(rotation, [self.center[0], self.center[1], self.height])
+        # The image's up direction on the table, yaw + 90 deg: the camera stands back from it.
+        up = np.array([-np.sin(self.yaw), np.cos(self.yaw)])
+        x, y = np.asarray(self.center, dtype=float) - self.height * np.tan(self.tilt) * up
+        return RigidTransform(rotation, [x, y, self.height])
+
+    def distance(self) -> float:
+        """The camera's distance to `center` along the optical axis, m."""
+        return self.height / np.cos(self.tilt)
 
     def info(self) -> CameraInfo:
         return CameraInfo(
@@ -135,7 +162,6 @@ def add_top_camera(
     """Add the camera's scene and the RgbdSensor to `builder`; returns the sensor (its
     ``color_image`` output is the frame)."""
     scene_graph = builder.AddNamedSystem("camera_scene", SceneGraph())
-    scene_graph.AddRenderer(_RENDERER, MakeRenderEngineVtk(RenderEngineVtkParams()))
     table_source = scene_graph.RegisterSource("table")
     table = scene_graph.RegisterAnchoredGeometry(
         table_source,
@@ -154,16 +180,57 @@ def add_top_camera(
     )
     builder.Connect(gripper_poses, marker.GetInputPort("gripper_poses"))
     builder.Connect(marker.get_output_port(), scene_graph.get_source_pose_port(marker.source_id))
-    core = RenderCameraCore(
-        _RENDERER, camera.info(), ClippingRange(0.05, 2 * camera.height + 1.0), RigidTransform()
-    )
+    return add_scene_camera(builder, scene_graph, camera, "top_camera", lights=[])
+
+
+def even_lighting(intensity: float = 1.0 / 3.0) -> list[LightParameter]:
+    """Twelve white directional lights fixed in the world, one from each vertex direction of
+    an icosahedron: every surface orientation receives within 15 % of the same light (a light
+    box, or an overcast sky), so brightness follows colour, not curvature. With the default
+    intensity a surface facing up is lit about as by one light of intensity 1 facing it."""
+    golden = 0.5 * (1.0 + np.sqrt(5.0))
+    directions = []
+    for a in (-1.0, 1.0):
+        for b in (-golden, golden):
+            directions += [(0.0, a, b), (a, b, 0.0), (b, 0.0, a)]
+    return [
+        LightParameter(
+            type="directional",
+            frame="world",
+            intensity=intensity,
+            direction=np.asarray(direction) / np.linalg.norm(direction),
+        )
+        for direction in directions
+    ]
+
+
+def add_scene_camera(
+    builder: DiagramBuilder,
+    scene_graph: SceneGraph,
+    camera: TopCamera,
+    name: str,
+    lights: list[LightParameter] | None = None,
+) -> RgbdSensor:
+    """Add a VTK renderer to `scene_graph` (before the diagram is built) and an RgbdSensor of
+    `camera` rendering every geometry with a perception role; returns the sensor (its
+    ``color_image`` output is the frame).
+
+    Args:
+        lights: the renderer's lights; None for `even_lighting()`, [] for VTK's default light at
+            the camera.
+    """
+    params = RenderEngineVtkParams()
+    params.lights = even_lighting() if lights is None else lights
+    scene_graph.AddRenderer(_RENDERER, MakeRenderEngineVtk(params))
+    far = 2.0 * camera.distance() + 1.0
+    core = RenderCameraCore(_RENDERER, camera.info(), ClippingRange(0.05, far), RigidTransform())
     sensor = builder.AddNamedSystem(
-        "top_camera",
+        name,
         RgbdSensor(
             SceneGraph.world_frame_id(),
             camera.pose(),
             ColorRenderCamera(core),
-            DepthRenderCamera(core, DepthRange(0.06, 2 * camera.height + 0.9)),
+            DepthRenderCamera(core, DepthRange(0.06, far - 0.1)),
         ),
     )
     builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())

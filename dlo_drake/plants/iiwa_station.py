@@ -8,7 +8,12 @@ quasi-static mass-spring DLO, which is also SceneGraph geometry (a chain of caps
 
 The station exports the same ports as the mass-spring plant (`gripper_velocity_command` in,
 `dlo_points` and `gripper_poses` out), so the controller cannot tell them apart, plus
-`desired_gripper_poses`, `joint_limit_status`, `query_object` and each arm's `*.state`.
+`desired_gripper_poses`, `joint_limit_status`, `query_object` and each arm's `*.state`. With a
+camera it also exports `color_image`: the station's whole scene (arms, tools, table, gantry and
+the DLO) rendered by a `TopCamera` (dlo_drake.perception.camera); the red jaw of gripper 1's tool
+is the VFP's marker. `camera_calibration()` maps its pixels to the DLO plane (z =
+clamp_height), `camera_spacing_px()` is l_s in pixels, and `CLAMP_HIDDEN_LENGTH` is how far c_1
+lies inside the jaw, behind the cable's visible start.
 
 Call `IiwaStation.set_initial_state(station_context)` once on a new context: it puts the
 differential-IK integrators at the arms' initial configuration (Drake's integrator starts at
@@ -18,11 +23,14 @@ zero otherwise, which would command a jump).
 import dataclasses
 
 import numpy as np
+from pydrake.geometry import SceneGraph
 from pydrake.manipulation import IiwaDriver, SimIiwaDriver
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 
 from dlo_drake.dlo import DloParams
+from dlo_drake.perception.calibration import PlaneCalibration
+from dlo_drake.perception.camera import TopCamera, add_scene_camera
 from dlo_drake.plants.arm_command_path import ArmCommandPath
 from dlo_drake.plants.arm_rig import (
     ArmModel,
@@ -37,7 +45,24 @@ from dlo_drake.plants.dlo_geometry import add_dlo_geometry
 from dlo_drake.plants.joint_limit_monitor import JointLimitMonitor
 from dlo_drake.plants.mass_spring import MassSpringModel, gripper_poses_from_points
 
-__all__ = ["IiwaStation", "StationError", "add_arms_and_dlo"]
+__all__ = ["CLAMP_HIDDEN_LENGTH", "FRONT_CAMERA", "IiwaStation", "StationError", "add_arms_and_dlo"]
+
+# The cable's length inside a tool's jaw, from the clamp point c_1 to the jaw's face the cable
+# leaves through, m: half the jaw's 0.04 m along the heading (models/tools/*.sdf).
+CLAMP_HIDDEN_LENGTH = 0.02
+
+# A camera for the layout of models/dual_iiwa_table.dmd.yaml: the arms hang from a beam, so it
+# stands in front of the table (y = -0.78 m, 0.95 m up), below the beam, and looks across the
+# workspace at 42 deg from straight down; the arms come down behind and beside the cable.
+FRONT_CAMERA = TopCamera(
+    center=(0.33, 0.08),
+    height=0.95,
+    yaw=0.0,
+    width=640,
+    height_px=480,
+    focal_px=615.0,
+    tilt=np.deg2rad(42.0),
+)
 
 
 class IiwaStation:
@@ -47,12 +72,25 @@ class IiwaStation:
         config: the scenario's IiwaSim settings.
         params: the DLO.
         initial_points: the initial shape (N, 2) in m; the arms start clamping its ends.
+        camera: a camera rendering the station's scene to the output `color_image`, or None.
     """
 
-    def __init__(self, config, params: DloParams, initial_points: np.ndarray):
+    def __init__(
+        self,
+        config,
+        params: DloParams,
+        initial_points: np.ndarray,
+        camera: TopCamera | None = None,
+    ):
         builder = DiagramBuilder()
         arms_and_dlo = add_arms_and_dlo(builder, config, params, initial_points)
         self.plant = arms_and_dlo.plant
+        self.camera = camera
+        self._clamp_height = config.clamp_height
+        self._segment_length = params.segment_length
+        if camera is not None:
+            sensor = add_scene_camera(builder, arms_and_dlo.scene_graph, camera, "camera")
+            builder.ExportOutput(sensor.color_image_output_port(), "color_image")
         self.settled_initial_points = arms_and_dlo.settled_initial_points
         self._arms = arms_and_dlo.arms
         self._initial_positions = arms_and_dlo.initial_positions
@@ -85,12 +123,27 @@ class IiwaStation:
         """Start the differential-IK integrators at the arms' initial configurations."""
         self._path.set_initial_state(self.diagram, station_context, self._initial_positions)
 
+    def camera_calibration(self) -> PlaneCalibration:
+        """Pixels of `color_image` <-> metres on the DLO plane, z = clamp_height.
+
+        Raises:
+            StationError: the station has no camera.
+        """
+        if self.camera is None:
+            raise StationError("the station has no camera (IiwaStation(..., camera=None))")
+        return self.camera.calibration(self._clamp_height)
+
+    def camera_spacing_px(self) -> float:
+        """l_s in pixels at the camera's look-at point: the VFP's mask radius."""
+        return self.camera_calibration().spacing_px(self._segment_length, self.camera.center)
+
 
 @dataclasses.dataclass(frozen=True)
 class ArmsAndDlo:
     """What `add_arms_and_dlo` built: the plant, the arms, where they start and the DLO."""
 
     plant: MultibodyPlant
+    scene_graph: SceneGraph  # The plant's; the DLO is in it too (illustration and perception).
     arms: list[ArmModel]
     initial_positions: list[np.ndarray]  # rad, per arm
     settled_initial_points: np.ndarray  # (N, 2) in m
@@ -145,4 +198,6 @@ def add_arms_and_dlo(builder: DiagramBuilder, config, params: DloParams, initial
     builder.ExportOutput(sensor.get_output_port(), "gripper_poses")
     builder.ExportOutput(monitor.get_output_port(), "joint_limit_status")
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
-    return ArmsAndDlo(plant, arms, initial_positions, settled, follower.get_output_port())
+    return ArmsAndDlo(
+        plant, scene_graph, arms, initial_positions, settled, follower.get_output_port()
+    )

@@ -6,7 +6,7 @@ from pydrake.systems.analysis import Simulator
 from dlo_drake.dlo import DLO1
 from dlo_drake.geometry import gripper_transform
 from dlo_drake.plants.clamp_pose_sensor import planar_pose
-from dlo_drake.plants.iiwa_station import IiwaStation, StationError
+from dlo_drake.plants.iiwa_station import FRONT_CAMERA, IiwaStation, StationError
 from dlo_drake.plants.joint_limit_monitor import limit_status
 from dlo_drake.plants.mass_spring import gripper_poses_from_points
 from dlo_drake.plants.planar_command import PlanarCommandIntegrator
@@ -103,3 +103,18 @@ def test_missing_directives_file_is_a_clear_error():
     """A directives path that does not exist raises StationError naming plant.directives."""
     with pytest.raises(StationError, match="plant.directives"):
         IiwaStation(IiwaSim(directives="/nonexistent/arms.dmd.yaml"), DLO1, STRAIGHT)
+
+
+def test_station_with_a_camera_renders_its_scene():
+    """With a camera the station exports `color_image` (the camera's size, RGBA) beside the
+    same DLO and gripper ports, and the camera's calibration is on the DLO plane."""
+    station = IiwaStation(IiwaSim(), DLO1, STRAIGHT, camera=FRONT_CAMERA)
+    context = station.diagram.CreateDefaultContext()
+    station.set_initial_state(context)
+    image = station.diagram.GetOutputPort("color_image").Eval(context)
+    assert (image.width(), image.height()) == (FRONT_CAMERA.width, FRONT_CAMERA.height_px)
+    points = station.diagram.GetOutputPort("dlo_points").Eval(context).reshape(-1, 2)
+    np.testing.assert_allclose(points, station.settled_initial_points)
+    pixels = station.camera_calibration().to_pixels(points)
+    expected = FRONT_CAMERA.calibration(IiwaSim().clamp_height).to_pixels(points)
+    np.testing.assert_allclose(pixels, expected)
