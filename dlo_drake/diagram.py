@@ -25,7 +25,7 @@ from dlo_drake.perception.vfp_system import VfpShapeSource
 from dlo_drake.planning.isg_system import IntermediaryShapePlanner
 from dlo_drake.plants.feature_points import FeaturePoints
 from dlo_drake.plants.gripper_slip import Slip
-from dlo_drake.plants.iiwa_station import IiwaStation
+from dlo_drake.plants.iiwa_station import CLAMP_HIDDEN_LENGTH, IiwaStation
 from dlo_drake.plants.mass_spring import gripper_poses_from_points
 from dlo_drake.plants.mass_spring_system import MassSpringPlant
 from dlo_drake.scenario import Camera, IiwaLcm, IiwaSim, Scenario
@@ -124,7 +124,7 @@ def build_diagram(
     shape_source, camera_sensor = truth, None
     if isinstance(scenario.shape_source, Camera):
         shape_source, camera_sensor = _add_camera(
-            builder, scenario.shape_source, params, plant_params, plant, control.period
+            builder, scenario.shape_source, params, plant_params, plant, station, control.period
         )
         builder.Connect(
             shape_source.GetOutputPort("shape_valid"), controller.GetInputPort("shape_valid")
@@ -234,7 +234,13 @@ def _add_plant(builder: DiagramBuilder, scenario: Scenario, initial_points: np.n
     if plant_params != params:
         initial_points = plant_initial_shape(scenario)
     if isinstance(scenario.plant, IiwaSim):
-        station = IiwaStation(scenario.plant, plant_params, initial_points)
+        camera = scenario.shape_source
+        station = IiwaStation(
+            scenario.plant,
+            plant_params,
+            initial_points,
+            camera=_top_camera(camera) if isinstance(camera, Camera) else None,
+        )
     elif isinstance(scenario.plant, IiwaLcm):  # Waits for both arms and the shape.
         station = IiwaLcmInterface(
             scenario.plant, params, control.max_linear_speed, control.max_angular_speed
@@ -257,13 +263,9 @@ def _add_plant(builder: DiagramBuilder, scenario: Scenario, initial_points: np.n
     return plant, station, station.settled_initial_points
 
 
-def _add_camera(
-    builder: DiagramBuilder, config: Camera, params, plant_params, plant, period: float
-) -> tuple[VfpShapeSource, System]:
-    """The simulated top camera of the plant's DLO (`plant_params`: the DLO as it is), the
-    faults injected into its frames if any, and the VFP on them (`params`: the DLO as the
-    controller assumes it). Returns the VFP and the system whose ``color_image`` it sees."""
-    camera = TopCamera(
+def _top_camera(config: Camera) -> TopCamera:
+    """The camera a scenario's `shape_source: !Camera {...}` describes."""
+    return TopCamera(
         center=tuple(config.center),
         height=config.height,
         yaw=np.deg2rad(config.yaw_deg),
@@ -271,18 +273,45 @@ def _add_camera(
         height_px=config.height_px,
         focal_px=config.focal_px,
         marker_radius=config.marker_radius,
+        tilt=np.deg2rad(config.tilt_deg),
     )
-    sensor = add_top_camera(
-        builder,
-        camera,
-        plant_params,
-        plant.GetOutputPort("dlo_points"),
-        plant.GetOutputPort("gripper_poses"),
-    )
-    calibration = camera.calibration(centreline_height(plant_params))
-    frames = sensor  # The frames the VFP sees: rendered, then faulted when faults are set.
+
+
+def _add_camera(
+    builder: DiagramBuilder,
+    config: Camera,
+    params,
+    plant_params,
+    plant,
+    station,
+    period: float,
+) -> tuple[VfpShapeSource, System]:
+    """The simulated camera's frames of the plant's DLO (`plant_params`: the DLO as it is),
+    the faults injected into them if any, and the VFP on them (`params`: the DLO as the
+    controller assumes it). With the simulated arms the station renders its whole scene; with
+    the mass-spring plant a scene of the table, the DLO and a marker disk is added. Returns the
+    VFP and the system whose ``color_image`` it sees."""
+    if isinstance(station, IiwaStation):
+        frames = plant  # The station exports its camera's color_image.
+        calibration = station.camera_calibration()
+        spacing_px = station.camera_spacing_px()
+        # c_1 lies inside the red jaw, behind the cable's visible start.
+        start_offset, end_extension = -CLAMP_HIDDEN_LENGTH, params.segment_length
+    else:
+        camera = _top_camera(config)
+        frames = add_top_camera(
+            builder,
+            camera,
+            plant_params,
+            plant.GetOutputPort("dlo_points"),
+            plant.GetOutputPort("gripper_poses"),
+        )
+        calibration = camera.calibration(centreline_height(plant_params))
+        spacing_px = calibration.spacing_px(params.segment_length, config.center)
+        # The capsule's end cap shows before c_1; thinning shortens the far end.
+        start_offset, end_extension = 0.5 * params.diameter, 0.25 * params.segment_length
     if config.faults != FrameFaults():
-        frames = builder.AddNamedSystem(
+        injector = builder.AddNamedSystem(
             "frame_faults",
             FrameFaultInjector(
                 config.faults,
@@ -293,17 +322,18 @@ def _add_camera(
                 plant_params.diameter,
             ),
         )
-        builder.Connect(sensor.color_image_output_port(), frames.GetInputPort("color_image"))
-        builder.Connect(plant.GetOutputPort("dlo_points"), frames.GetInputPort("dlo_points"))
+        builder.Connect(frames.GetOutputPort("color_image"), injector.GetInputPort("color_image"))
+        builder.Connect(plant.GetOutputPort("dlo_points"), injector.GetInputPort("dlo_points"))
+        frames = injector
     vfp = builder.AddNamedSystem(
         "vfp",
         VfpShapeSource(
             calibration,
             params.num_points,
             params.segment_length,
-            calibration.spacing_px(params.segment_length, config.center),
-            start_offset=0.5 * params.diameter,  # the capsule's end cap before c_1
-            end_extension=0.25 * params.segment_length,
+            spacing_px,
+            start_offset=start_offset,
+            end_extension=end_extension,
             period=period,
         ),
     )

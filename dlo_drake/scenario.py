@@ -167,8 +167,10 @@ class GroundTruth:
 @dataclasses.dataclass
 class Camera:
     """`shape_source: !Camera {...}`: the controller reads the DLO points found by the VFP in a
-    rendered top-view frame (dlo_drake.perception). Mass-spring plant only: the overhead arms
-    of the iiwa layout would hide the cable from a camera above them."""
+    rendered frame (dlo_drake.perception). With the mass-spring plant the scene is the table,
+    the cable and a red marker disk under gripper 1; with the simulated arms it is the whole
+    station (arms, tools, gantry), so the camera must see the cable past the arms: a tilted
+    camera in front of the table (see diagrams/iiwa_camera.yaml)."""
 
     center: list[float] = dataclasses.field(default_factory=lambda: [0.35, 0.02])  # Look-at, m.
     height: float = 1.3  # Camera height above the table, m (sees x -0.15..0.85, y -0.66..0.7).
@@ -176,7 +178,10 @@ class Camera:
     width: int = 640  # Image width, px.
     height_px: int = 480  # Image height, px.
     focal_px: float = 615.0  # fx = fy, px (a D435 colour stream at 640x480).
-    marker_radius: float = 0.012  # The start tool's red marker disk, m.
+    # The optical axis's angle from straight down, deg in [0, 90): the camera stands back
+    # height * tan(tilt) from `center`, towards the image's bottom edge.
+    tilt_deg: float = 0.0
+    marker_radius: float = 0.012  # The mass-spring scene's red marker disk, m.
     # Faults injected into the rendered frames before the VFP (reliability studies).
     faults: FrameFaults = dataclasses.field(default_factory=FrameFaults)
 
@@ -432,14 +437,14 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
             positive(f"shape_source.{key}", getattr(camera, key))
         if len(camera.center) != 2 or not np.all(np.isfinite(camera.center)):
             fail("shape_source.center", "[x, y] in m, finite", camera.center)
+        if not (math.isfinite(camera.tilt_deg) and 0 <= camera.tilt_deg < 90):
+            fail("shape_source.tilt_deg", "an angle in [0, 90) deg", camera.tilt_deg)
         problem = frame_faults_problem(camera.faults, "shape_source.faults")
         if problem:
             raise ScenarioError(f"{where}: {problem}")
-        if not isinstance(scenario.plant, MassSpring):
+        if isinstance(scenario.plant, IiwaLcm):
             fail(
-                "shape_source",
-                "!GroundTruth with arms (a camera above them sees no cable)",
-                "!Camera",
+                "shape_source", "!GroundTruth with real arms (the shape comes over LCM)", "!Camera"
             )
     if isinstance(scenario.plant, IiwaLcm):
         for key in (

@@ -24,13 +24,23 @@ def points_from_centreline(
     end_extension: float,
 ) -> np.ndarray:
     """(N, 2) points at chord l_s along a measured centreline (M, 2) in m, starting
-    `start_offset` m along it (from the visible end of the cable to the clamp point c_1) and
-    with its far end extended by `end_extension` m along its last direction (thinning shortens
-    a centreline by about the cable's radius).
+    `start_offset` m along it (from the visible end of the cable to the clamp point c_1;
+    negative when c_1 is hidden inside the tool, behind the visible end: the centreline is then
+    extended back along the direction of its first centimetre) and with its far end extended by
+    `end_extension` m along its last direction (thinning shortens a centreline by about the
+    cable's radius).
 
     Raises:
         ShapeError: the centreline is too short for N points.
     """
+    if start_offset < 0:
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path_m, axis=0), axis=1))])
+        ahead = path_m[min(int(np.searchsorted(arc, 0.01)), len(path_m) - 1)] - path_m[0]
+        length = np.linalg.norm(ahead)
+        if length == 0:
+            raise ShapeError("the visible centreline has no length")
+        path_m = np.vstack([path_m[0] + start_offset * ahead / length, path_m])
+        start_offset = 0.0
     steps = np.linalg.norm(np.diff(path_m, axis=0), axis=1)
     arc = np.concatenate([[0.0], np.cumsum(steps)])
     if arc[-1] <= start_offset:

@@ -172,7 +172,31 @@ def test_u1_converges_through_pixels(tmp_path):
     assert np.any((patch[:, 2] > 200) & (patch[:, 0] < 80)), patch  # orange: red, no blue
 
 
-def test_camera_with_the_arms_is_refused():
-    """A camera source with the overhead arms is a scenario error naming shape_source."""
+def test_a_rendered_camera_with_the_real_arms_is_refused():
+    """Real arms send the shape over LCM: a rendered camera is a scenario error naming
+    shape_source."""
     with pytest.raises(ScenarioError, match="shape_source"):
-        load_scenario(CAMERA_LOOP, "U1", "{plant: !IiwaSim {}}")
+        load_scenario(CAMERA_LOOP, "U1", "{plant: !IiwaLcm {}}")
+
+
+def test_points_start_behind_the_visible_centreline_when_c1_is_hidden():
+    """A negative start offset (c_1 inside the tool) extends the centreline back along its
+    first centimetre: the points start that far before its visible start."""
+    path = np.column_stack([np.linspace(0.0, 0.75, 500), np.zeros(500)])
+    points = points_from_centreline(path, 0.7 / 9, 10, -0.02, 0.0)
+    np.testing.assert_allclose(points[:, 0], -0.02 + np.arange(10) * 0.7 / 9, atol=1e-12)
+    np.testing.assert_allclose(points[:, 1], 0.0, atol=1e-12)
+
+
+@pytest.mark.slow
+def test_u1_on_the_simulated_arms_converges_through_pixels(tmp_path):
+    """The station's front camera renders arms, tools and cable; the VFP's shape closes the loop
+    on the simulated iiwa arms: U1 converges with no failed frame and no joint limit exceeded,
+    and the logged frames are the station's."""
+    scenario = load_scenario(CAMERA_LOOP.parent / "iiwa_camera.yaml", "U1")
+    summary = run(scenario, name="U1", log_path=tmp_path / "run.mcap").summary
+    assert summary["converged"], summary["e_mean_m"]
+    assert summary["vfp_failed_frames"] == 0 and summary["vfp_error_mean_m"] < 0.005
+    assert summary["joint_limit_violations"] == 0
+    frame = last_camera_frame(tmp_path / "run.mcap")
+    assert frame.image_bgr.shape == (480, 640, 3) and len(frame.annotations) == 3

@@ -41,21 +41,14 @@ SHAPES = {
 
 def vfp_points(frame_bgr, station: IiwaStation, params=DLO1):
     """What VfpShapeSource makes of a frame, with the clamp point c_1 CLAMP_HIDDEN_LENGTH behind
-    the cable's visible start (inside the jaw): the centreline is extended back along its first
-    centimetre before `points_from_centreline` walks forward to c_1. Returns (points (N, 2) m,
-    the VFP result)."""
+    the cable's visible start (inside the jaw). Returns (points (N, 2) m, the VFP result)."""
     calibration = station.camera_calibration()
     result = detect(frame_bgr, 2, station.camera_spacing_px())
-    path = calibration.to_metres(result.path_px)
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
-    ahead = path[min(int(np.searchsorted(arc, 0.01)), len(path) - 1)] - path[0]
-    back = 2.0 * CLAMP_HIDDEN_LENGTH
-    extended = np.vstack([path[0] - back * ahead / np.linalg.norm(ahead), path])
     points = points_from_centreline(
-        extended,
+        calibration.to_metres(result.path_px),
         params.segment_length,
         params.num_points,
-        start_offset=back - CLAMP_HIDDEN_LENGTH,
+        start_offset=-CLAMP_HIDDEN_LENGTH,
         end_extension=params.segment_length,
     )
     return points, result
