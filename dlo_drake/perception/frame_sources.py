@@ -507,7 +507,8 @@ class LcmImageSource(_LiveSource):
     """Frames published as lcmt_image_array on an LCM channel (`lcm_images`: JPEG, PNG, zlib or
     raw RGB/BGR/RGBA/BGRA/grey), by a camera driver process or the fake station. The capture
     time is the message's arrival; a message that does not decode is dropped and counted
-    (`rejected`), never raised.
+    (`rejected`), never raised. Over udpm://, frames above 208 kB (raw or PNG 640x480) need
+    ``&recv_buf_size=4194304`` in the URL (see `lcm_images`); JPEG frames do not.
 
     Args:
         channel: the LCM channel.

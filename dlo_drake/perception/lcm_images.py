@@ -9,6 +9,11 @@ Payloads, by ``compression_method``:
 - NOT_COMPRESSED (raw) or ZLIB: rows of RGB, BGR, RGBA, BGRA or GRAY 8-bit pixels,
   ``row_stride`` bytes apart (zlib: deflated first).
 
+Sizes of a 640x480 frame: JPEG (quality 90) about 27 kB, PNG or zlib about 0.47 MB, raw 0.92 MB.
+Over UDP multicast a message larger than the socket's receive buffer (Linux's default is
+208 kB) is dropped whole: send JPEG, or add ``&recv_buf_size=4194304`` to the receiver's
+``udpm://`` URL (at most net.core.rmem_max).
+
 These are the messages Drake's ``ImageToLcmImageArrayT`` sends and ``LcmImageArrayToImages``
 reads; decoding is done here (OpenCV, zlib) instead because that system aborts the process on a
 BGR or grey payload and gives an empty image without a reason on a corrupt one, while a camera
