@@ -104,8 +104,10 @@ class SoakResult:
 
     @property
     def rss_growth_kib(self) -> int:
-        """VmRSS at the end minus at the start (after the warm-up)."""
-        return self.rss_end_kib - self.rss_start_kib
+        """The highest VmRSS sampled after the warm-up (the end included) minus the start."""
+        return (
+            max(kib for _, kib in self.rss_samples + [(0, self.rss_end_kib)]) - self.rss_start_kib
+        )
 
     def line(self) -> str:
         """One line with the figures."""
@@ -113,7 +115,7 @@ class SoakResult:
         return (
             f"soak: {self.iterations} iterations, {self.targets_reached} of "
             f"{self.targets_finished} targets reached; RSS {self.rss_start_kib * mib:.1f} -> "
-            f"{self.rss_end_kib * mib:.1f} MiB ({self.rss_growth_kib:+d} KiB; peak "
+            f"{self.rss_end_kib * mib:.1f} MiB (at most {self.rss_growth_kib:+d} KiB; peak "
             f"{self.rss_peak_kib * mib:.1f} MiB); {self.iterations_per_s:.0f} iterations/s "
             f"({1e3 / self.iterations_per_s:.2f} ms each; CPU "
             f"{1e3 * self.cpu_time_per_iteration_s:.2f} ms, of which OCP solve "
@@ -356,7 +358,7 @@ def problems(result: SoakResult) -> list[str]:
     checks = (
         (
             result.rss_growth_kib < tolerance,
-            f"VmRSS grew {result.rss_growth_kib} KiB (tolerance {tolerance})",
+            f"VmRSS grew up to {result.rss_growth_kib} KiB (tolerance {tolerance})",
         ),
         (
             result.max_stale_sink_samples <= 1,
@@ -406,7 +408,8 @@ def soak_row(iterations: int, tmp_dir: Path, progress: Callable[[str], None] | N
         "expected": f"VmRSS growth < {rss_tolerance_kib(iterations)} KiB after warm-up, every "
         "target reached, the log complete (every tick, the summary)",
         "observed": (
-            f"VmRSS {result.rss_start_kib * mib:.1f} -> {result.rss_end_kib * mib:.1f} MiB; "
+            f"VmRSS {result.rss_start_kib * mib:.1f} -> {result.rss_end_kib * mib:.1f} MiB "
+            f"(at most {result.rss_growth_kib:+d} KiB); "
             f"{result.targets_reached} of {result.targets_finished} targets reached; log "
             f"{result.log.samples} samples, {'complete' if result.log.complete else 'incomplete'}"
             + "".join(f"; {problem}" for problem in found)
