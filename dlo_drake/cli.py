@@ -3,6 +3,9 @@
     dlo-drake run FILE [--scenario NAME] [--override YAML] [--out DIR] [--meshcat] [--html]
                        [--lcm-url URL]
     dlo-drake fake-station FILE --scenario NAME [--lcm-url URL] [--realtime-rate R]
+    dlo-drake lcm-relay --station-url URL --controller-url URL [--fault YAML ...] [--seed S]
+                        [--start-on CHANNEL] [--forward-channel CHANNEL ...]
+                        [--back-channel CHANNEL ...] [--duration S] [--stats OUT.json]
     dlo-drake table FILE [--scenario NAME ...] [--override YAML] [--out DIR]
     dlo-drake report RUN.mcap [--out DIR]
     dlo-drake replay RUN.mcap --html OUT.html
@@ -18,6 +21,8 @@ shows the run live in Meshcat. `table` runs several scenarios (all by default) a
 markdown table. `report` and `replay` work from a run's log.
 
 `fake-station` stands in for the two robots over LCM until stopped (see README, Deployment).
+`lcm-relay` forwards LCM between the arms' bus and the controller's, injecting link faults
+(dlo_drake/hardware/link_faults.py), until stopped.
 
 Exit status: 0 when the runs completed (converged or not), 2 for a user mistake (the message
 names the file and field), 3 when a robot or the shape source went silent (the arms hold), 130
@@ -63,6 +68,33 @@ def _parser() -> argparse.ArgumentParser:
         default=float("inf"),
         help="stop after this many simulated seconds (default: when stopped)",
     )
+    relay = commands.add_parser("lcm-relay", help="relay LCM to the controller with faults")
+    relay.add_argument("--station-url", required=True, help="LCM URL of the arms")
+    relay.add_argument("--controller-url", required=True, help="LCM URL of the controller")
+    relay.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        help="a YAML mapping, e.g. '{kind: drop, fraction: 0.2}' (repeat; applied in order)",
+    )
+    relay.add_argument("--seed", type=int, default=0, help="random seed of the faults")
+    relay.add_argument("--start-on", help="fault times count from the first message on this")
+    relay.add_argument(
+        "--forward-channel",
+        nargs="+",
+        default=["IIWA_STATUS_LEFT", "IIWA_STATUS_RIGHT", "DLO_POINTS"],
+        help="channels forwarded with the faults from the arms to the controller",
+    )
+    relay.add_argument(
+        "--back-channel",
+        nargs="+",
+        default=["IIWA_COMMAND_LEFT", "IIWA_COMMAND_RIGHT"],
+        help="channels forwarded unchanged from the controller to the arms",
+    )
+    relay.add_argument(
+        "--duration", type=float, default=float("inf"), help="stop after this many seconds"
+    )
+    relay.add_argument("--stats", type=Path, help="write the relay's counts here (JSON)")
     table = commands.add_parser("table", help="run several scenarios and tabulate them")
     table.add_argument("file", type=Path, help="scenario YAML file")
     table.add_argument("--scenario", nargs="+", help="scenario names (default: all)")
@@ -117,6 +149,7 @@ def main(argv: list[str] | None = None) -> int:
         "report": _report,
         "replay": _replay,
         "fake-station": _fake_station,
+        "lcm-relay": _lcm_relay,
         "vfp": _vfp,
         "reproduce": reproduce_command,
     }
@@ -209,6 +242,26 @@ def _fake_station(args) -> int:
     print(f"dlo-drake: fake station on {scenario.plant.lcm_url}; stop with Ctrl-C", file=sys.stderr)
     reached = station.run(args.duration)
     print(f"dlo-drake: fake station stopped at t = {reached:.2f} s", file=sys.stderr)
+    return 0
+
+
+def _lcm_relay(args) -> int:
+    from dlo_drake.hardware.link_faults import LinkFaultError, relay_command
+
+    try:
+        relay_command(
+            station_url=args.station_url,
+            controller_url=args.controller_url,
+            faults=args.fault,
+            forward_channels=args.forward_channel,
+            back_channels=args.back_channel,
+            seed=args.seed,
+            start_on=args.start_on,
+            duration=args.duration,
+            stats_path=args.stats,
+        )
+    except LinkFaultError as error:
+        raise _UsageError(str(error)) from None
     return 0
 
 
