@@ -337,7 +337,14 @@ def relay_command(
             buses.append(DrakeLcm(url))
         except RuntimeError as error:
             raise LinkFaultError(f"{option} {url}: {error}") from None
-    relay = FaultRelay(*buses, parsed, back_channels=back_channels, seed=seed, start_on=start_on)
+    relay = FaultRelay(
+        *buses,
+        parsed,
+        forward_channels=forward_channels,
+        back_channels=back_channels,
+        seed=seed,
+        start_on=start_on,
+    )
     print(
         f"dlo-drake: lcm relay {station_url} -> {controller_url} with {len(parsed)} faults; "
         "stop with Ctrl-C",
