@@ -43,7 +43,8 @@ def run(
 ) -> RunResult:
     """Run `scenario` until converged, out of iterations, failed or interrupted.
 
-    The summary's `outcome` says which: "converged", "budget_exhausted", "plant_failed" (no
+    The summary's `outcome` says which: "converged", "budget_exhausted", "measured_converged"
+    (the camera's estimate reached the threshold, the true shape did not), "plant_failed" (no
     equilibrium found; `reason` has the message), "fault" (a robot or the shape went silent:
     the arms hold position; `reason` names the link) or "interrupted" (Ctrl-C or SIGTERM raised
     KeyboardInterrupt). Whatever the outcome, the summary describes the state reached.
@@ -175,10 +176,19 @@ def _result(
     )
     e_mean = mean_error(final, loop.desired_points)
     converged = bool(e_mean < scenario.threshold())
+    measured = loop.diagram.GetOutputPort("dlo_points").Eval(context).reshape(-1, 2)
     if failure is not None:
         outcome, reason = failure
     elif converged:
         outcome, reason = "converged", "e_mean below the threshold"
+    elif mean_error(measured, loop.desired_points) < scenario.threshold():
+        # Only with a shape source that is not the truth (a camera): it said done too early.
+        outcome = "measured_converged"
+        reason = (
+            f"the measured shape reached the threshold but the true shape is "
+            f"{e_mean * 1e3:.2f} mm off (the estimate is "
+            f"{mean_error(measured, final) * 1e3:.2f} mm from it)"
+        )
     else:
         outcome, reason = "budget_exhausted", "the iteration budget ran out above the threshold"
     if outcome != "converged" and status[3] > 0:
