@@ -232,10 +232,6 @@ class IiwaLcmInterface:
             builder.Connect(
                 self._path.joint_positions(index), safety.GetInputPort("position_desired")
             )
-            builder.Connect(
-                receiver.GetOutputPort("position_measured"),
-                safety.GetInputPort("position_measured"),
-            )
             builder.Connect(watchdog.get_output_port(), safety.GetInputPort("fault"))
             sender = builder.AddNamedSystem(
                 f"{arm.name}.command_sender", IiwaCommandSender(7, IiwaControlMode.kPositionOnly)

@@ -32,6 +32,8 @@ JUMP_FACTOR = 1.5
 JUMP_TOLERANCE = 1e-3
 # Ignored messages are counted in the log once per this period of the diagram's clock, s.
 REPORT_PERIOD = 1.0
+# A stream is trusted (start-up) after this many consecutive consistent messages.
+SETTLE = 3
 
 
 def iiwa_status_problem(
@@ -216,9 +218,9 @@ class LcmMessageInput(LeafSystem):
             prerequisites_of_calc=ticket,
         )
 
-    def wait_for_stream(self, timeout: float, settled: int = 3) -> LinkState:
-        """Block (wall clock) until `settled` consecutive messages were used, each consistent
-        with the one before, and return the link's state (for `start`).
+    def wait_for_stream(self, timeout: float) -> LinkState:
+        """Block (wall clock) until SETTLE consecutive messages were used, each consistent with
+        the one before, and return the link's state (for `start`).
 
         Raises:
             StationError: naming the channel (and why its messages were ignored, if any were),
@@ -229,7 +231,7 @@ class LcmMessageInput(LeafSystem):
         while time.monotonic() < deadline:
             self._handle(10)
             link = self._take_inbox(link)
-            if link.stream.settled >= settled:
+            if link.stream.settled >= SETTLE:
                 return link
         heard = (
             f"; {link.total_ignored()} messages ignored, the latest: {link.latest_problem}"
@@ -273,6 +275,7 @@ class LcmMessageInput(LeafSystem):
         )
         ignored = collections.Counter(link.ignored)
         for received_after, received_by, data in self._inbox:
+            arrival = None
             try:
                 message = self._type.decode(data)
             except Exception as error:  # noqa: BLE001  (any decoding failure is a bad message)
@@ -281,14 +284,16 @@ class LcmMessageInput(LeafSystem):
                 problem = self._problem(message)
                 if problem is None:
                     arrival = Arrival(message, message.utime, received_after, received_by)
-                    stream, problem = judge(stream, arrival, self._clock_slack, self._continuity)
-            if problem is None:
+                    stream, problem = judge(
+                        stream, arrival, self._clock_slack, self._continuity, SETTLE
+                    )
+            if problem is not None:
+                if problem.kind not in ignored:
+                    _log.warning("ignored a message on %s: %s", self.channel, problem)
+                ignored[problem.kind] += 1
+                since_used, latest = since_used + 1, problem
+            if arrival is not None and stream.used is arrival:
                 used, since_used = used + 1, 0
-                continue
-            if problem.kind not in ignored:
-                _log.warning("ignored a message on %s: %s", self.channel, problem)
-            ignored[problem.kind] += 1
-            since_used, latest = since_used + 1, problem
         self._inbox.clear()
         return dataclasses.replace(
             link,

@@ -13,8 +13,12 @@ LCM carries no checksum, so these checks are what catches corrupted bytes that s
 
 A newer message that fails a check is kept as the candidate: when the next message is
 consistent with the candidate (and not with the last one used), two messages agree that the
-stream moved (a reception backlog ended, the robot really is there) and it is used. A lone
+stream moved (a delay on the way ended, the robot really is there) and it is used. A lone
 corrupted message is never confirmed: the next good one is consistent with the last one used.
+
+Until the stream has settled (`settle` consecutive consistent messages, at start-up), an
+inconsistent message starts the run again from itself: the earlier ones may be the bad ones
+(a first message with a corrupted utime far ahead would otherwise block every later one).
 """
 
 import dataclasses
@@ -61,8 +65,8 @@ class StreamState:
     Attributes:
         used: the latest message used, None before any.
         candidate: the latest newer message inconsistent with `used`, waiting for confirmation.
-        settled: the length of the run of mutually consistent messages that ends with `used`
-            (1 for the first message; a confirmed candidate and its confirmation make 2).
+        settled: how many consecutive messages were used, each consistent with the one before
+            or confirmed (a run restarts at 1 only while settling).
     """
 
     used: Arrival | None = None
@@ -89,21 +93,30 @@ def inconsistency(
 
 
 def judge(
-    state: StreamState, arrival: Arrival, clock_slack: float, continuity: Continuity | None
+    state: StreamState,
+    arrival: Arrival,
+    clock_slack: float,
+    continuity: Continuity | None,
+    settle: int,
 ) -> tuple[StreamState, Problem | None]:
-    """The stream's next state and, when `arrival` is not used, why (see the module
-    docstring). The first message is used as it comes: wait for `settled` >= 2 or more before
-    trusting the stream."""
+    """The stream's next state and the problem found, if any (see the module docstring).
+
+    With a problem, `arrival` is not used, except while the stream settles: then it is, and the
+    problem says why the run before it was dropped. `arrival` is used when the new state's
+    `used` is it.
+    """
     if state.used is None:
         return StreamState(used=arrival, settled=1), None
     problem = inconsistency(state.used, arrival, clock_slack, continuity)
     if problem is None:
         return StreamState(used=arrival, settled=state.settled + 1), None
+    if state.settled < settle:
+        return StreamState(used=arrival, settled=1), problem
     if arrival.utime <= state.used.utime:
         return state, problem
     if (
         state.candidate is not None
         and inconsistency(state.candidate, arrival, clock_slack, continuity) is None
     ):
-        return StreamState(used=arrival, settled=2), None
+        return StreamState(used=arrival, settled=state.settled + 1), None
     return dataclasses.replace(state, candidate=arrival), problem

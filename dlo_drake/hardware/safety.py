@@ -9,7 +9,8 @@ Two layers, each a pure function and the Drake system that applies it:
 - joint level (`limit_joint_step`, `JointCommandSafety`): per-cycle joint steps within the
   velocity limits and positions within the limits less a margin, whatever the input (a
   non-finite target holds); on a fault (`fault` input set, e.g. by the watchdog) the command
-  goes to the last measured position within the same limits, then holds it.
+  holds its last value: where the arm was told to be, within a tracking lag of where it is,
+  and never a step back to a measurement that may be stale or wrong.
 
 The watchdog (`LinkWatchdog`) latches a fault when a robot's status or the shape has not
 brought a usable message for longer than its timeout, and says which link and what arrived
@@ -111,14 +112,13 @@ class GripperCommandSafety(LeafSystem):
 class JointCommandSafety(LeafSystem):
     """Every ``period`` seconds, steps the held joint command towards ``position_desired`` by at
     most the velocity limit x period, within the position limits less ``margin``; on ``fault``
-    (> 0.5) towards ``position_measured`` instead, within the same limits (hold position).
+    (> 0.5) holds the last command (hold position).
 
     .. pydrake_system::
 
         name: JointCommandSafety
         input_ports:
         - position_desired
-        - position_measured
         - fault
         output_ports:
         - position_command
@@ -148,7 +148,6 @@ class JointCommandSafety(LeafSystem):
         self._max_step = velocity_fraction * np.asarray(velocity_limits) * period
         size = len(self._lower)
         self._desired = self.DeclareVectorInputPort("position_desired", size)
-        self._measured = self.DeclareVectorInputPort("position_measured", size)
         self._fault = self.DeclareVectorInputPort("fault", 1)
         self._command_index = self.DeclareDiscreteState(size)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._step)
@@ -159,10 +158,11 @@ class JointCommandSafety(LeafSystem):
         context.SetDiscreteState(self._command_index, np.asarray(positions, dtype=float))
 
     def _step(self, context, discrete_state):
+        if self._fault.Eval(context)[0] > 0.5:
+            return
         last = context.get_discrete_state(self._command_index).get_value()
-        target = self._measured if self._fault.Eval(context)[0] > 0.5 else self._desired
         command = limit_joint_step(
-            target.Eval(context), last, self._max_step, self._lower, self._upper
+            self._desired.Eval(context), last, self._max_step, self._lower, self._upper
         )
         discrete_state.get_mutable_vector(self._command_index).SetFromVector(command)
 

@@ -49,21 +49,22 @@ def test_bad_duplicate_older_and_jumping_statuses_are_ignored_and_counted(caplog
     bus: DrakeLcm = system._lcm  # memq is per DrakeLcm instance: publish on the system's own.
     simulator = Simulator(system)
     context = simulator.get_mutable_context()
+    settled = [status_bytes(7, 0.100, 5_000 * k) for k in range(3)]  # A settled stream.
     for data in (
-        status_bytes(7, 0.100, 0),
+        *settled,
         b"\x00garbage\xff",
-        status_bytes(3, 0.100, 5_000),
-        status_bytes(7, 2.500, 5_000),
-        status_bytes(7, 0.101, 5_000),
-        status_bytes(7, 0.101, 5_000),
-        status_bytes(7, 0.100, 0),
-        status_bytes(7, 0.601, 10_000),
+        status_bytes(3, 0.100, 15_000),
+        status_bytes(7, 2.500, 15_000),
+        status_bytes(7, 0.101, 15_000),
+        status_bytes(7, 0.101, 15_000),
+        status_bytes(7, 0.100, 10_000),
+        status_bytes(7, 0.601, 20_000),
     ):
         bus.Publish(CHANNEL, data)
     simulator.AdvanceTo(0.001)
-    np.testing.assert_array_equal(system.GetOutputPort("counts").Eval(context), [2, 6])
+    np.testing.assert_array_equal(system.GetOutputPort("counts").Eval(context), [4, 6])
     latest = system.GetOutputPort("message").Eval(context)
-    assert latest.utime == 5_000 and list(latest.joint_position_measured) == [0.101] * 7
+    assert latest.utime == 15_000 and list(latest.joint_position_measured) == [0.101] * 7
     assert system.GetOutputPort("received_at").Eval(context)[0] == 0.0
     since = system.GetOutputPort("since_used").Eval(context)
     assert since.startswith("3 messages arrived since, all ignored, the latest: jump (joint 1")
@@ -84,7 +85,7 @@ def test_bad_duplicate_older_and_jumping_statuses_are_ignored_and_counted(caplog
     assert caplog.records[-1].getMessage() == (
         "IIWA_STATUS_LEFT: 6 messages ignored in the last 1.0 s; in all 6 ignored (does not "
         "decode 1, wrong size 1, outside the joint limits 1, duplicate 1, out of order 1, "
-        "jump 1), 2 used"
+        "jump 1), 4 used"
     )
 
 

@@ -71,29 +71,30 @@ def test_non_finite_commands_hold():
     np.testing.assert_array_equal(v, np.zeros(6))
 
 
-def test_a_fault_goes_to_the_measured_position_within_the_limits():
-    """On a fault the command steps towards the measured position, never more than max_step
-    per period nor outside the limits less the margin, then holds it."""
+def test_a_fault_holds_the_last_command():
+    """Commands step towards the target by at most 0.9 x the velocity limit x period within
+    the limits less the margin; once the fault is set they do not move at all."""
     builder = DiagramBuilder()
     safety = builder.AddSystem(
         JointCommandSafety(-np.ones(2), np.ones(2), np.full(2, 2.0), 0.005, margin=0.1)
     )
-    for name, value in (
-        ("position_desired", [0.5, 0.5]),
-        ("position_measured", [0.03, 5.0]),  # joint 2 beyond its limit: a bad measurement
-        ("fault", [1.0]),
-    ):
-        source = builder.AddSystem(ConstantVectorSource(value))
-        builder.Connect(source.get_output_port(), safety.GetInputPort(name))
+    desired = builder.AddSystem(ConstantVectorSource([0.5, 5.0]))  # Joint 2 past its limit.
+    builder.Connect(desired.get_output_port(), safety.GetInputPort("position_desired"))
+    fault = builder.AddSystem(ConstantVectorSource([0.0]))
+    builder.Connect(fault.get_output_port(), safety.GetInputPort("fault"))
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     safety_context = safety.GetMyMutableContextFromRoot(context)
     safety.start(safety_context, np.zeros(2))
-    simulator.AdvanceTo(0.0)  # The update at t = 0: one step of at most 0.9 x 2 x 0.005 rad.
+    simulator.AdvanceTo(0.0)  # The update at t = 0: one step of 0.9 x 2 x 0.005 rad.
     np.testing.assert_allclose(safety.get_output_port().Eval(safety_context), [0.009, 0.009])
     simulator.AdvanceTo(1.0)
-    np.testing.assert_allclose(safety.get_output_port().Eval(safety_context), [0.03, 0.9])
+    np.testing.assert_allclose(safety.get_output_port().Eval(safety_context), [0.5, 0.9])
+    fault.get_mutable_source_value(fault.GetMyMutableContextFromRoot(context)).SetFromVector([1.0])
+    safety.start(safety_context, [0.2, 0.3])
+    simulator.AdvanceTo(2.0)
+    np.testing.assert_array_equal(safety.get_output_port().Eval(safety_context), [0.2, 0.3])
 
 
 def test_the_watchdog_names_the_link_its_silence_and_what_came_instead():
