@@ -836,51 +836,78 @@ class _Records:
 
     schemas: dict[int, Schema] = dataclasses.field(default_factory=dict)
     channels: dict[int, Channel] = dataclasses.field(default_factory=dict)
-    messages: list[Message] = dataclasses.field(default_factory=list)
     metadata: dict[str, dict[str, str]] = dataclasses.field(default_factory=dict)
     attachments: dict[str, Attachment] = dataclasses.field(default_factory=dict)
     complete: bool = False  # Whether the file ends with its footer.
 
 
-def _complete_length(data: bytes) -> tuple[int, bool]:
-    """The length of the longest prefix of `data` made of whole records, and whether the file is
-    complete (ends with the footer and the closing magic)."""
-    if data[: len(_MAGIC)] != _MAGIC:
-        raise InvalidMagic(data[: len(_MAGIC)])
+def _complete_length(stream: typing.BinaryIO) -> tuple[int, bool]:
+    """The length of the longest prefix of the file made of whole records, and whether the
+    file is complete (ends with the footer and the closing magic). Reads only record headers."""
+    magic = stream.read(len(_MAGIC))
+    if magic != _MAGIC:
+        raise InvalidMagic(magic)
+    size = stream.seek(0, io.SEEK_END)
     position = len(_MAGIC)
-    while position + 9 <= len(data):
-        opcode, length = struct.unpack_from("<BQ", data, position)
+    while position + 9 <= size:
+        stream.seek(position)
+        opcode, length = struct.unpack("<BQ", stream.read(9))
         end = position + 9 + length
-        if end > len(data):
+        if end > size:
             break
         position = end
         if opcode == Opcode.FOOTER:
-            return position, data[position:] == _MAGIC
+            stream.seek(position)
+            return position, stream.read() == _MAGIC
     return position, False
 
 
-def _read_records(path: str | Path) -> _Records:
-    """Every record of the log; of a truncated log, those up to its last whole record (whole
-    chunks, CRC-checked)."""
-    data = Path(path).read_bytes()
-    length, complete = _complete_length(data)
-    records = _Records(complete=complete)
-    reader = StreamReader(io.BytesIO(data if complete else data[:length]), validate_crcs=True)
-    try:
-        for record in reader.records:
-            if isinstance(record, Schema):
-                records.schemas[record.id] = record
-            elif isinstance(record, Channel):
-                records.channels[record.id] = record
-            elif isinstance(record, Message):
-                records.messages.append(record)
-            elif isinstance(record, Metadata):
-                records.metadata[record.name] = dict(record.metadata)
-            elif isinstance(record, Attachment):
-                records.attachments[record.name] = record
-    except EndOfFile:
-        if complete:
-            raise
+class _Prefix(io.RawIOBase):
+    """The first `length` bytes of a binary stream, as a stream."""
+
+    def __init__(self, stream: typing.BinaryIO, length: int):
+        self._stream, self._left = stream, length
+
+    def readable(self) -> bool:
+        return True
+
+    def readinto(self, buffer) -> int:
+        data = self._stream.read(min(len(buffer), self._left))
+        buffer[: len(data)] = data
+        self._left -= len(data)
+        return len(data)
+
+
+def _read_records(
+    path: str | Path, on_message: typing.Callable[[str, Message], None] | None = None
+) -> _Records:
+    """Every record of the log but the messages, which go to `on_message(topic, message)` in
+    file order as they are read (none is kept: a long log is read in constant memory); of a
+    truncated log, the records up to its last whole record (whole chunks, CRC-checked)."""
+    with open(path, "rb") as stream:
+        length, complete = _complete_length(stream)
+        stream.seek(0)
+        records = _Records(complete=complete)
+        source = stream if complete else io.BufferedReader(_Prefix(stream, length))
+        reader = StreamReader(source, validate_crcs=True)
+        topics: dict[int, str] = {}
+        try:
+            for record in reader.records:
+                if isinstance(record, Message):
+                    if on_message is not None:
+                        on_message(topics.get(record.channel_id, ""), record)
+                elif isinstance(record, Schema):
+                    records.schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    records.channels[record.id] = record
+                    topics[record.id] = record.topic
+                elif isinstance(record, Metadata):
+                    records.metadata[record.name] = dict(record.metadata)
+                elif isinstance(record, Attachment):
+                    records.attachments[record.name] = record
+        except EndOfFile:
+            if complete:
+                raise
     return records
 
 
@@ -899,13 +926,18 @@ def last_camera_frame(path: str | Path) -> AnnotatedFrame | None:
     has no camera frames)."""
     import cv2
 
-    records = _read_records(path)
-    topics = {id: channel.topic for id, channel in records.channels.items()}
-    frames, annotations = {}, {}
-    for message in records.messages:
-        topic = topics[message.channel_id]
-        if topic in (CAMERA_TOPIC, ANNOTATIONS_TOPIC):
-            (frames if topic == CAMERA_TOPIC else annotations)[message.log_time] = message.data
+    frames, annotations = {}, {}  # The last frame and the annotations of the last frames.
+
+    def keep(topic: str, message: Message) -> None:
+        if topic == CAMERA_TOPIC:
+            frames.clear()
+            frames[message.log_time] = message.data
+        elif topic == ANNOTATIONS_TOPIC:
+            annotations[message.log_time] = message.data
+            for stamp in [s for s in annotations if s < message.log_time]:
+                del annotations[stamp]
+
+    _read_records(path, keep)
     if not frames:
         return None
     stamp = max(frames)
@@ -939,6 +971,20 @@ def _line_points(line) -> np.ndarray:
     return np.array([(point.x, point.y) for point in line.points], dtype=float).reshape(-1, 2)
 
 
+def _decode_sample(sample: dict[str, bytes]) -> tuple:
+    """(points, target, gripper poses, command, metrics) of one sample's messages by topic."""
+    scene = SceneUpdate.FromString(sample[SCENE_TOPIC])
+    entities = {entity.id: entity for entity in scene.entities}
+    command = json.loads(sample[COMMAND_TOPIC])
+    return (
+        _line_points(entities["dlo"].lines[0]),
+        _line_points(entities["target"].lines[0]),
+        command["gripper_poses"],
+        command["gripper_velocity_command"],
+        json.loads(sample[METRICS_TOPIC]),
+    )
+
+
 def read_run(path: str | Path) -> RunRecord:
     """Read a run log back into arrays.
 
@@ -947,32 +993,28 @@ def read_run(path: str | Path) -> RunRecord:
     is dropped). ``times`` and the metrics are the JSON's exact numbers; points, targets and
     shapes the scene's doubles; poses and commands the command topic's numbers.
     """
-    records = _read_records(path)
-    topics = {channel_id: channel.topic for channel_id, channel in records.channels.items()}
-    by_topic: dict[str, dict[int, bytes]] = {topic: {} for topic in _SAMPLE_TOPICS}
-    for message in records.messages:
-        topic = topics.get(message.channel_id)
-        if topic in by_topic:
-            by_topic[topic][message.log_time] = message.data  # The last one at a time wins.
-    stamps = sorted(set.intersection(*(set(by_topic[topic]) for topic in _SAMPLE_TOPICS)))
+    pending: dict[int, dict[str, bytes]] = {}  # Stamps whose sample is not whole yet.
+    samples: dict[int, tuple] = {}  # Stamp -> (points, target, poses, command, metrics).
+    last_plan = []
 
+    def take(topic: str, message: Message) -> None:
+        if topic == PLAN_TOPIC:
+            last_plan[:] = [message.data]
+        elif topic in _SAMPLE_TOPICS:
+            sample = pending.setdefault(message.log_time, {})
+            sample[topic] = message.data  # The last one at a time wins.
+            if len(sample) == len(_SAMPLE_TOPICS):
+                samples[message.log_time] = _decode_sample(pending.pop(message.log_time))
+
+    records = _read_records(path, take)
+    stamps = sorted(samples)
     info = records.metadata.get("dlo_drake", {})
     num_points = int(info.get("num_points", 0))
-    points, targets, poses, commands, metrics = [], [], [], [], []
-    for stamp in stamps:
-        scene = SceneUpdate.FromString(by_topic[SCENE_TOPIC][stamp])
-        entities = {entity.id: entity for entity in scene.entities}
-        points.append(_line_points(entities["dlo"].lines[0]))
-        targets.append(_line_points(entities["target"].lines[0]))
-        command = json.loads(by_topic[COMMAND_TOPIC][stamp])
-        poses.append(command["gripper_poses"])
-        commands.append(command["gripper_velocity_command"])
-        metrics.append(json.loads(by_topic[METRICS_TOPIC][stamp]))
-    plans = [
-        message for message in records.messages if topics.get(message.channel_id) == PLAN_TOPIC
-    ]
-    if plans:
-        scene = SceneUpdate.FromString(plans[-1].data)
+    points, targets, poses, commands, metrics = (
+        [samples[stamp][k] for stamp in stamps] for k in range(5)
+    )
+    if last_plan:
+        scene = SceneUpdate.FromString(last_plan[0])
         entities = {entity.id: entity for entity in scene.entities}
         desired = _line_points(entities["desired"].lines[0])
         planned = np.array([_line_points(line) for line in entities["intermediary"].lines])
