@@ -11,6 +11,8 @@
     dlo-drake replay RUN.mcap --html OUT.html
     dlo-drake vfp (IMAGE | --source URI [--lcm-url URL] [--timeout S]) --num-points N
                   [--spacing-px S | --calibration FILE] [--json OUT] [--debug-image OUT.png]
+    dlo-drake camera-shapes FILE --scenario NAME --source URI --calibration FILE
+                            [--clamp-offset M] [--rate HZ] [--lcm-url URL] [--duration S]
     dlo-drake reproduce --study STUDY [--out DIR] [--workers K] [--backend local|ray]
     dlo-drake list FILE
 
@@ -21,6 +23,9 @@ shows the run live in Meshcat. `table` runs several scenarios (all by default) a
 markdown table. `report` and `replay` work from a run's log.
 
 `fake-station` stands in for the two robots over LCM until stopped (see README, Deployment).
+`camera-shapes` is the camera process of a real-arm deployment: frames from a camera (or a
+video, a folder, LCM images) through the VFP, published as the scenario's shape channel; a
+failed frame publishes nothing, so the controller's shape watchdog holds the arms.
 `lcm-relay` forwards LCM between the arms' bus and the controller's, injecting link faults
 (dlo_drake/hardware/link_faults.py), until stopped.
 
@@ -125,6 +130,27 @@ def _parser() -> argparse.ArgumentParser:
     spacing.add_argument("--calibration", type=Path, help="a plane calibration YAML")
     vfp.add_argument("--json", type=Path, help="write the points as JSON here")
     vfp.add_argument("--debug-image", type=Path, help="write the annotated image here")
+    shapes = commands.add_parser("camera-shapes", help="publish the VFP's shapes of a camera")
+    shapes.add_argument("file", type=Path, help="scenario YAML file with plant: !IiwaLcm")
+    shapes.add_argument("--scenario", help="scenario name in FILE (its DLO and LCM settings)")
+    shapes.add_argument("--override", help="YAML/JSON mapping applied over the scenario")
+    shapes.add_argument(
+        "--source", required=True, help="video:0, video:FILE, folder:DIR, lcm:CHANNEL, realsense"
+    )
+    shapes.add_argument(
+        "--calibration", type=Path, required=True, help="the camera's plane calibration YAML"
+    )
+    shapes.add_argument(
+        "--clamp-offset",
+        type=float,
+        default=0.0,
+        help="m from the cable's visible start to c_1 (negative: c_1 hidden in the tool)",
+    )
+    shapes.add_argument("--rate", type=float, default=10.0, help="shapes per second (Hz)")
+    shapes.add_argument("--lcm-url", help="LCM URL (default: the scenario's)")
+    shapes.add_argument(
+        "--duration", type=float, default=float("inf"), help="stop after this many seconds"
+    )
     listing = commands.add_parser("list", help="list the scenarios in a file")
     listing.add_argument("file", type=Path)
     add_reproduce_parser(commands)
@@ -151,6 +177,7 @@ def main(argv: list[str] | None = None) -> int:
         "fake-station": _fake_station,
         "lcm-relay": _lcm_relay,
         "vfp": _vfp,
+        "camera-shapes": _camera_shapes,
         "reproduce": reproduce_command,
     }
     try:
@@ -195,6 +222,53 @@ def _vfp(args) -> int:
         # FrameSourceError
         raise _UsageError(str(error)) from None
     print(json.dumps({key: result[key] for key in ("points_px", "spacing_px")}))
+    return 0
+
+
+def _camera_shapes(args) -> int:
+    from pydrake.lcm import DrakeLcm
+
+    from dlo_drake.perception.calibration import PlaneCalibration
+    from dlo_drake.perception.frame_sources import open_frame_source
+    from dlo_drake.perception.shape_publisher import (
+        build_camera_shape_process,
+        run_camera_shape_process,
+    )
+    from dlo_drake.scenario import IiwaLcm
+
+    scenario = _lcm_scenario(args)
+    if not isinstance(scenario.plant, IiwaLcm):
+        raise _UsageError(f"{args.file}: camera-shapes needs a scenario with plant: !IiwaLcm")
+    if not args.rate > 0:
+        raise _UsageError(f"--rate must be a number of shapes per second > 0, got {args.rate}")
+    period = 1.0 / args.rate
+    try:
+        calibration = PlaneCalibration.load(args.calibration)
+        source = open_frame_source(
+            args.source, period=period, max_age=2 * period, lcm_url=scenario.plant.lcm_url
+        )
+        process = build_camera_shape_process(
+            source,
+            calibration,
+            scenario.dlo_params(),
+            lcm=DrakeLcm(scenario.plant.lcm_url),
+            channel=scenario.plant.shape_channel,
+            period=period,
+            clamp_offset=args.clamp_offset,
+        )
+    except ValueError as error:  # CalibrationError, FrameSourceError
+        raise _UsageError(str(error)) from None
+    channel, url = scenario.plant.shape_channel, scenario.plant.lcm_url
+    print(f"dlo-drake: shapes from {args.source} on {channel} ({url})", file=sys.stderr)
+    with source:
+        simulator = run_camera_shape_process(process, args.duration)
+    context = process.vfp.GetMyContextFromRoot(simulator.get_context())
+    published, held = process.publisher.published, process.publisher.held_back
+    print(
+        f"dlo-drake: {published} shapes published, {held} held back "
+        f"(last VFP error: {process.vfp.last_error(context) or 'none'})",
+        file=sys.stderr,
+    )
     return 0
 
 

@@ -147,7 +147,7 @@ def _simulate(scenario: Scenario, name: str, loop: ClosedLoop, progress) -> _Sim
         failure = (
             "fault",
             loop.station.fault_message(loop.plant.GetMyContextFromRoot(simulator.get_context()))
-            + "; the arms hold their measured positions",
+            + "; the arms hold their last commands",
         )
     wall_time = time.perf_counter() - start
     return _Simulated(
