@@ -13,6 +13,7 @@ from pydrake.systems.framework import EventStatus
 
 from dlo_drake import stop
 from dlo_drake.diagram import ClosedLoop, build_diagram
+from dlo_drake.hardware.lcm_iiwa import IiwaLcmInterface
 from dlo_drake.io.run_record import RunRecord
 from dlo_drake.metrics import iteration_metrics, mean_error, std_error
 from dlo_drake.perception.vfp_system import ShapeSourceError
@@ -229,6 +230,8 @@ def _result(
         vfp_context = vfp.GetMyContextFromRoot(context)
         summary["vfp_failed_frames"] = vfp.failed_frames(vfp_context)
         summary["vfp_last_error"] = vfp.last_error(vfp_context)
+    if isinstance(loop.station, IiwaLcmInterface):
+        summary["lcm_links"] = loop.station.link_counts(loop.plant.GetMyContextFromRoot(context))
     if loop.diagram.HasOutputPort("joint_limit_status"):
         violations, fastest, samples = loop.diagram.GetOutputPort("joint_limit_status").Eval(
             context

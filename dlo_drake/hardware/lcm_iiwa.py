@@ -269,6 +269,16 @@ class IiwaLcmInterface:
         ):
             link.start(diagram.GetMutableSubsystemContext(link, context), state)
 
+    def link_counts(self, context) -> dict[str, dict[str, int]]:
+        """{channel: {"used": n, "ignored": m}}: the messages of each link so far."""
+        counts = {}
+        for link in (*self._status_inputs, self._shape_input):
+            used, ignored = link.GetOutputPort("counts").Eval(
+                self.diagram.GetSubsystemContext(link, context)
+            )
+            counts[link.channel] = {"used": int(used), "ignored": int(ignored)}
+        return counts
+
     def fault_message(self, context) -> str | None:
         """Why the watchdog stopped the arms, or None."""
         return self._watchdog.fault_message(

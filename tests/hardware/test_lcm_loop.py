@@ -57,6 +57,12 @@ def test_u1_converges_over_lcm(tmp_path, station_factory):
     assert run.returncode == 0, stderr
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["converged"], summary["e_mean_m"]
+    # Every link's messages are counted: 200 statuses/s per arm, 20 shapes/s from the station.
+    links = summary["lcm_links"]
+    assert set(links) == {"IIWA_STATUS_LEFT", "IIWA_STATUS_RIGHT", "DLO_POINTS"}
+    duration = summary["simulated_time_s"]
+    assert links["IIWA_STATUS_LEFT"]["used"] > 100 * duration
+    assert links["DLO_POINTS"]["used"] > 10 * duration
 
 
 def test_start_up_commands_the_measured_positions_and_a_dead_station_stops_the_run(
