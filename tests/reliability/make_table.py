@@ -124,11 +124,13 @@ def main() -> None:
         limits = sum(bool(row.get("known_limit")) and not row["passed"] for row in rows)
         totals.append((passed, limits, len(rows)))
         note = f", {limits} known limit{'s' if limits != 1 else ''}" if limits else ""
-        text += [f"## {title}: {passed} of {len(rows)} as expected{note}", "", what + ".", ""]
+        heading = f"## {title}: {passed} of {len(rows)} as expected{note}"
+        text += [heading, "", what[0].upper() + what[1:] + ".", ""]
         text += table(rows) + [""]
         print(f"{title}: {passed}/{len(rows)} ({time.perf_counter() - start:.0f} s)", flush=True)
     passed, limits, total = (sum(column) for column in zip(*totals, strict=True))
-    text[7:7] = [f"**{passed} of {total} cases behave as expected; {limits} known limits.**", ""]
+    limits_text = f"{limits} known limit{'s' if limits != 1 else ''}"
+    text[7:7] = [f"**{passed} of {total} cases behave as expected; {limits_text}.**", ""]
     (ROOT / "docs" / "reliability.md").write_text("\n".join(text))
     print(f"{passed} of {total} as expected, {limits} known limits -> docs/reliability.md")
 

@@ -25,6 +25,9 @@ class Case:
 
 
 UNREACHABLE = "budget_exhausted: a cable of another length cannot take the desired shape"
+# E scales both stiffnesses of the model: with no gravity or contact the equilibrium does not
+# depend on it, and the run is the unchanged one.
+SAME_SHAPE = "converged, as without the error (E scales every stiffness alike)"
 CASES = [
     Case(
         "length -30 %",
@@ -66,14 +69,14 @@ CASES = [
         "plant_dlo.youngs_modulus 88.2 MPa",
         "{plant_dlo: {youngs_modulus: 88.2e6}}",
         "converged",
-        "converged",
+        SAME_SHAPE,
     ),
     Case(
         "stiffness +30 %",
         "plant_dlo.youngs_modulus 163.8 MPa",
         "{plant_dlo: {youngs_modulus: 163.8e6}}",
         "converged",
-        "converged",
+        SAME_SHAPE,
     ),
     Case(
         "DLO2 in the plant",
@@ -97,7 +100,7 @@ CASES = [
         "converged",
     ),
     Case(
-        "slip at gripper 1, U1",
+        "slip at gripper 1",
         "+5 deg at t = 10 s",
         "{gripper_slips: [{time: 10, gripper: 1, angle_deg: 5}]}",
         "converged",
@@ -109,7 +112,7 @@ CASES = [
 
 def run_case(case: Case, directory: Path) -> dict:
     """Run one case; its row: case, fault, expected, observed, figures, passed."""
-    log = directory / f"{case.name.replace(' ', '_').replace('%', 'pc')}.mcap"
+    log = directory / f"{case.scenario}_{case.name.replace(' ', '_').replace('%', 'pc')}.mcap"
     scenario = load_scenario(MASS_SPRING, case.scenario, case.override)
     summary = run(scenario, name=case.scenario, log_path=log).summary
     logged = read_run(log).summary

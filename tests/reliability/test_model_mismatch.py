@@ -3,7 +3,7 @@ from reliability.model_mismatch_cases import CASES, run_case
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("case", CASES, ids=lambda case: case.name)
+@pytest.mark.parametrize("case", CASES, ids=lambda case: f"{case.name} ({case.scenario})")
 def test_model_mismatch_and_slip(case, tmp_path):
     """Each mismatch converges or runs out of budget as expected, and says so in the summary
     and in the log."""
