@@ -33,6 +33,7 @@ SECTIONS = [
     "ocp_latency",
     "plant_equilibrium",
     "blas_threads",
+    "vfp",
     "logging",
     "throughput",
 ]
@@ -42,6 +43,7 @@ SETTINGS = {
         "ocp_latency": {"scenario": "L1", "num_points": [10, 40], "repeats": 3, "stride": 1},
         "plant_equilibrium": {"repeats": 2, "max_steps": None, "ipopt_stride": 8},
         "blas_threads": {"pairs": 2},
+        "vfp": {"repeats": 30},
         "logging": {"num_points": [10, 80, 200], "repeats": 7},
         "throughput": {"repeats": 3},
     },
@@ -50,6 +52,7 @@ SETTINGS = {
         "ocp_latency": {"scenario": "L1", "num_points": [10, 40], "repeats": 1, "stride": 4},
         "plant_equilibrium": {"repeats": 1, "max_steps": 24, "ipopt_stride": 12},
         "blas_threads": {"pairs": 0},
+        "vfp": {"repeats": 5},
         "logging": {"num_points": [10, 80], "repeats": 3},
         "throughput": {"repeats": 1},
     },
@@ -61,6 +64,8 @@ TARGETS = {
     "ocp_p99": "OCP p99 below 1 ms at N = 10",
     "growth": "growth close to linear in N up to N = 200",
     "logging": "logging under 10% of an iteration",
+    "vfp_speedup": "VFP at least 3x faster than the scikit-image pipeline (640x480)",
+    "vfp_rate": "VFP above 200 frames/s at 640x480",
 }
 
 
@@ -131,6 +136,13 @@ def section_blas_threads(settings: dict, out_dir: Path) -> dict:
         out[f"{key}_default_over_1"] = out["default"][key]["median"] / out["1"][key]["median"]
     log(f"blas threads: L-BFGS-B default/1 = {out['lbfgsb_fd_solve_s_default_over_1']:.1f}x")
     return out
+
+
+def section_vfp(settings: dict, out_dir: Path) -> dict:
+    """The VFP per frame, ours (Guo-Hall) beside Zhang-Suen and scikit-image (vfp_cost.py)."""
+    import vfp_cost
+
+    return vfp_cost.measure(settings["repeats"])
 
 
 def section_logging(settings: dict, out_dir: Path) -> dict:
@@ -224,6 +236,21 @@ def evaluate_targets(results: dict) -> dict:
             "value": worst["overhead_direct"]["median"],
             "status": "met" if worst["overhead_direct"]["median"] < 0.10 else "missed",
         }
+    vfp = results.get("vfp")
+    if vfp:
+        ours = vfp["640x480"]["guo_hall"]["ms"]["total"][0]
+        speedup = vfp["640x480"]["skimage"]["ms"]["total"][0] / ours
+        targets["vfp_speedup"] = {
+            "measured": f"{speedup:.2f}x ({ours:.2f} ms vs "
+            f"{vfp['640x480']['skimage']['ms']['total'][0]:.2f} ms a frame)",
+            "value": speedup,
+            "status": "met" if speedup >= 3 else "missed",
+        }
+        targets["vfp_rate"] = {
+            "measured": f"{1e3 / ours:.0f} frames/s (median {ours:.2f} ms)",
+            "value": 1e3 / ours,
+            "status": "met" if 1e3 / ours > 200 else "missed",
+        }
     for key, target in targets.items():
         target["target"] = TARGETS[key]
     return targets
@@ -270,6 +297,12 @@ def profiles_for_misses(targets: dict) -> dict:
                     problem.solve(*tick)
 
         out["ocp_N10"] = profile(solve_all)
+    if missed & {"vfp_speedup", "vfp_rate"}:
+        import vfp_cost
+
+        out["vfp_640x480"] = profile(
+            lambda: vfp_cost.run("guo_hall", "640x480", 5), focus=("perception/vfp",)
+        )
     return out
 
 
@@ -350,13 +383,7 @@ def markdown(results: dict) -> str:
     lines += _md_iteration_cost(results.get("iteration_cost"))
     lines += _md_ocp(results.get("ocp_latency"))
     lines += _md_plant(results.get("plant_equilibrium"), results.get("blas_threads"))
-    lines += [
-        "## 4. VFP per frame",
-        "",
-        "**Pending**: the camera / VFP perception issue has not landed; nothing is measured "
-        "here yet (no figure is given on purpose).",
-        "",
-    ]
+    lines += _md_vfp(results.get("vfp"))
     lines += _md_logging(results.get("logging"))
     lines += _md_throughput(results.get("throughput"))
     lines += _md_misses(results)
@@ -540,6 +567,32 @@ def _md_plant(plant, blas) -> list[str]:
     return lines
 
 
+def _md_vfp(vfp) -> list[str]:
+    lines = ["## 4. VFP per frame", ""]
+    if not vfp:
+        return lines + ["Not run.", ""]
+    lines += [
+        f"`vfp_cost.py`: 8 synthetic frames per size (U, S, L, M; clean and noise sigma 5), "
+        f"{vfp['repeats']} calls each; OpenCV {vfp['opencv']}, {vfp['threads']} threads. "
+        "ms per frame, median / p99; point error against the rendered truth in px.",
+        "",
+        "| size | pipeline | total | marker | segmentation | thinning | path | sampling "
+        "| frames/s | / skimage | error mean / max px |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    stages = ("total", "marker", "segmentation", "thinning", "path", "sampling")
+    for size in ("640x480", "1280x720"):
+        skimage = vfp[size]["skimage"]["ms"]["total"][0]
+        for pipeline, row in vfp[size].items():
+            cells = [f"{row['ms'][s][0]:.2f} / {row['ms'][s][1]:.2f}" for s in stages]
+            total = row["ms"]["total"][0]
+            lines.append(
+                f"| {size} | {pipeline} | " + " | ".join(cells) + f" | {1e3 / total:.0f} | "
+                f"{skimage / total:.2f}x | {row['error_px'][0]:.2f} / {row['error_px'][1]:.2f} |"
+            )
+    return lines + [""]
+
+
 def _md_logging(logging) -> list[str]:
     if not logging:
         return []
@@ -663,6 +716,11 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="a 1-2 minute version")
     parser.add_argument("--only", nargs="+", choices=SECTIONS, default=SECTIONS)
     parser.add_argument("--out-dir", type=Path, default=HERE)
+    parser.add_argument(
+        "--merge",
+        action="store_true",
+        help="keep the other sections of OUT_DIR/results.json (rerun only --only)",
+    )
     args = parser.parse_args()
     mode = "quick" if args.quick else "full"
     settings = SETTINGS[mode]
@@ -670,6 +728,13 @@ def main() -> None:
     started = time.time()
     load_start = os.getloadavg()
     results = {"meta": {"mode": mode, "settings": {k: settings[k] for k in args.only}}}
+    previous = args.out_dir / "results.json"
+    if args.merge and previous.is_file():
+        kept = json.loads(previous.read_text())
+        results = {k: v for k, v in kept.items() if k in SECTIONS and k not in args.only}
+        results["meta"] = kept["meta"]
+        results["meta"]["settings"].update({k: settings[k] for k in args.only})
+        results["meta"].setdefault("merged", []).append({"sections": args.only, "mode": mode})
     functions = {name: globals()[f"section_{name}"] for name in SECTIONS}
     for name in args.only:
         log(f"section {name} ({mode})")
@@ -677,19 +742,20 @@ def main() -> None:
         results[name] = functions[name](settings[name], args.out_dir)
         results[name]["section_wall_s"] = time.perf_counter() - section_start
         log(f"section {name} done in {results[name]['section_wall_s']:.0f} s")
-    results["vfp"] = {"status": "pending: the camera / VFP perception issue has not landed"}
     results["targets"] = evaluate_targets(results)
     log("profiles for missed targets")
     results["profiles"] = profiles_for_misses(results["targets"])
-    results["meta"].update(
-        {
-            "started": time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(started)),
-            "duration_s": time.time() - started,
-            "load_start": load_start,
-            "load_end": os.getloadavg(),
-            "environment": environment(),
-        }
-    )
+    run_info = {
+        "started": time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(started)),
+        "duration_s": time.time() - started,
+        "load_start": load_start,
+        "load_end": os.getloadavg(),
+        "environment": environment(),
+    }
+    if "merged" in results["meta"]:  # This run redid some sections of an earlier one.
+        results["meta"]["merged"][-1].update(run_info)
+    else:
+        results["meta"].update(run_info)
     results = _jsonable(results)
     (args.out_dir / "results.json").write_text(json.dumps(results, indent=2) + "\n")
     (args.out_dir / "results.md").write_text(markdown(results))

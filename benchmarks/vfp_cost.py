@@ -76,25 +76,48 @@ def run(pipeline, size, repeats):
     return timings, np.array(errors)
 
 
+STAGES = ("marker", "segmentation", "thinning", "path", "sampling", "total")
+PIPELINES = ("guo_hall", "zhang_suen", "skimage")
+
+
+def measure(repeats: int) -> dict:
+    """{size: {pipeline: {"ms": {stage: [median, p99]}, "error_px": [mean, max]}}} over the
+    8 frames of each size, `repeats` calls each; plus the OpenCV version and threads."""
+    results = {"opencv": cv2.__version__, "threads": cv2.getNumThreads(), "repeats": repeats}
+    for size in SIZES:
+        results[size] = {}
+        for pipeline in PIPELINES:
+            timings, errors = run(pipeline, size, repeats)
+            results[size][pipeline] = {
+                "ms": {
+                    stage: [
+                        float(np.median([t[stage] for t in timings]) * 1e3),
+                        float(np.percentile([t[stage] for t in timings], 99) * 1e3),
+                    ]
+                    for stage in STAGES
+                },
+                "error_px": [float(errors[:, 0].mean()), float(errors[:, 1].max())],
+            }
+    return results
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=30, help="calls per frame (8 frames)")
     args = parser.parse_args()
-    print(f"OpenCV {cv2.__version__}, {cv2.getNumThreads()} threads")
-    stages = ("marker", "segmentation", "thinning", "path", "sampling", "total")
+    results = measure(args.repeats)
+    print(f"OpenCV {results['opencv']}, {results['threads']} threads")
     for size in SIZES:
         print(f"\n{size}: ms per frame, median / p99 over {8 * args.repeats} calls")
-        print(f"{'pipeline':<11}" + "".join(f"{s:>16}" for s in stages) + "   err mean/max px")
-        for pipeline in ("guo_hall", "zhang_suen", "skimage"):
-            timings, errors = run(pipeline, size, args.repeats)
-            cells = []
-            for stage in stages:
-                values = np.array([t[stage] for t in timings]) * 1e3
-                cells.append(f"{np.median(values):7.2f} /{np.percentile(values, 99):6.2f}")
+        print(f"{'pipeline':<11}" + "".join(f"{s:>16}" for s in STAGES) + "   err mean/max px")
+        for pipeline in PIPELINES:
+            row = results[size][pipeline]
+            cells = [f"{row['ms'][stage][0]:7.2f} /{row['ms'][stage][1]:6.2f}" for stage in STAGES]
+            error = row["error_px"]
             print(
                 f"{pipeline:<11}"
                 + "".join(f"{c:>16}" for c in cells)
-                + f"   {errors[:, 0].mean():.3f} / {errors[:, 1].max():.3f}"
+                + f"   {error[0]:.3f} / {error[1]:.3f}"
             )
 
 
