@@ -27,8 +27,8 @@ def points_from_centreline(
     `start_offset` m along it (from the visible end of the cable to the clamp point c_1;
     negative when c_1 is hidden inside the tool, behind the visible end: the centreline is then
     extended back along the direction of its first centimetre) and with its far end extended by
-    `end_extension` m along its last direction (thinning shortens a centreline by about the
-    cable's radius).
+    `end_extension` m along its direction over its last centimetre (thinning shortens a
+    centreline by about the cable's radius).
 
     Raises:
         ShapeError: the centreline is too short for N points.
@@ -48,7 +48,10 @@ def points_from_centreline(
     k = int(np.searchsorted(arc, start_offset, side="right"))
     fraction = (start_offset - arc[k - 1]) / max(steps[k - 1], 1e-12)
     start = path_m[k - 1] + fraction * (path_m[k] - path_m[k - 1])
-    tail = path_m[-1] - path_m[-2]
+    # The far end's direction over its last centimetre: the last pixels of a centreline can
+    # turn where blur or noise smeared the cable's end.
+    back = int(np.searchsorted(arc, arc[-1] - 0.01, side="right")) - 1
+    tail = path_m[-1] - path_m[min(max(back, 0), len(path_m) - 2)]
     end = path_m[-1] + end_extension * tail / max(np.linalg.norm(tail), 1e-12)
     curve = np.vstack([start, path_m[k:], end])
     return sample_at_chord(curve, segment_length, num_points)

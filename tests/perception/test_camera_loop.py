@@ -200,3 +200,13 @@ def test_u1_on_the_simulated_arms_converges_through_pixels(tmp_path):
     assert summary["joint_limit_violations"] == 0
     frame = last_camera_frame(tmp_path / "run.mcap")
     assert frame.image_bgr.shape == (480, 640, 3) and len(frame.annotations) == 3
+
+
+def test_the_far_end_extends_along_its_last_centimetre_not_its_last_pixel():
+    """A centreline whose last millimetre hooks sideways (a smeared end) is extended along its
+    last centimetre: the last point stays within 3 mm of the cable's line (along the hook's
+    own direction it would be 9 mm off)."""
+    straight = np.column_stack([np.linspace(0.0, 0.69, 700), np.zeros(700)])
+    hooked = np.vstack([straight, [[0.6905, 0.001]]])  # the last step turns ~63 deg
+    points = points_from_centreline(hooked, 0.7 / 9, 10, 0.0, 0.02)
+    assert abs(points[-1, 1]) < 0.003 and abs(points[-1, 0] - 0.7) < 0.002, points[-1]
