@@ -73,6 +73,26 @@ def _parser() -> argparse.ArgumentParser:
         default=float("inf"),
         help="stop after this many simulated seconds (default: when stopped)",
     )
+    station.add_argument(
+        "--camera",
+        action="store_true",
+        help="also render the station's front camera and publish its frames (JPEG "
+        "lcmt_image_array); the true DLO points are then not published (camera-shapes does)",
+    )
+    station.add_argument("--camera-channel", help="the frames' LCM channel (default DLO_CAMERA)")
+    station.add_argument(
+        "--camera-rate",
+        type=float,
+        help="frames per second, Hz (default 5: a render takes 60-130 ms)",
+    )
+    station.add_argument(
+        "--camera-calibration",
+        type=Path,
+        help="write the camera's plane calibration here (YAML, for camera-shapes --calibration)",
+    )
+    station.add_argument(
+        "--truth-channel", help="with --camera, publish the true DLO points on this channel"
+    )
     relay = commands.add_parser("lcm-relay", help="relay LCM to the controller with faults")
     relay.add_argument("--station-url", required=True, help="LCM URL of the arms")
     relay.add_argument("--controller-url", required=True, help="LCM URL of the controller")
@@ -298,7 +318,11 @@ def _lcm_scenario(args):
 
 
 def _fake_station(args) -> int:
+    import time
+
     from dlo_drake.hardware.fake_station import FakeStation
+    from dlo_drake.hardware.station_camera import CameraFeed
+    from dlo_drake.perception.calibration import CalibrationError
     from dlo_drake.plants.arm_rig import StationError
     from dlo_drake.scenario import IiwaLcm
     from dlo_drake.task import task_shapes
@@ -308,14 +332,64 @@ def _fake_station(args) -> int:
         raise _UsageError(f"{args.file}: fake-station needs a scenario with plant: !IiwaLcm")
     if args.realtime_rate is not None:
         scenario.plant.realtime_rate = args.realtime_rate
+    camera_options = {
+        "--camera-channel": args.camera_channel,
+        "--camera-rate": args.camera_rate,
+        "--camera-calibration": args.camera_calibration,
+        "--truth-channel": args.truth_channel,
+    }
+    camera = None
+    if args.camera:
+        feed = {"channel": args.camera_channel, "rate": args.camera_rate}
+        try:
+            camera = CameraFeed(**{key: value for key, value in feed.items() if value is not None})
+        except ValueError as error:
+            raise _UsageError(f"fake-station --camera: {error}") from None
+        if args.camera_calibration is not None:
+            try:
+                camera.calibration(scenario.plant.clamp_height).save(args.camera_calibration)
+            except CalibrationError as error:
+                raise _UsageError(f"--camera-calibration: {error}") from None
+    else:
+        given = [option for option, value in camera_options.items() if value is not None]
+        if given:
+            raise _UsageError(f"{given[0]} needs --camera")
     initial, _ = task_shapes(scenario)
     try:
-        station = FakeStation(scenario.plant, scenario.dlo_params(), initial)
+        station = FakeStation(
+            scenario.plant, scenario.dlo_params(), initial, camera, args.truth_channel
+        )
     except StationError as error:
         raise ScenarioError(f"{args.file}: {error}") from None
-    print(f"dlo-drake: fake station on {scenario.plant.lcm_url}; stop with Ctrl-C", file=sys.stderr)
-    reached = station.run(args.duration)
-    print(f"dlo-drake: fake station stopped at t = {reached:.2f} s", file=sys.stderr)
+    except ValueError as error:  # The truth channel is the shape channel.
+        raise _UsageError(f"--truth-channel: {error}") from None
+    with station:
+        url = scenario.plant.lcm_url
+        print(f"dlo-drake: fake station on {url}; stop with Ctrl-C", file=sys.stderr)
+        if camera is not None:
+            truth = args.truth_channel or "no channel"
+            print(
+                f"dlo-drake: camera frames on {camera.channel} at {camera.rate:g} Hz; the true "
+                f"points on {truth}, none on {scenario.plant.shape_channel}",
+                file=sys.stderr,
+            )
+        started = time.monotonic()
+        reached = station.run(args.duration)
+        wall = time.monotonic() - started
+        stats = station.camera_stats()
+    print(
+        f"dlo-drake: fake station stopped at t = {reached:.2f} s "
+        f"({reached / wall if wall > 0 else float('nan'):.3f} x real time)",
+        file=sys.stderr,
+    )
+    if stats is not None:
+        print(
+            f"dlo-drake: camera: {stats.frames} frames of {stats.snapshots} snapshots "
+            f"({stats.frames / wall if wall > 0 else float('nan'):.2f} Hz), render + encode "
+            f"mean {stats.mean_frame_s * 1e3:.0f} ms, max {stats.max_frame_s * 1e3:.0f} ms; "
+            f"camera process exit code {station.camera.exitcode}",
+            file=sys.stderr,
+        )
     return 0
 
 

@@ -3,8 +3,15 @@
 Both arms in a MultibodyPlant behind Drake's own iiwa LCM driver systems (`BuildIiwaControl`:
 IiwaCommandReceiver, a position controller, IiwaStatusSender, status every 5 ms on
 IIWA_STATUS<suffix>, commands read from IIWA_COMMAND<suffix>), the mass-spring DLO following the
-tools, and its points published on the shape channel as drake.lcmt_scope. It runs paced at real
-time (or faster) until stopped.
+tools, and its true points published on the shape channel as drake.lcmt_scope. It runs paced at
+real time (or faster) until stopped.
+
+With a camera (`CameraFeed`) the station stands in for the camera too: frames of its whole
+scene go out as JPEG lcmt_image_array (dlo_drake.hardware.station_camera, rendered in a process
+of their own so that the status keeps its 200 Hz), and the true points are NOT published on the
+shape channel: a camera process (`dlo-drake camera-shapes ... --source lcm:DLO_CAMERA`) finds
+them in the frames, as with real arms. `truth_channel` publishes the true points elsewhere, to
+measure that process's error.
 """
 
 import numpy as np
@@ -17,19 +24,44 @@ from pydrake.systems.lcm import LcmInterfaceSystem
 from dlo_drake import stop
 from dlo_drake.dlo import DloParams
 from dlo_drake.hardware.lcm_io import DloPointsPublisher
+from dlo_drake.hardware.station_camera import CameraFeed, CameraStats, StationCamera
 from dlo_drake.plants.iiwa_station import add_arms_and_dlo
 
 
 class FakeStation:
-    """The fake station's Diagram and Simulator.
+    """The fake station's Diagram and Simulator (and its camera process, with a camera).
+
+    Use it in a ``with`` block (or call `close`) when it has a camera.
 
     Args:
         config: the scenario's IiwaLcm settings (URL, channels, the simulation's time step).
         params: the DLO.
         initial_points: the initial shape (N, 2) in m: the arms start clamping its ends.
+        camera: the camera's frames to publish, or None (then the true points go on the shape
+            channel).
+        truth_channel: with a camera, also publish the true points on this channel (None: not
+            at all).
+
+    Raises:
+        ValueError: a truth channel without a camera, or the shape channel as truth channel.
     """
 
-    def __init__(self, config, params: DloParams, initial_points: np.ndarray):
+    def __init__(
+        self,
+        config,
+        params: DloParams,
+        initial_points: np.ndarray,
+        camera: CameraFeed | None = None,
+        truth_channel: str | None = None,
+    ):
+        if truth_channel is not None and camera is None:
+            raise ValueError("a truth channel needs a camera (without one the truth is the shape)")
+        if truth_channel == config.shape_channel:
+            raise ValueError(
+                f"the truth channel must differ from the shape channel {config.shape_channel!r}"
+                " (the camera process publishes there)"
+            )
+        self._config = config
         builder = DiagramBuilder()
         arms_and_dlo = add_arms_and_dlo(builder, config, params, initial_points)
         # One LCM bus per arm: the suffix makes IIWA_STATUS into IIWA_STATUS_LEFT, etc.
@@ -50,13 +82,32 @@ class FakeStation:
                 arm.controller_plant,
             )
             self._buses.append(bus)
-        publisher = builder.AddNamedSystem(
-            "dlo_points_publisher",
-            DloPointsPublisher(
-                config.lcm_url, config.shape_channel, params.num_points, config.dlo_period
-            ),
-        )
-        builder.Connect(arms_and_dlo.dlo_points, publisher.get_input_port())
+        points_channel = config.shape_channel if camera is None else truth_channel
+        if points_channel is not None:
+            publisher = builder.AddNamedSystem(
+                "dlo_points_publisher",
+                DloPointsPublisher(
+                    config.lcm_url, points_channel, params.num_points, config.dlo_period
+                ),
+            )
+            builder.Connect(arms_and_dlo.dlo_points, publisher.get_input_port())
+        self.camera = None
+        if camera is not None:
+            plant = arms_and_dlo.plant
+            self.camera = StationCamera(
+                camera,
+                config.lcm_url,
+                config.directives,
+                params,
+                config.clamp_height,
+                plant.num_positions(),
+            )
+            writer = builder.AddNamedSystem(
+                "camera_snapshot",
+                self.camera.snapshot_writer(plant.num_multibody_states()),
+            )
+            builder.Connect(plant.get_state_output_port(), writer.GetInputPort("plant_state"))
+            builder.Connect(arms_and_dlo.dlo_points, writer.GetInputPort("dlo_points"))
         self.diagram = builder.Build()
         self.simulator = Simulator(self.diagram)
         self.simulator.set_target_realtime_rate(config.realtime_rate)
@@ -67,7 +118,13 @@ class FakeStation:
                 else EventStatus.Succeeded()
             )
         )
+        if self.camera is not None:
+            self.camera.start()
         self.simulator.Initialize()
+
+    def camera_stats(self) -> CameraStats | None:
+        """What the camera process did so far, or None without a camera."""
+        return None if self.camera is None else self.camera.stats()
 
     def run(self, duration: float = float("inf")) -> float:
         """Simulate until `duration` s of simulated time or until interrupted; returns the time
@@ -75,3 +132,14 @@ class FakeStation:
         with stop.running():
             self.simulator.AdvanceTo(duration)
         return self.simulator.get_context().get_time()
+
+    def close(self) -> None:
+        """End the camera process, if any (idempotent)."""
+        if self.camera is not None:
+            self.camera.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc_info):
+        self.close()
