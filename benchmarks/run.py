@@ -711,6 +711,15 @@ def _jsonable(value):
     return value
 
 
+def _int_keys(value):
+    """JSON's string keys back to the ints the sections use (e.g. by_num_points[10])."""
+    if isinstance(value, dict):
+        return {int(k) if k.isdigit() else k: _int_keys(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_int_keys(v) for v in value]
+    return value
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="a 1-2 minute version")
@@ -730,7 +739,7 @@ def main() -> None:
     results = {"meta": {"mode": mode, "settings": {k: settings[k] for k in args.only}}}
     previous = args.out_dir / "results.json"
     if args.merge and previous.is_file():
-        kept = json.loads(previous.read_text())
+        kept = _int_keys(json.loads(previous.read_text()))
         results = {k: v for k, v in kept.items() if k in SECTIONS and k not in args.only}
         results["meta"] = kept["meta"]
         results["meta"]["settings"].update({k: settings[k] for k in args.only})
