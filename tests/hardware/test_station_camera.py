@@ -12,8 +12,10 @@ import pytest
 from drake import lcmt_image, lcmt_image_array, lcmt_scope
 from pydrake.lcm import DrakeLcm
 
+from dlo_drake.cli import main
 from dlo_drake.hardware.fake_station import FakeStation
 from dlo_drake.hardware.station_camera import CameraFeed, StationScene
+from dlo_drake.perception.calibration import PlaneCalibration
 from dlo_drake.perception.lcm_images import decode_color_image
 from dlo_drake.plants.iiwa_station import FRONT_CAMERA, IiwaStation
 from dlo_drake.scenario import IiwaLcm, IiwaSim, load_scenario
@@ -135,3 +137,37 @@ def _alive(pid: int) -> bool:
     except OSError:
         return False
     return status != "Z"
+
+
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        (["--camera-rate", "5"], "--camera-rate needs --camera"),
+        (["--truth-channel", "DLO_TRUTH"], "--truth-channel needs --camera"),
+        (["--camera", "--camera-rate", "0"], "rate must be a number of frames per second > 0"),
+        (["--camera", "--truth-channel", "DLO_POINTS"], "must differ from the shape channel"),
+        (["--camera", "--camera-calibration", "/no/such/dir/cal.yaml"], "--camera-calibration"),
+    ],
+)
+def test_camera_option_mistakes_are_named(options, message, capsys):
+    """A camera option without --camera, a rate <= 0, the shape channel as the truth's, or an
+    unwritable calibration path: exit 2 with one line naming it, before anything starts."""
+    args = ["fake-station", ROOT / "diagrams" / "iiwa_lcm.yaml", "--scenario", "U1", *options]
+    assert main([str(arg) for arg in args]) == 2
+    error = capsys.readouterr().err
+    assert message in error and "Traceback" not in error
+
+
+def test_the_calibration_written_is_the_station_camera_s(tmp_path, capsys):
+    """`--camera-calibration` writes the calibration of the in-process station's camera (its
+    pixels on the DLO plane), and the stop line reports the camera process."""
+    path = tmp_path / "camera.yaml"
+    args = ["fake-station", ROOT / "diagrams" / "iiwa_lcm.yaml", "--scenario", "U1", "--camera"]
+    args += ["--camera-calibration", path, "--duration", "0", "--lcm-url", lcm_url(22)]
+    assert main([str(arg) for arg in args]) == 0
+    params, initial = u1()
+    station = IiwaStation(IiwaSim(), params, initial, camera=FRONT_CAMERA)
+    written = PlaneCalibration.load(path)
+    np.testing.assert_allclose(written.homography, station.camera_calibration().homography)
+    assert written.image_size == (FRONT_CAMERA.width, FRONT_CAMERA.height_px)
+    assert "camera process exit code 0" in capsys.readouterr().err
