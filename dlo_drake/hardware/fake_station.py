@@ -118,9 +118,9 @@ class FakeStation:
                 else EventStatus.Succeeded()
             )
         )
+        self.simulator.Initialize()  # Writes the first snapshot, for the camera to render.
         if self.camera is not None:
             self.camera.start()
-        self.simulator.Initialize()
 
     def camera_stats(self) -> CameraStats | None:
         """What the camera process did so far, or None without a camera."""

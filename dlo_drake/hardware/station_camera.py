@@ -14,6 +14,13 @@ clock) and publishes it. A snapshot that arrives while a frame renders replaces 
 a slow render lowers the frame rate, never the station's pace. Frames arrive 60 to 130 ms after
 the instant they show, like a real camera's.
 
+Measured on 2 cores (`dlo-drake fake-station ... --camera`, 12 s): the station keeps 1.000 x
+real time and its status gaps stay within 15 ms at 5 and at 10 frames/s. The default 5
+frames/s costs the camera process about a third of a core, what a 2-core machine can spare
+beside the station (half a core), the controller (0.4) and camera-shapes (0.1). The camera
+process runs at a lower priority (nice +10): on a busy machine the arms' status comes first and
+the frames come later or fewer.
+
 The camera process ignores SIGINT (a terminal's Ctrl-C goes to the station, which stops it) and
 ends when the station closes it or exits.
 """
@@ -276,8 +283,7 @@ class StationCamera:
 
 
 def _camera_main(snapshot, stats, stop, feed, lcm_url, directives, params, clamp_height) -> None:
-    """The camera process: render the newest snapshot, publish it, until stopped or orphaned.
-    It runs at a lower priority (nice +10): on a busy machine the arms' status comes first."""
+    """The camera process: render the newest snapshot, publish it, until stopped or orphaned."""
     os.nice(_NICE_INCREMENT)
     scene = StationScene(directives, params, clamp_height, feed.camera)
     lcm = DrakeLcm(lcm_url)
