@@ -21,7 +21,7 @@ from dlo_drake.hardware.lcm_iiwa import IiwaLcmInterface
 from dlo_drake.io.mcap_log import McapLogger
 from dlo_drake.perception.camera import TopCamera, add_top_camera, centreline_height
 from dlo_drake.perception.frame_faults import FrameFaultInjector, FrameFaults
-from dlo_drake.perception.vfp_system import VfpShapeSource
+from dlo_drake.perception.vfp_system import VfpShapeSource, far_end_extension
 from dlo_drake.planning.isg_system import IntermediaryShapePlanner
 from dlo_drake.plants.feature_points import FeaturePoints
 from dlo_drake.plants.gripper_slip import Slip
@@ -295,8 +295,7 @@ def _add_camera(
         frames = plant  # The station exports its camera's color_image.
         calibration = station.camera_calibration()
         spacing_px = station.camera_spacing_px()
-        # c_1 lies inside the red jaw, behind the cable's visible start.
-        start_offset, end_extension = -CLAMP_HIDDEN_LENGTH, params.segment_length
+        start_offset = -CLAMP_HIDDEN_LENGTH  # c_1 lies inside the red jaw.
     else:
         camera = _top_camera(config)
         frames = add_top_camera(
@@ -308,8 +307,7 @@ def _add_camera(
         )
         calibration = camera.calibration(centreline_height(plant_params))
         spacing_px = calibration.spacing_px(params.segment_length, config.center)
-        # The capsule's end cap shows before c_1; thinning shortens the far end.
-        start_offset, end_extension = 0.5 * params.diameter, 0.25 * params.segment_length
+        start_offset = 0.5 * params.diameter  # The capsule's end cap shows before c_1.
     if config.faults != FrameFaults():
         injector = builder.AddNamedSystem(
             "frame_faults",
@@ -333,7 +331,7 @@ def _add_camera(
             params.segment_length,
             spacing_px,
             start_offset=start_offset,
-            end_extension=end_extension,
+            end_extension=far_end_extension(start_offset, params.segment_length),
             period=period,
         ),
     )

@@ -16,6 +16,13 @@ class ShapeSourceError(RuntimeError):
     """No shape could be measured at all (the first frame failed)."""
 
 
+def far_end_extension(start_offset: float, segment_length: float) -> float:
+    """How far past a centreline's far end its last point may lie, m: the far tool hides as
+    much of the cable as the start tool (-start_offset when c_1 is hidden inside it), plus a
+    quarter of l_s for the thinning's shortening of the end."""
+    return max(0.0, -start_offset) + 0.25 * segment_length
+
+
 def points_from_centreline(
     path_m: np.ndarray,
     segment_length: float,
