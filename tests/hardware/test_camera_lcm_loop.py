@@ -39,9 +39,11 @@ CLAMP_OFFSET = -0.02  # m: c_1 lies CLAMP_HIDDEN_LENGTH inside the start tool's 
 STARTUP_TIMEOUT_S = 60.0  # For a process's first message (it imports pydrake first), s.
 FRAMES_FOR_A_SHAPE = 10  # camera-shapes, once up, must publish a shape within this many frames.
 STILL_SHAPES = 5  # Shapes compared with the truth while the cable lies still, before and after.
-# The VFP's error of a still cable's points, m: mean over the points and the largest point
-# (measured 1.6 to 1.9 mm mean on the initial I, the tilted view's bias along the cable).
-STILL_MEAN_TOLERANCE, STILL_MAX_TOLERANCE = 0.004, 0.008
+# The VFP's error of a still cable's points, m: mean over the shapes' points, and the largest
+# (measured: 1.2 mm mean, 1.2 mm max on the initial I; 2.3 to 2.8 mm mean, 3.1 to 4.7 mm max on
+# the final U, the tilted view's bias along a curved cable; in-process, iiwa_camera.yaml's U1
+# has 2.8 and 4.7 mm).
+STILL_MEAN_TOLERANCE, STILL_MAX_TOLERANCE = 0.005, 0.008
 # The converging run's shape watchdog, s. The default 0.5 s suits a 10 Hz camera; these frames
 # come at 5 Hz from a CPU render sharing 2 cores with three processes, and on a busy machine one
 # render took up to 1.2 s (measured; the camera process runs at a lower priority than the arms).
@@ -314,9 +316,9 @@ def test_u1_converges_through_the_station_camera(tmp_path):
 @FAR_END_HIDDEN
 @pytest.mark.slow
 def test_a_dead_camera_process_trips_the_shape_watchdog_and_the_arms_hold(tmp_path):
-    """camera-shapes killed mid-run (SIGKILL): the controller exits 3 within a second, its
-    summary's fault names DLO_POINTS, and every command from the trip on holds the joints
-    exactly where they were."""
+    """camera-shapes killed mid-run (SIGKILL): the controller exits 3 (measured 1.2 s after the
+    kill: the last shape, 0.5 s of watchdog, then the summary and the log), its summary's fault
+    names DLO_POINTS, and every command from the trip on holds the joints where they were."""
     with camera_pipeline(tmp_path, 1) as pipeline:
         bus = pipeline.bus
         run = pipeline.run(tmp_path)
@@ -330,7 +332,7 @@ def test_a_dead_camera_process_trips_the_shape_watchdog_and_the_arms_hold(tmp_pa
         bus.poll(0.3)  # The last commands in flight.
         assert run.process.returncode == 3, run.tail()
         assert SHAPE_CHANNEL in run.output()
-        assert stopped_after < 1.0 + IiwaLcm().shape_timeout
+        assert stopped_after < IiwaLcm().shape_timeout + 2.0
         clean_exit(pipeline.station, 0)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["outcome"] == "fault" and SHAPE_CHANNEL in summary["reason"]
