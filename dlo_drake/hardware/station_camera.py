@@ -18,8 +18,9 @@ Measured on 2 cores (`dlo-drake fake-station ... --camera`, 12 s): the station k
 real time and its status gaps stay within 15 ms at 5 and at 10 frames/s. The default 5
 frames/s costs the camera process about a third of a core, what a 2-core machine can spare
 beside the station (half a core), the controller (0.4) and camera-shapes (0.1). The camera
-process runs at a lower priority (nice +10): on a busy machine the arms' status comes first and
-the frames come later or fewer.
+process runs at a lower priority (nice +5): on a busy machine the arms' status comes first and
+the frames come later or fewer (at +10 a busy machine starved it of frames for over a second;
+at +5, 4 of 4 U1 runs through it converged with a load of 3 to 6 on 2 cores).
 
 The camera process ignores SIGINT (a terminal's Ctrl-C goes to the station, which stops it) and
 ends when the station closes it or exits.
@@ -46,7 +47,7 @@ from dlo_drake.plants.dlo_geometry import add_dlo_geometry
 from dlo_drake.plants.iiwa_station import FRONT_CAMERA
 
 _WAIT_S = 0.2  # The camera process's longest wait for a snapshot before it checks for a stop, s.
-_NICE_INCREMENT = 10  # The camera process's priority below the station's.
+_NICE_INCREMENT = 5  # The camera process's priority below the station's.
 _CLOSE_TIMEOUT_S = 10.0  # How long `close` waits for the camera process to end, s.
 
 

@@ -45,9 +45,9 @@ STILL_SHAPES = 5  # Shapes compared with the truth while the cable lies still, b
 # has 2.8 and 4.7 mm).
 STILL_MEAN_TOLERANCE, STILL_MAX_TOLERANCE = 0.005, 0.008
 # The converging run's shape watchdog, s. The default 0.5 s suits a 10 Hz camera; these frames
-# come at 5 Hz from a CPU render sharing 2 cores with three processes, and on a busy machine one
-# render took up to 1.2 s (measured; the camera process runs at a lower priority than the arms).
-# The watchdog's own test keeps the default.
+# come at 5 Hz from a CPU render sharing 2 cores with three processes, and with other work on
+# the machine (a load of 5) frames came up to 0.64 s apart (measured; the camera process runs
+# at a lower priority than the arms). The watchdog's own test keeps the default.
 CONVERGING_SHAPE_TIMEOUT_S = 1.0
 SHAPE_HELD_S = 0.05  # The controller's hold before it exits on a fault (simulation.py), s.
 
