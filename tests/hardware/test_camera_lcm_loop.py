@@ -51,16 +51,6 @@ STILL_MEAN_TOLERANCE, STILL_MAX_TOLERANCE = 0.005, 0.008
 CONVERGING_SHAPE_TIMEOUT_S = 1.0
 SHAPE_HELD_S = 0.05  # The controller's hold before it exits on a fault (simulation.py), s.
 
-# camera-shapes extends the far end of the cable's centreline by a quarter of l_s
-# (dlo_drake/perception/shape_publisher.py), but the station's far tool hides 0.02 m of cable as
-# the start tool does: the centreline of the straight initial cable is then too short for N
-# points, and camera-shapes publishes no shape at all. Remove this mark once it extends the far
-# end by l_s when c_1 is hidden (clamp_offset < 0), as dlo_drake/diagram.py does for this camera.
-FAR_END_HIDDEN = pytest.mark.xfail(
-    strict=True,
-    reason="camera-shapes extends the hidden far end by 0.25 l_s: no shape of the station's cable",
-)
-
 
 def lcm_url(offset: int) -> str:
     return f"udpm://239.255.76.67:{7900 + (os.getpid() * 7 + offset) % 41}?ttl=0"
@@ -298,7 +288,6 @@ def converging_run(out: Path, offset: int) -> dict:
     }
 
 
-@FAR_END_HIDDEN
 @pytest.mark.slow
 def test_u1_converges_through_the_station_camera(tmp_path):
     """The controller converges U1 on the camera's shapes alone, at least 3 of them a second;
@@ -313,7 +302,6 @@ def test_u1_converges_through_the_station_camera(tmp_path):
         assert errors.mean() < STILL_MEAN_TOLERANCE and errors.max() < STILL_MAX_TOLERANCE
 
 
-@FAR_END_HIDDEN
 @pytest.mark.slow
 def test_a_dead_camera_process_trips_the_shape_watchdog_and_the_arms_hold(tmp_path):
     """camera-shapes killed mid-run (SIGKILL): the controller exits 3 (measured 1.2 s after the
@@ -345,7 +333,6 @@ def test_a_dead_camera_process_trips_the_shape_watchdog_and_the_arms_hold(tmp_pa
         assert np.all(held == held[0]), side
 
 
-@FAR_END_HIDDEN
 @pytest.mark.slow
 def test_every_process_stops_cleanly_on_sigterm(tmp_path):
     """SIGTERM mid-run: the controller exits 130 with its summary written (interrupted), then
