@@ -443,6 +443,9 @@ def _run(args) -> int:
             file=sys.stderr,
         )
         return 3
+    if summary["outcome"] == "shape_source_failed":  # Nothing ran: no figures to make.
+        print(f"dlo-drake: stopped: {summary['reason']}", file=sys.stderr)
+        return 3
     write_report(result.record, out)
     write_camera_overlay(out / "run.mcap", out / "camera.png")
     if meshcat is not None and args.html:

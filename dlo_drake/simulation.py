@@ -63,7 +63,8 @@ def run(
     try:
         result = _simulate(scenario, name, loop, progress)
         if loop.logger is not None:
-            loop.logger.write_final(result.context)
+            if result.run.summary["outcome"] != "shape_source_failed":  # else nothing to log
+                loop.logger.write_final(result.context)
             loop.logger.write_summary(result.run.summary)
         return result.run
     finally:
@@ -177,7 +178,10 @@ def _result(
     )
     e_mean = mean_error(final, loop.desired_points)
     converged = bool(e_mean < scenario.threshold())
-    measured = loop.diagram.GetOutputPort("dlo_points").Eval(context).reshape(-1, 2)
+    # The shape the loop saw; none when the shape source never gave one.
+    measured = None
+    if failure is None or failure[0] != "shape_source_failed":
+        measured = loop.diagram.GetOutputPort("dlo_points").Eval(context).reshape(-1, 2)
     if failure is not None:
         outcome, reason = failure
     elif converged:
@@ -222,10 +226,10 @@ def _result(
         "realtime_factor": context.get_time() / wall_time if wall_time > 0 else float("inf"),
     }
     if loop.diagram.HasOutputPort("true_dlo_points"):  # The loop saw the camera's estimate.
-        estimate = loop.diagram.GetOutputPort("dlo_points").Eval(context).reshape(-1, 2)
-        summary["vfp_final_points"] = estimate.tolist()
-        summary["vfp_error_mean_m"] = mean_error(estimate, final)
-        summary["vfp_error_max_m"] = float(np.max(np.linalg.norm(estimate - final, axis=1)))
+        if measured is not None:
+            summary["vfp_final_points"] = measured.tolist()
+            summary["vfp_error_mean_m"] = mean_error(measured, final)
+            summary["vfp_error_max_m"] = float(np.max(np.linalg.norm(measured - final, axis=1)))
         vfp = loop.diagram.GetSubsystemByName("vfp")
         vfp_context = vfp.GetMyContextFromRoot(context)
         summary["vfp_failed_frames"] = vfp.failed_frames(vfp_context)
@@ -239,12 +243,16 @@ def _result(
         summary["joint_limit_violations"] = int(violations)
         summary["max_joint_speed_fraction"] = float(fastest)
         summary["joint_samples"] = int(samples)
-    return RunResult(summary=summary, record=_record(scenario, loop, context, plan, summary))
+    record = _record(scenario, loop, context, plan, summary, measured is not None)
+    return RunResult(summary=summary, record=record)
 
 
-def _record(scenario: Scenario, loop: ClosedLoop, context, plan, summary: dict) -> RunRecord:
+def _record(
+    scenario: Scenario, loop: ClosedLoop, context, plan, summary: dict, measured: bool
+) -> RunRecord:
     """The per-tick history of the run from the diagram's logs, plus the final state when the
-    run stopped between ticks (a plant failure, an interrupt), as the MCAP log holds it."""
+    run stopped between ticks (a plant failure, an interrupt), as the MCAP log holds it;
+    without a `measured` shape (the shape source never gave one) there is no state to add."""
 
     logs = (
         loop.points_log,
@@ -258,7 +266,7 @@ def _record(scenario: Scenario, loop: ClosedLoop, context, plan, summary: dict) 
     ticks = min(log.FindLog(context).num_samples() for log in logs)
     times = loop.points_log.FindLog(context).sample_times()[:ticks]
     # Runs that end done or out of budget stop at a tick, which is logged already.
-    add_final = ticks == 0 or context.get_time() > times[-1]
+    add_final = measured and (ticks == 0 or context.get_time() > times[-1])
     if add_final:
         times = np.append(times, context.get_time())
 
@@ -269,8 +277,9 @@ def _record(scenario: Scenario, loop: ClosedLoop, context, plan, summary: dict) 
             rows = np.vstack([rows, loop.diagram.GetOutputPort(port).Eval(context)])
         return rows
 
-    points = samples(loop.points_log, "dlo_points").reshape(len(times), -1, 2)
-    targets = samples(loop.targets_log, "target_points").reshape(len(times), -1, 2)
+    num_points = scenario.dlo.num_points
+    points = samples(loop.points_log, "dlo_points").reshape(len(times), num_points, 2)
+    targets = samples(loop.targets_log, "target_points").reshape(len(times), num_points, 2)
     statuses = samples(loop.status_log, "plan_status")
     solver = samples(loop.solver_log, "solver_status")
     metrics = [

@@ -17,10 +17,12 @@ class ShapeSourceError(RuntimeError):
 
 
 def far_end_extension(start_offset: float, segment_length: float) -> float:
-    """How far past a centreline's far end its last point may lie, m: the far tool hides as
-    much of the cable as the start tool (-start_offset when c_1 is hidden inside it), plus a
-    quarter of l_s for the thinning's shortening of the end."""
-    return max(0.0, -start_offset) + 0.25 * segment_length
+    """How far past a centreline's far end its last point may lie, m. When c_1 is hidden inside
+    the start tool (start_offset < 0), the far tool hides the other end too, and from some
+    views more of it (its shaft in front of the cable): up to one segment l_s, straight on
+    along the end's direction, as a cable leaves a clamp. When the cable's ends show, a quarter
+    of l_s covers the thinning's shortening of the end."""
+    return segment_length if start_offset < 0 else 0.25 * segment_length
 
 
 def points_from_centreline(

@@ -24,7 +24,7 @@ class Case:
     name: str
     faults: str  # the FrameFaults mapping
     outcome: str
-    held: str  # "none", "some" (and resumed) or "all after" the fault's start
+    held: str  # "none", "some" (and resumed), "all after" the fault's start, or "never" ran
     scenario: str = "U1"
     extra: str = ""  # more override fields
 
@@ -73,6 +73,7 @@ CASES = [
         "all after",
         extra=SHORT,
     ),
+    Case("no shape in the first frame", "{black_fraction: 1.0}", "shape_source_failed", "never"),
 ]
 
 
@@ -97,7 +98,9 @@ def run_case(case: Case, directory: Path) -> dict:
     # tick k - 1 held, and commands[k] is what tick k - 1 commanded.
     held_ticks = np.flatnonzero(np.diff(held_count) > 0) + 1
     still = bool(np.all(record.commands[held_ticks] == 0.0))
-    if case.held == "none":
+    if case.held == "never":  # Nothing ran: no tick, no command, the reason says why.
+        held_ok = len(record.times) == 0 and "first frame" in summary["reason"]
+    elif case.held == "none":
         held_ok = summary["held_ticks"] == 0
     elif case.held == "some":
         held_ok = 0 < summary["held_ticks"] < summary["iterations"]
@@ -107,7 +110,7 @@ def run_case(case: Case, directory: Path) -> dict:
         held_ok = summary["held_ticks"] >= summary["iterations"] - after and np.allclose(
             poses, poses[0], atol=1e-12
         )
-    counted = summary["held_ticks"] == summary["vfp_failed_frames"]
+    counted = case.held == "never" or summary["held_ticks"] == summary["vfp_failed_frames"]
     logged = read_run(log).summary
     complete = logged["outcome"] == summary["outcome"] and bool(logged["reason"])
     passed = bool(summary["outcome"] == case.outcome and held_ok and still and counted and complete)
@@ -115,6 +118,7 @@ def run_case(case: Case, directory: Path) -> dict:
         "none": "converged, no frame fails",
         "some": "failed frames reported, held on them, resumed, converged",
         "all after": "reported from the fault on; held (no motion) until the budget ran out",
+        "never": "shape_source_failed naming the first frame's error; nothing moves",
     }[case.held]
     return {
         "case": f"{case.name} ({case.scenario})",
@@ -123,7 +127,12 @@ def run_case(case: Case, directory: Path) -> dict:
         "observed": f"{summary['outcome']}: {summary['reason']}",
         "figures": f"e_mean {summary['e_mean_m'] * 1e3:.2f} mm, held "
         f"{summary['held_ticks']}/{summary['iterations']} ticks, commands on held ticks "
-        f"{'zero' if still else 'NOT ZERO'}, VFP error {summary['vfp_error_mean_m'] * 1e3:.2f} mm",
+        f"{'zero' if still else 'NOT ZERO'}"
+        + (
+            f", VFP error {summary['vfp_error_mean_m'] * 1e3:.2f} mm"
+            if "vfp_error_mean_m" in summary
+            else ""
+        ),
         "passed": passed,
     }
 
