@@ -3,6 +3,8 @@
     dlo-drake run FILE [--scenario NAME] [--override YAML] [--out DIR] [--meshcat] [--html]
                        [--lcm-url URL]
     dlo-drake fake-station FILE --scenario NAME [--lcm-url URL] [--realtime-rate R]
+                           [--camera [--camera-channel CH] [--camera-rate HZ]
+                            [--camera-calibration OUT.yaml] [--truth-channel CH]]
     dlo-drake lcm-relay --station-url URL --controller-url URL [--fault YAML ...] [--seed S]
                         [--start-on CHANNEL] [--forward-channel CHANNEL ...]
                         [--back-channel CHANNEL ...] [--duration S] [--stats OUT.json]
@@ -12,7 +14,8 @@
     dlo-drake vfp (IMAGE | --source URI [--lcm-url URL] [--timeout S]) --num-points N
                   [--spacing-px S | --calibration FILE] [--json OUT] [--debug-image OUT.png]
     dlo-drake camera-shapes FILE --scenario NAME --source URI --calibration FILE
-                            [--clamp-offset M] [--rate HZ] [--lcm-url URL] [--duration S]
+                            [--clamp-offset M] [--rate HZ] [--max-age S] [--lcm-url URL]
+                            [--duration S]
     dlo-drake reproduce --study STUDY [--out DIR] [--workers K] [--backend local|ray]
     dlo-drake list FILE
 
@@ -167,6 +170,12 @@ def _parser() -> argparse.ArgumentParser:
         help="m from the cable's visible start to c_1 (negative: c_1 hidden in the tool)",
     )
     shapes.add_argument("--rate", type=float, default=10.0, help="shapes per second (Hz)")
+    shapes.add_argument(
+        "--max-age",
+        type=float,
+        default=0.5,
+        help="s: an older frame gives no shape (the controller's shape_timeout is 0.5 s)",
+    )
     shapes.add_argument("--lcm-url", help="LCM URL (default: the scenario's)")
     shapes.add_argument(
         "--duration", type=float, default=float("inf"), help="stop after this many seconds"
@@ -261,11 +270,13 @@ def _camera_shapes(args) -> int:
         raise _UsageError(f"{args.file}: camera-shapes needs a scenario with plant: !IiwaLcm")
     if not args.rate > 0:
         raise _UsageError(f"--rate must be a number of shapes per second > 0, got {args.rate}")
+    if not args.max_age > 0:
+        raise _UsageError(f"--max-age must be a number of seconds > 0, got {args.max_age}")
     period = 1.0 / args.rate
     try:
         calibration = PlaneCalibration.load(args.calibration)
         source = open_frame_source(
-            args.source, period=period, max_age=2 * period, lcm_url=scenario.plant.lcm_url
+            args.source, period=period, max_age=args.max_age, lcm_url=scenario.plant.lcm_url
         )
         process = build_camera_shape_process(
             source,
