@@ -21,7 +21,7 @@ from dlo_drake.hardware.lcm_iiwa import IiwaLcmInterface
 from dlo_drake.io.mcap_log import McapLogger
 from dlo_drake.perception.camera import TopCamera, add_top_camera, centreline_height
 from dlo_drake.perception.frame_faults import FrameFaultInjector, FrameFaults
-from dlo_drake.perception.vfp_system import VfpShapeSource, far_end_extension
+from dlo_drake.perception.vfp_system import VfpShapeSource
 from dlo_drake.planning.isg_system import IntermediaryShapePlanner
 from dlo_drake.plants.feature_points import FeaturePoints
 from dlo_drake.plants.gripper_slip import Slip
@@ -331,7 +331,6 @@ def _add_camera(
             params.segment_length,
             spacing_px,
             start_offset=start_offset,
-            end_extension=far_end_extension(start_offset, params.segment_length),
             period=period,
         ),
     )

@@ -577,15 +577,7 @@ class RunLogWriter:
         foxglove.CompressedImage stamped `time_s` (s)."""
         import cv2
 
-        if CAMERA_TOPIC not in self._channels:
-            schema = self._writer.register_schema(
-                CompressedImage.DESCRIPTOR.full_name,
-                "protobuf",
-                _file_descriptor_set(CompressedImage.DESCRIPTOR.file),
-            )
-            self._channels[CAMERA_TOPIC] = self._writer.register_channel(
-                CAMERA_TOPIC, "protobuf", schema
-            )
+        self._register_once(CAMERA_TOPIC, CompressedImage.DESCRIPTOR)
         time_ns = round(time_s * 1e9)
         message = CompressedImage(frame_id=frame_id, format="jpeg")
         message.timestamp.FromNanoseconds(time_ns)
@@ -604,15 +596,7 @@ class RunLogWriter:
         ``/camera/annotations`` as foxglove.ImageAnnotations stamped `time_s` (s): the points
         and their polyline in orange (grey when the frame gave no shape and the loop holds the
         last one), and the true shape, when known, as a green polyline."""
-        if ANNOTATIONS_TOPIC not in self._channels:
-            schema = self._writer.register_schema(
-                ImageAnnotations.DESCRIPTOR.full_name,
-                "protobuf",
-                _file_descriptor_set(ImageAnnotations.DESCRIPTOR.file),
-            )
-            self._channels[ANNOTATIONS_TOPIC] = self._writer.register_channel(
-                ANNOTATIONS_TOPIC, "protobuf", schema
-            )
+        self._register_once(ANNOTATIONS_TOPIC, ImageAnnotations.DESCRIPTOR)
         time_ns = round(time_s * 1e9)
         message = ImageAnnotations()
         colour = (1.0, 0.55, 0.0, 1.0) if shape_valid else (0.6, 0.6, 0.6, 1.0)
@@ -629,6 +613,14 @@ class RunLogWriter:
                 annotation.points.add(x=u, y=v)
         with _signals_deferred():
             self._add(ANNOTATIONS_TOPIC, time_ns, message.SerializeToString())
+
+    def _register_once(self, topic: str, descriptor) -> None:
+        """A protobuf channel for `topic`, registered with its schema on first use."""
+        if topic not in self._channels:
+            schema = self._writer.register_schema(
+                descriptor.full_name, "protobuf", _file_descriptor_set(descriptor.file)
+            )
+            self._channels[topic] = self._writer.register_channel(topic, "protobuf", schema)
 
     def _add(self, topic: str, time_ns: int, data: bytes) -> None:
         self._writer.add_message(

@@ -20,7 +20,7 @@ from dlo_drake.dlo import DloParams
 from dlo_drake.hardware.lcm_io import encode_dlo_points
 from dlo_drake.perception.calibration import PlaneCalibration
 from dlo_drake.perception.frame_sources import FrameSource
-from dlo_drake.perception.vfp_system import VfpShapeSource, far_end_extension
+from dlo_drake.perception.vfp_system import VfpShapeSource
 
 
 class ShapePublisher(LeafSystem):
@@ -101,7 +101,6 @@ def build_camera_shape_process(
             params.segment_length,
             calibration.spacing_px(params.segment_length, near_point_m),
             start_offset=clamp_offset,
-            end_extension=far_end_extension(clamp_offset, params.segment_length),
             period=period,
         ),
     )

@@ -99,8 +99,9 @@ class VfpShapeSource(LeafSystem):
         num_points: N.
         segment_length: l_s, m.
         spacing_px: the VFP mask radius, px (l_s through the calibration).
-        start_offset: m from the cable's visible start to c_1 (d/2 for the simulated scene).
-        end_extension: m the far end of the centreline is extended (about d/2).
+        start_offset: m from the cable's visible start to c_1 (d/2 for the simulated table
+            scene; negative when c_1 is hidden in the tool); the far end may be extended by
+            `far_end_extension` of it.
         period: the control period, s: the failed-frame count and last good shape are
             recorded at each tick.
     """
@@ -112,7 +113,6 @@ class VfpShapeSource(LeafSystem):
         segment_length: float,
         spacing_px: float,
         start_offset: float,
-        end_extension: float,
         period: float,
     ):
         super().__init__()
@@ -121,7 +121,7 @@ class VfpShapeSource(LeafSystem):
         self._segment_length = segment_length
         self._spacing_px = spacing_px
         self._start_offset = start_offset
-        self._end_extension = end_extension
+        self._end_extension = far_end_extension(start_offset, segment_length)
         self._image = self.DeclareAbstractInputPort(
             "color_image", AbstractValue.Make(ImageRgba8U())
         )

@@ -63,7 +63,6 @@ def test_vfp_on_rendered_frames(family, position):
             DLO1.segment_length,
             calibration.spacing_px(DLO1.segment_length, CAMERA.center),
             0.5 * DLO1.diameter,
-            0.25 * DLO1.segment_length,
             period=1.0,
         )
     )
@@ -92,7 +91,7 @@ def vfp_source() -> VfpShapeSource:
     calibration = CAMERA.calibration(centreline_height(DLO1))
     spacing = calibration.spacing_px(DLO1.segment_length, CAMERA.center)
     return VfpShapeSource(
-        calibration, DLO1.num_points, DLO1.segment_length, spacing, 0.0035, 0.02, period=1.0
+        calibration, DLO1.num_points, DLO1.segment_length, spacing, 0.0035, period=1.0
     )
 
 

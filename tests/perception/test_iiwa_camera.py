@@ -18,7 +18,7 @@ from pydrake.geometry import Role
 from dlo_drake.dlo import DLO1
 from dlo_drake.perception.camera import TopCamera, even_lighting
 from dlo_drake.perception.vfp import debug_image, detect
-from dlo_drake.perception.vfp_system import points_from_centreline
+from dlo_drake.perception.vfp_system import far_end_extension, points_from_centreline
 from dlo_drake.plants.iiwa_station import (
     CLAMP_HIDDEN_LENGTH,
     FRONT_CAMERA,
@@ -49,7 +49,7 @@ def vfp_points(frame_bgr, station: IiwaStation, params=DLO1):
         params.segment_length,
         params.num_points,
         start_offset=-CLAMP_HIDDEN_LENGTH,
-        end_extension=params.segment_length,
+        end_extension=far_end_extension(-CLAMP_HIDDEN_LENGTH, params.segment_length),
     )
     return points, result
 

@@ -21,7 +21,7 @@ from dlo_drake.dlo import DLO1
 from dlo_drake.perception import vfp
 from dlo_drake.perception.camera import TopCamera, add_top_camera, centreline_height
 from dlo_drake.perception.frame_faults import FrameFaults, apply_frame_faults, frame_outcome
-from dlo_drake.perception.vfp_system import points_from_centreline
+from dlo_drake.perception.vfp_system import far_end_extension, points_from_centreline
 from dlo_drake.plants.mass_spring import gripper_poses_from_points
 from dlo_drake.shapes import ShapeError, family_shape
 
@@ -200,7 +200,7 @@ def measure(rgba: np.ndarray, truth: np.ndarray) -> tuple[float | None, str | No
             DLO1.segment_length,
             DLO1.num_points,
             start_offset=0.5 * DLO1.diameter,
-            end_extension=0.25 * DLO1.segment_length,
+            end_extension=far_end_extension(0.5 * DLO1.diameter, DLO1.segment_length),
         )
     except (vfp.VfpError, ShapeError) as error:
         return None, type(error).__name__
