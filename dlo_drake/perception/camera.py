@@ -49,6 +49,9 @@ from dlo_drake.plants.dlo_geometry import add_dlo_geometry, perception_propertie
 _RENDERER = "vtk"
 _TABLE_RGBA = (0.82, 0.82, 0.80, 1.0)
 _MARKER_RGBA = (0.9, 0.05, 0.05, 1.0)
+# Where Drake's rendered frames put the scene, relative to the OpenCV projection of the camera's
+# intrinsics, px (see TopCamera.calibration).
+RENDERED_PIXEL_OFFSET = 0.5
 
 
 @dataclasses.dataclass(frozen=True)
@@ -105,10 +108,18 @@ class TopCamera:
         )
 
     def calibration(self, plane_height: float) -> PlaneCalibration:
-        """Pixels <-> metres on the plane z = plane_height, from the intrinsics and pose."""
-        info = self.info()
+        """Pixels <-> metres on the plane z = plane_height of the rendered frames, from the
+        intrinsics and pose, in OpenCV's pixel convention (pixel centres at integers).
+
+        Drake's VTK renderer puts pixel centres half a pixel further on (OpenGL's convention),
+        so its frames show the scene at (u, v) - 0.5 of the intrinsics' projection: measured,
+        the dark centroid of a straight rendered cable lies 0.50 px off its axis's projection
+        in u and in v (tests/perception/test_camera_loop.py). The calibration's principal
+        point is moved by that half pixel."""
+        intrinsics = self.info().intrinsic_matrix().copy()
+        intrinsics[:2, 2] -= RENDERED_PIXEL_OFFSET
         return PlaneCalibration.from_pinhole(
-            info.intrinsic_matrix(),
+            intrinsics,
             self.pose().GetAsMatrix4(),
             plane_height,
             image_size=(self.width, self.height_px),

@@ -209,3 +209,25 @@ def test_the_far_end_extends_along_its_last_centimetre_not_its_last_pixel():
     hooked = np.vstack([straight, [[0.6905, 0.001]]])  # the last step turns ~63 deg
     points = points_from_centreline(hooked, 0.7 / 9, 10, 0.0, 0.02)
     assert abs(points[-1, 1]) < 0.003 and abs(points[-1, 0] - 0.7) < 0.002, points[-1]
+
+
+@pytest.mark.parametrize("rotation_deg", [0.0, 90.0, 30.0])
+def test_the_calibration_projects_onto_the_rendered_cable(rotation_deg):
+    """The dark centroid across a straight rendered cable lies on the calibration's projection
+    of its axis to 0.1 px, whichever way the cable runs in the image (the renderer's
+    half-pixel convention is in the calibration)."""
+    position = (0.0, 0.0) if rotation_deg != 90.0 else (0.35, -0.3)
+    points = family_shape(
+        "I", DLO1.length, DLO1.num_points, translation=position, rotation=np.deg2rad(rotation_deg)
+    )
+    grey = rendered_frame(points).data[:, :, :3].astype(np.float32).mean(axis=2)
+    pixels = CAMERA.calibration(centreline_height(DLO1)).to_pixels(points)
+    across = np.arange(-8.0, 8.01, 0.25)
+    for k in range(3, 7):  # segment midpoints away from the marker and the far end
+        middle = 0.5 * (pixels[k] + pixels[k + 1])
+        direction = (pixels[k + 1] - pixels[k]) / np.linalg.norm(pixels[k + 1] - pixels[k])
+        normal = np.array([-direction[1], direction[0]])
+        samples = (middle + across[:, None] * normal).astype(np.float32)
+        profile = cv2.remap(grey, samples[None, :, 0], samples[None, :, 1], cv2.INTER_LINEAR)[0]
+        darkness = profile.max() - profile
+        assert abs((darkness * across).sum() / darkness.sum()) < 0.1

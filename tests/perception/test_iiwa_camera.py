@@ -82,9 +82,11 @@ def test_tilted_camera_looks_at_its_centre():
     hit = X_WC.translation() + camera.distance() * R[:, 2]
     np.testing.assert_allclose(hit, [0.3, 0.1, 0.0], atol=1e-12)
     np.testing.assert_allclose(R[:, 0], [np.cos(np.deg2rad(30)), np.sin(np.deg2rad(30)), 0.0])
-    # The centre pixel sees `center`; the image bottom is nearer the camera than its top.
+    # The centre pixel sees `center` (at 319, 239 in the rendered frames' OpenCV pixel
+    # coordinates: see TopCamera.calibration); the image bottom is nearer the camera than its
+    # top.
     calibration = camera.calibration(0.0)
-    np.testing.assert_allclose(calibration.to_pixels([0.3, 0.1]), [319.5, 239.5], atol=1e-9)
+    np.testing.assert_allclose(calibration.to_pixels([0.3, 0.1]), [319.0, 239.0], atol=1e-9)
     near, far = calibration.to_metres([[319.5, 479.0], [319.5, 0.0]])
     foot = X_WC.translation()[:2]
     assert np.linalg.norm(near - foot) < np.linalg.norm(far - foot)
