@@ -135,7 +135,7 @@ class VfpConfig:
     gap_bridge_px: float = 25.0  # Link skeleton ends of different pieces up to this apart.
     gap_bridge_angle_deg: float = 45.0  # ... if both ends point at each other within this.
     max_start_distance_px: float = 25.0  # The centreline must start this close to the marker.
-    path_smoothing_px: float = 3.0  # Half-width of the moving average along the path; 0: none.
+    path_smoothing_px: float = 1.0  # Half-width of the moving average along the path; 0: none.
     refine_centreline: bool = True  # Centre the path on the cable's grey profile (sub-pixel).
     start_fit_skip_px: float = 6.0  # Skip this much of the path's start (thinning artefacts),
     start_fit_length_px: float = 15.0  # fit a curve to the next this much, and continue it to
