@@ -239,7 +239,7 @@ def _add_plant(builder: DiagramBuilder, scenario: Scenario, initial_points: np.n
             scenario.plant,
             plant_params,
             initial_points,
-            camera=_top_camera(camera) if isinstance(camera, Camera) else None,
+            camera=TopCamera.from_config(camera) if isinstance(camera, Camera) else None,
         )
     elif isinstance(scenario.plant, IiwaLcm):  # Waits for both arms and the shape.
         station = IiwaLcmInterface(
@@ -263,20 +263,6 @@ def _add_plant(builder: DiagramBuilder, scenario: Scenario, initial_points: np.n
     return plant, station, station.settled_initial_points
 
 
-def _top_camera(config: Camera) -> TopCamera:
-    """The camera a scenario's `shape_source: !Camera {...}` describes."""
-    return TopCamera(
-        center=tuple(config.center),
-        height=config.height,
-        yaw=np.deg2rad(config.yaw_deg),
-        width=config.width,
-        height_px=config.height_px,
-        focal_px=config.focal_px,
-        marker_radius=config.marker_radius,
-        tilt=np.deg2rad(config.tilt_deg),
-    )
-
-
 def _add_camera(
     builder: DiagramBuilder,
     config: Camera,
@@ -297,7 +283,7 @@ def _add_camera(
         spacing_px = station.camera_spacing_px()
         start_offset = -CLAMP_HIDDEN_LENGTH  # c_1 lies inside the red jaw.
     else:
-        camera = _top_camera(config)
+        camera = TopCamera.from_config(config)
         frames = add_top_camera(
             builder,
             camera,

@@ -81,6 +81,21 @@ class TopCamera:
         if not 0.0 <= self.tilt < 0.5 * np.pi:
             raise ValueError(f"TopCamera.tilt must be in [0, pi/2) rad, got {self.tilt!r}")
 
+    @classmethod
+    def from_config(cls, config) -> "TopCamera":
+        """The camera a scenario's `shape_source: !Camera {...}` (dlo_drake.scenario.Camera)
+        describes: its angles in degrees, the rest as here."""
+        return cls(
+            center=tuple(config.center),
+            height=config.height,
+            yaw=np.deg2rad(config.yaw_deg),
+            width=config.width,
+            height_px=config.height_px,
+            focal_px=config.focal_px,
+            marker_radius=config.marker_radius,
+            tilt=np.deg2rad(config.tilt_deg),
+        )
+
     def pose(self) -> RigidTransform:
         """X_WC: camera z along the optical axis, x along the heading `yaw` (horizontal)."""
         rotation = (

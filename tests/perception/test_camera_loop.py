@@ -20,20 +20,12 @@ from dlo_drake.perception.vfp_system import (
     points_from_centreline,
 )
 from dlo_drake.plants.mass_spring import gripper_poses_from_points
-from dlo_drake.scenario import ScenarioError, load_scenario
+from dlo_drake.scenario import Camera, ScenarioError, load_scenario
 from dlo_drake.shapes import family_shape
 from dlo_drake.simulation import run
 
 CAMERA_LOOP = Path(__file__).parents[2] / "diagrams" / "camera_loop.yaml"
-CAMERA = TopCamera(
-    center=(0.35, 0.02),
-    height=1.3,
-    yaw=np.pi / 2,
-    width=640,
-    height_px=480,
-    focal_px=615.0,
-    marker_radius=0.012,
-)
+CAMERA = TopCamera.from_config(Camera())  # shape_source: !Camera {}
 
 
 def test_points_from_a_straight_centreline():

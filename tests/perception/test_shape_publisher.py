@@ -13,11 +13,10 @@ from dlo_drake.perception.shape_publisher import (
     run_camera_shape_process,
 )
 from dlo_drake.plants.mass_spring import gripper_poses_from_points
+from dlo_drake.scenario import Camera
 from dlo_drake.shapes import family_shape
 
-CAMERA = TopCamera(
-    center=(0.35, 0.02), height=1.3, yaw=np.pi / 2, width=640, height_px=480, focal_px=615.0
-)
+CAMERA = TopCamera.from_config(Camera())  # shape_source: !Camera {}
 
 
 def write_frame(points: np.ndarray, path) -> None:
