@@ -4,7 +4,7 @@ what happened and its figures. The same cases are tests in tests/reliability/ (t
 
     .venv/bin/python tests/reliability/make_table.py [--soak-iterations N]
 
-About 6 minutes on 2 cores with the full soak (100,000 iterations).
+About 4 minutes on 2 cores with the full soak (100,000 iterations).
 """
 
 import argparse
