@@ -1,4 +1,5 @@
-"""Poses in 3D of the planar things: DLO segments (as capsules) and grippers, in m and rad.
+"""Poses in 3D of the planar things: DLO segments (as capsules) and grippers, in m and rad; and
+the smooth curve a cable takes through the DLO's points.
 
 A gripper at planar pose (x, y, phi) and height h has X_WC = (RotZ(phi), [x, y, h]): its x axis
 along the heading phi, its z axis up (the clamp frame convention of models/README.md).
@@ -8,6 +9,7 @@ Shared by the SceneGraph geometry of the DLO and the Meshcat views.
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
+from scipy.interpolate import CubicSpline
 
 
 def segment_transform(p, q, height: float = 0.0) -> RigidTransform:
@@ -56,6 +58,27 @@ def segment_transforms(points, height: float = 0.0) -> list[RigidTransform]:
         RigidTransform(RotationMatrix(rotation), middle)
         for rotation, middle in zip(rotations, middles, strict=True)
     ]
+
+
+def smooth_centreline(points, subdivisions: int) -> np.ndarray:
+    """The cable's centreline through the DLO's points (N, 2) m: the C2 cubic spline through
+    them (knots at their cumulative chord, m), leaving each end along its end segment (the
+    clamped segment's heading), sampled `subdivisions` times per segment.
+
+    Returns ((N - 1) * subdivisions + 1, 2) m; every `subdivisions`-th sample is a point.
+    """
+    points = np.asarray(points, dtype=float)
+    chord = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    if subdivisions <= 1 or np.any(np.diff(chord) < 1e-10):
+        return points.copy()
+    first = (points[1] - points[0]) / (chord[1] - chord[0])
+    last = (points[-1] - points[-2]) / (chord[-1] - chord[-2])
+    spline = CubicSpline(chord, points, bc_type=((1, first), (1, last)))
+    fractions = np.arange(subdivisions) / subdivisions
+    samples = chord[:-1, None] + fractions[None, :] * np.diff(chord)[:, None]
+    dense = spline(np.append(samples.reshape(-1), chord[-1]))
+    dense[::subdivisions] = points  # exactly, not to rounding
+    return dense
 
 
 def gripper_transform(x: float, y: float, phi: float, height: float = 0.0) -> RigidTransform:

@@ -3,7 +3,13 @@ import math
 import numpy as np
 import pytest
 
-from dlo_drake.geometry import gripper_transform, segment_transform, segment_transforms
+from dlo_drake.geometry import (
+    gripper_transform,
+    segment_transform,
+    segment_transforms,
+    smooth_centreline,
+)
+from dlo_drake.shapes import family_shape
 
 
 def test_segment_transform_spans_its_segment():
@@ -48,3 +54,39 @@ def test_gripper_transform_rotates_by_phi_about_z():
     np.testing.assert_allclose(rotation[:, 0], [math.cos(2.5), math.sin(2.5), 0.0], atol=1e-12)
     np.testing.assert_allclose(rotation[:, 2], [0.0, 0.0, 1.0], atol=1e-12)
     np.testing.assert_allclose(transform.translation(), [0.2, -0.1, 0.01])
+
+
+def test_smooth_centreline_passes_through_the_points_and_leaves_along_the_end_segments():
+    """Every `subdivisions`-th sample is a point; the curve leaves the first point and reaches
+    the last along their segments; it is C2 (its second differences change smoothly across
+    the points); a straight line stays straight; one subdivision is the points."""
+    points = family_shape("U", 0.7, 10, translation=(0.1, 0.0))
+    dense = smooth_centreline(points, 8)
+    assert dense.shape == (9 * 8 + 1, 2)
+    np.testing.assert_array_equal(dense[::8], points)
+    for start, following, end in (
+        (dense[0], dense[1], points[1]),
+        (dense[-1], dense[-2], points[-2]),
+    ):
+        heading = (following - start) / np.linalg.norm(following - start)
+        chord = (end - start) / np.linalg.norm(end - start)
+        assert np.degrees(np.arccos(min(heading @ chord, 1.0))) < 1.0
+    second = np.diff(dense, 2, axis=0)
+    jumps = np.linalg.norm(np.diff(second, axis=0), axis=1)
+    assert jumps.max() < 0.2 * np.linalg.norm(second, axis=1).max()
+    straight = family_shape("I", 0.7, 10)
+    np.testing.assert_allclose(smooth_centreline(straight, 4)[:, 1], 0.0, atol=1e-12)
+    np.testing.assert_array_equal(smooth_centreline(points, 1), points)
+
+
+def test_smooth_centreline_chords_stay_within_the_segment_circles():
+    """Between two points the curve stays within l_s of the first (the VFP's chord walk finds
+    the next point, not an earlier crossing), and its arc exceeds the chord by under 3 %."""
+    points = family_shape("M", 0.7, 10)
+    dense = smooth_centreline(points, 16)
+    l_s = 0.7 / 9
+    for k in range(9):
+        piece = dense[16 * k : 16 * k + 17]
+        assert np.linalg.norm(piece - points[k], axis=1).max() <= l_s * (1 + 1e-9)
+        arc = np.linalg.norm(np.diff(piece, axis=0), axis=1).sum()
+        assert l_s <= arc < 1.03 * l_s

@@ -1,10 +1,13 @@
-"""The DLO as SceneGraph geometry: a chain of capsules posed from the points, so that
-visualizers and cameras see it."""
+"""The DLO as SceneGraph geometry: a smooth tube through the points, so that visualizers and
+cameras see it."""
+
+import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import (
     Capsule,
+    Cylinder,
     FramePoseVector,
     GeometryFrame,
     GeometryInstance,
@@ -18,7 +21,18 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 
 from dlo_drake.dlo import DloParams
-from dlo_drake.geometry import segment_transforms
+from dlo_drake.geometry import segment_transforms, smooth_centreline
+
+# The length of the tube's pieces is at most this, m.
+PIECE_LENGTH = 0.01
+# Each inner cylinder reaches this many radii past its piece's ends: tan(15 deg), which closes
+# the outer side of a joint turning up to 30 deg.
+JOINT_OVERLAP = float(np.tan(np.deg2rad(15.0)))
+
+
+def subdivisions(segment_length: float) -> int:
+    """Tube pieces per DLO segment of `segment_length` m: the fewest of at most PIECE_LENGTH."""
+    return max(1, math.ceil(segment_length / PIECE_LENGTH - 1e-9))
 
 
 def perception_properties(rgba, label: int) -> PerceptionProperties:
@@ -57,8 +71,14 @@ def add_dlo_geometry(
 
 
 class DloGeometry(LeafSystem):
-    """Registers N - 1 capsules (radius d/2, length l_s) with a SceneGraph and poses them from
-    ``dlo_points``.
+    """Registers the cable with a SceneGraph and poses it from ``dlo_points``: a smooth tube of
+    radius d/2 along `smooth_centreline` of the points (a cable does not kink at the model's
+    masses), with rounded ends at the first and last point.
+
+    The tube is `subdivisions(l_s)` pieces per segment, each about `PIECE_LENGTH` long: a
+    capsule at each end, its cylinder ending at the end point, and cylinders between, each
+    lengthened by `JOINT_OVERLAP` x radius at both ends so that joints turning up to 30 deg
+    (and chords up to that much longer than l_s / subdivisions) stay closed.
 
     .. pydrake_system::
 
@@ -74,7 +94,7 @@ class DloGeometry(LeafSystem):
         scene_graph: the SceneGraph to register with (before the diagram is built).
         num_points: N.
         segment_length: l_s in m.
-        radius: the capsules' radius in m (the DLO's d / 2).
+        radius: the tube's radius in m (the DLO's d / 2).
         height: the height of the DLO's centreline in world, m.
         color: RGBA, a dark cable on a light table by default.
     """
@@ -91,17 +111,22 @@ class DloGeometry(LeafSystem):
     ):
         super().__init__()
         self._height = height
+        self._subdivisions = subdivisions(segment_length)
+        self._piece_length = segment_length / self._subdivisions
         self.source_id = scene_graph.RegisterSource("dlo")
         perception = perception_properties(color, label=1)
+        count = (num_points - 1) * self._subdivisions
         self._frames = []
-        for index in range(num_points - 1):
-            frame = scene_graph.RegisterFrame(self.source_id, GeometryFrame(f"dlo_segment_{index}"))
+        for index in range(count):
+            if index in (0, count - 1):
+                shape = Capsule(radius, self._piece_length)
+            else:
+                shape = Cylinder(radius, self._piece_length + 2.0 * JOINT_OVERLAP * radius)
+            frame = scene_graph.RegisterFrame(self.source_id, GeometryFrame(f"dlo_piece_{index}"))
             geometry = scene_graph.RegisterGeometry(
                 self.source_id,
                 frame,
-                GeometryInstance(
-                    RigidTransform(), Capsule(radius, segment_length), f"dlo_segment_{index}"
-                ),
+                GeometryInstance(RigidTransform(), shape, f"dlo_piece_{index}"),
             )
             scene_graph.AssignRole(
                 self.source_id, geometry, MakePhongIllustrationProperties(np.array(color))
@@ -119,7 +144,16 @@ class DloGeometry(LeafSystem):
 
     def _calc_poses(self, context, output):
         points = self._points_port.Eval(context).reshape(-1, 2)
+        centreline = smooth_centreline(points, self._subdivisions)
         poses = output.get_mutable_value()
         poses.clear()
-        for frame, pose in zip(self._frames, segment_transforms(points, self._height), strict=True):
+        transforms = segment_transforms(centreline, self._height)
+        # The end capsules' cylinders end at the end points, whatever the chord of their piece.
+        for end, transform, inward in ((0, transforms[0], 1.0), (-1, transforms[-1], -1.0)):
+            axis = transform.rotation().col(2)
+            centre = np.append(centreline[end], self._height)
+            transforms[end] = RigidTransform(
+                transform.rotation(), centre + inward * 0.5 * self._piece_length * axis
+            )
+        for frame, pose in zip(self._frames, transforms, strict=True):
             poses.set_value(frame, pose)
