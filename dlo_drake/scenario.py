@@ -182,6 +182,9 @@ class Camera:
     # height * tan(tilt) from `center`, towards the image's bottom edge.
     tilt_deg: float = 0.0
     marker_radius: float = 0.012  # The mass-spring scene's red marker disk, m.
+    # Rendered samples per pixel along each axis, averaged as a sensor integrates light over
+    # a pixel (1: pixel centres only, aliased edges; cost grows as its square).
+    pixel_samples: int = 3
     # Faults injected into the rendered frames before the VFP (reliability studies).
     faults: FrameFaults = dataclasses.field(default_factory=FrameFaults)
 
@@ -439,6 +442,8 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
             fail("shape_source.center", "[x, y] in m, finite", camera.center)
         if not (math.isfinite(camera.tilt_deg) and 0 <= camera.tilt_deg < 90):
             fail("shape_source.tilt_deg", "an angle in [0, 90) deg", camera.tilt_deg)
+        if not 1 <= camera.pixel_samples <= 8:
+            fail("shape_source.pixel_samples", "an integer in 1..8", camera.pixel_samples)
         problem = frame_faults_problem(camera.faults, "shape_source.faults")
         if problem:
             raise ScenarioError(f"{where}: {problem}")

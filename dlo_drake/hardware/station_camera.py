@@ -124,7 +124,7 @@ class StationScene:
         self._points.get_mutable_source_value(
             self._points.GetMyMutableContextFromRoot(self._context)
         ).SetFromVector(points)
-        image = self._sensor.color_image_output_port().Eval(
+        image = self._sensor.GetOutputPort("color_image").Eval(
             self._sensor.GetMyContextFromRoot(self._context)
         )
         return image.data.copy()

@@ -9,7 +9,7 @@ stands back from `center` towards the image's bottom edge. Intrinsics like a Rea
 colour stream at 640x480 (fx = fy = 615 px).
 
 Two scenes:
-- `add_top_camera`: a scene of its own for the mass-spring plant: the table, the DLO as capsules
+- `add_top_camera`: a scene of its own for the mass-spring plant: the table, the DLO as a tube
   lying on the table (centreline at z = d/2) and the marker, a thin red disk on the table under
   gripper 1's clamp point; lit by VTK's default light at the camera.
 - `add_scene_camera`: any SceneGraph's whole perception scene, e.g. the iiwa station's arms,
@@ -39,11 +39,12 @@ from pydrake.geometry import (
     SceneGraph,
 )
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
+from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort, System
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
 from dlo_drake.dlo import DloParams
 from dlo_drake.perception.calibration import PlaneCalibration
+from dlo_drake.perception.pixel_area import PixelAreaImage
 from dlo_drake.plants.dlo_geometry import add_dlo_geometry, perception_properties
 
 _RENDERER = "vtk"
@@ -66,6 +67,9 @@ class TopCamera:
         has the marked tool instead.
     tilt: the optical axis's angle from straight down, rad, in [0, pi/2): the camera stands
         back height * tan(tilt) from `center`, towards the image's bottom edge.
+    pixel_samples: s, the rendered samples per pixel along each axis: the scene is rendered at
+        s times the resolution and each s x s block averaged (`PixelAreaImage`), as a sensor
+        integrates light over a pixel's area; 1 renders pixel centres only (aliased edges).
     """
 
     center: tuple[float, float]
@@ -76,10 +80,17 @@ class TopCamera:
     focal_px: float
     marker_radius: float = 0.012
     tilt: float = 0.0
+    pixel_samples: int = 1
 
     def __post_init__(self):
         if not 0.0 <= self.tilt < 0.5 * np.pi:
             raise ValueError(f"TopCamera.tilt must be in [0, pi/2) rad, got {self.tilt!r}")
+        if isinstance(self.pixel_samples, bool) or int(self.pixel_samples) != self.pixel_samples:
+            raise ValueError(
+                f"TopCamera.pixel_samples must be an integer, got {self.pixel_samples!r}"
+            )
+        if self.pixel_samples < 1:
+            raise ValueError(f"TopCamera.pixel_samples must be >= 1, got {self.pixel_samples}")
 
     @classmethod
     def from_config(cls, config) -> "TopCamera":
@@ -94,6 +105,7 @@ class TopCamera:
             focal_px=config.focal_px,
             marker_radius=config.marker_radius,
             tilt=np.deg2rad(config.tilt_deg),
+            pixel_samples=config.pixel_samples,
         )
 
     def pose(self) -> RigidTransform:
@@ -113,14 +125,19 @@ class TopCamera:
         return self.height / np.cos(self.tilt)
 
     def info(self) -> CameraInfo:
-        return CameraInfo(
-            self.width,
-            self.height_px,
-            self.focal_px,
-            self.focal_px,
-            (self.width - 1) / 2,
-            (self.height_px - 1) / 2,
-        )
+        """The frames' intrinsics: W x H px, fx = fy = focal_px, the principal point centred."""
+        return self._info(1)
+
+    def rendered_info(self) -> CameraInfo:
+        """The renderer's intrinsics: `info` at pixel_samples times the resolution. A block of
+        s x s rendered pixels is one frame pixel with the same pixel-centre convention, so
+        averaging the blocks gives a frame of `info`."""
+        return self._info(self.pixel_samples)
+
+    def _info(self, s: int) -> CameraInfo:
+        width, height = s * self.width, s * self.height_px
+        focal = s * self.focal_px
+        return CameraInfo(width, height, focal, focal, (width - 1) / 2, (height - 1) / 2)
 
     def calibration(self, plane_height: float) -> PlaneCalibration:
         """Pixels <-> metres on the plane z = plane_height of the rendered frames, from the
@@ -129,10 +146,11 @@ class TopCamera:
         Drake's VTK renderer puts pixel centres half a pixel further on (OpenGL's convention),
         so its frames show the scene at (u, v) - 0.5 of the intrinsics' projection: measured,
         the dark centroid of a straight rendered cable lies 0.50 px off its axis's projection
-        in u and in v (tests/perception/test_camera_loop.py). The calibration's principal
-        point is moved by that half pixel."""
+        in u and in v (tests/perception/test_camera_loop.py). That is half a rendered pixel, so
+        1 / (2 s) of a frame pixel with pixel_samples s; the calibration's principal point is
+        moved by it."""
         intrinsics = self.info().intrinsic_matrix().copy()
-        intrinsics[:2, 2] -= RENDERED_PIXEL_OFFSET
+        intrinsics[:2, 2] -= RENDERED_PIXEL_OFFSET / self.pixel_samples
         return PlaneCalibration.from_pinhole(
             intrinsics,
             self.pose().GetAsMatrix4(),
@@ -184,9 +202,9 @@ def add_top_camera(
     params: DloParams,
     dlo_points: OutputPort,
     gripper_poses: OutputPort,
-) -> RgbdSensor:
-    """Add the camera's scene and the RgbdSensor to `builder`; returns the sensor (its
-    ``color_image`` output is the frame)."""
+) -> System:
+    """Add the camera's scene and the RgbdSensor to `builder`; returns the system whose
+    ``color_image`` output is the frame (`add_scene_camera`)."""
     scene_graph = builder.AddNamedSystem("camera_scene", SceneGraph())
     table_source = scene_graph.RegisterSource("table")
     table = scene_graph.RegisterAnchoredGeometry(
@@ -236,10 +254,10 @@ def add_scene_camera(
     camera: TopCamera,
     name: str,
     lights: list[LightParameter] | None = None,
-) -> RgbdSensor:
+) -> System:
     """Add a VTK renderer to `scene_graph` (before the diagram is built) and an RgbdSensor of
-    `camera` rendering every geometry with a perception role; returns the sensor (its
-    ``color_image`` output is the frame).
+    `camera` rendering every geometry with a perception role, followed by a `PixelAreaImage`
+    when camera.pixel_samples > 1; returns the system whose ``color_image`` output is the frame.
 
     Args:
         lights: the renderer's lights; None for `even_lighting()`, [] for VTK's default light at
@@ -249,7 +267,9 @@ def add_scene_camera(
     params.lights = even_lighting() if lights is None else lights
     scene_graph.AddRenderer(_RENDERER, MakeRenderEngineVtk(params))
     far = 2.0 * camera.distance() + 1.0
-    core = RenderCameraCore(_RENDERER, camera.info(), ClippingRange(0.05, far), RigidTransform())
+    core = RenderCameraCore(
+        _RENDERER, camera.rendered_info(), ClippingRange(0.05, far), RigidTransform()
+    )
     sensor = builder.AddNamedSystem(
         name,
         RgbdSensor(
@@ -260,4 +280,10 @@ def add_scene_camera(
         ),
     )
     builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
-    return sensor
+    if camera.pixel_samples == 1:
+        return sensor
+    pixel_area = builder.AddNamedSystem(
+        f"{name}_pixel_area", PixelAreaImage(camera.width, camera.height_px, camera.pixel_samples)
+    )
+    builder.Connect(sensor.color_image_output_port(), pixel_area.get_input_port())
+    return pixel_area

@@ -62,6 +62,7 @@ FRONT_CAMERA = TopCamera(
     height_px=480,
     focal_px=615.0,
     tilt=np.deg2rad(42.0),
+    pixel_samples=3,
 )
 
 
@@ -90,7 +91,7 @@ class IiwaStation:
         self._segment_length = params.segment_length
         if camera is not None:
             sensor = add_scene_camera(builder, arms_and_dlo.scene_graph, camera, "camera")
-            builder.ExportOutput(sensor.color_image_output_port(), "color_image")
+            builder.ExportOutput(sensor.GetOutputPort("color_image"), "color_image")
         self.settled_initial_points = arms_and_dlo.settled_initial_points
         self._arms = arms_and_dlo.arms
         self._initial_positions = arms_and_dlo.initial_positions

@@ -1,3 +1,4 @@
+import dataclasses
 from pathlib import Path
 
 import cv2
@@ -38,10 +39,17 @@ def test_points_from_a_straight_centreline():
 
 @pytest.mark.parametrize(
     "family, position",
-    [("U", (0.1, 0.0)), ("I", (0.0, 0.0)), ("S", (0.1, -0.25)), ("L", (0.1, 0.1))],
+    [
+        ("U", (0.1, 0.0)),
+        ("I", (0.0, 0.0)),
+        ("S", (0.1, -0.25)),
+        ("L", (0.1, 0.1)),
+        ("M", (0.1, 0.0)),
+    ],
 )
 def test_vfp_on_rendered_frames(family, position):
-    """The VFP on the rendered top view finds the true points to 3 mm mean, 4 mm max."""
+    """The VFP on the rendered top view (2.1 mm pixels) finds the true points to 1 mm mean,
+    1.5 mm max (measured: 0.07-0.75 mm mean, 0.91 mm max)."""
     points = family_shape(family, DLO1.length, DLO1.num_points, translation=position)
     builder = DiagramBuilder()
     shape = builder.AddSystem(ConstantVectorSource(points.reshape(-1)))
@@ -58,25 +66,25 @@ def test_vfp_on_rendered_frames(family, position):
             period=1.0,
         )
     )
-    builder.Connect(sensor.color_image_output_port(), vfp.get_input_port())
+    builder.Connect(sensor.GetOutputPort("color_image"), vfp.get_input_port())
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     estimate = (
         vfp.GetOutputPort("dlo_points").Eval(vfp.GetMyContextFromRoot(context)).reshape(-1, 2)
     )
     errors = np.linalg.norm(estimate - points, axis=1)
-    assert errors.mean() < 0.003 and errors.max() < 0.004, errors
+    assert errors.mean() < 0.001 and errors.max() < 0.0015, errors
 
 
-def rendered_frame(points: np.ndarray) -> ImageRgba8U:
+def rendered_frame(points: np.ndarray, camera: TopCamera = CAMERA) -> ImageRgba8U:
     """The top camera's frame of the DLO lying in `points`."""
     builder = DiagramBuilder()
     shape = builder.AddSystem(ConstantVectorSource(points.reshape(-1)))
     poses = builder.AddSystem(ConstantVectorSource(gripper_poses_from_points(points)))
-    sensor = add_top_camera(builder, CAMERA, DLO1, shape.get_output_port(), poses.get_output_port())
+    sensor = add_top_camera(builder, camera, DLO1, shape.get_output_port(), poses.get_output_port())
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
-    return sensor.color_image_output_port().Eval(sensor.GetMyContextFromRoot(context))
+    return sensor.GetOutputPort("color_image").Eval(sensor.GetMyContextFromRoot(context))
 
 
 def vfp_source() -> VfpShapeSource:
@@ -203,17 +211,19 @@ def test_the_far_end_extends_along_its_last_centimetre_not_its_last_pixel():
     assert abs(points[-1, 1]) < 0.003 and abs(points[-1, 0] - 0.7) < 0.002, points[-1]
 
 
+@pytest.mark.parametrize("pixel_samples", [1, 3])
 @pytest.mark.parametrize("rotation_deg", [0.0, 90.0, 30.0])
-def test_the_calibration_projects_onto_the_rendered_cable(rotation_deg):
+def test_the_calibration_projects_onto_the_rendered_cable(rotation_deg, pixel_samples):
     """The dark centroid across a straight rendered cable lies on the calibration's projection
-    of its axis to 0.1 px, whichever way the cable runs in the image (the renderer's
-    half-pixel convention is in the calibration)."""
+    of its axis to 0.1 px, whichever way the cable runs in the image and however many samples
+    per pixel are rendered (the renderer's half-pixel convention is in the calibration)."""
+    camera = dataclasses.replace(CAMERA, pixel_samples=pixel_samples)
     position = (0.0, 0.0) if rotation_deg != 90.0 else (0.35, -0.3)
     points = family_shape(
         "I", DLO1.length, DLO1.num_points, translation=position, rotation=np.deg2rad(rotation_deg)
     )
-    grey = rendered_frame(points).data[:, :, :3].astype(np.float32).mean(axis=2)
-    pixels = CAMERA.calibration(centreline_height(DLO1)).to_pixels(points)
+    grey = rendered_frame(points, camera).data[:, :, :3].astype(np.float32).mean(axis=2)
+    pixels = camera.calibration(centreline_height(DLO1)).to_pixels(points)
     across = np.arange(-8.0, 8.01, 0.25)
     for k in range(3, 7):  # segment midpoints away from the marker and the far end
         middle = 0.5 * (pixels[k] + pixels[k + 1])

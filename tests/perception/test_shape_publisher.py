@@ -26,7 +26,7 @@ def write_frame(points: np.ndarray, path) -> None:
     poses = builder.AddSystem(ConstantVectorSource(gripper_poses_from_points(points)))
     sensor = add_top_camera(builder, CAMERA, DLO1, shape.get_output_port(), poses.get_output_port())
     context = builder.Build().CreateDefaultContext()
-    rgba = sensor.color_image_output_port().Eval(sensor.GetMyContextFromRoot(context)).data
+    rgba = sensor.GetOutputPort("color_image").Eval(sensor.GetMyContextFromRoot(context)).data
     cv2.imwrite(str(path), np.ascontiguousarray(rgba[:, :, 2::-1]))
 
 

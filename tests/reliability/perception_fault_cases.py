@@ -176,7 +176,7 @@ def render_shapes() -> list[tuple[np.ndarray, np.ndarray]]:
             builder, CAMERA, DLO1, shape.get_output_port(), poses.get_output_port()
         )
         context = builder.Build().CreateDefaultContext()
-        port = sensor.color_image_output_port()
+        port = sensor.GetOutputPort("color_image")
         frames.append((points, port.Eval(sensor.GetMyContextFromRoot(context)).data.copy()))
     return frames
 

@@ -199,6 +199,12 @@ CASES = [
         "shape_source.faults.drop_fraction",
         override="{shape_source: !Camera {faults: {drop_fraction: 1.5}}}",
     ),
+    Case(
+        "no pixel samples",
+        "shape_source: !Camera {pixel_samples: 0}",
+        "shape_source.pixel_samples",
+        override="{shape_source: !Camera {pixel_samples: 0}}",
+    ),
     Case("override not a mapping", "--override '[1, 2]'", "--override", override="[1, 2]"),
     Case("override not YAML", "--override '{a: [1'", "--override", override="{a: [1"),
     Case("scenario file not YAML", "A: [unclosed", "not valid YAML", file_text="A: [unclosed"),
