@@ -184,7 +184,7 @@ class Camera:
     marker_radius: float = 0.012  # The mass-spring scene's red marker disk, m.
     # Rendered samples per pixel along each axis, averaged as a sensor integrates light over
     # a pixel (1: pixel centres only, aliased edges; cost grows as its square).
-    pixel_samples: int = 3
+    pixel_samples: int = 2
     # Faults injected into the rendered frames before the VFP (reliability studies).
     faults: FrameFaults = dataclasses.field(default_factory=FrameFaults)
 
