@@ -142,6 +142,8 @@ class VfpConfig:
     # the marker's edge: a line (default), or a parabola (less bias on a cable already bending
     # at the tool, but noisier: use start_fit_length_px >= 35 with it).
     start_fit_quadratic: bool = False
+    end_fit_skip_px: float = 4.0  # Replace this much of the path's far end (thinning's hook at
+    end_fit_length_px: float = 15.0  # the cable's end) by the line fitted to this much before it.
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad field."""
@@ -199,6 +201,8 @@ class VfpConfig:
             "path_smoothing_px",
             "start_fit_skip_px",
             "start_fit_length_px",
+            "end_fit_skip_px",
+            "end_fit_length_px",
         )
         for name in positive + non_negative:
             value = getattr(self, name)
@@ -704,6 +708,7 @@ def _trace(pixels, half_width, marker: _Marker, dlo_mask, gray, image, config: V
     path = _smooth(_resample(raw, 1.0), config.path_smoothing_px)
     if config.refine_centreline:
         path = _refine_centreline(path, half_width, gray, config)
+    path = _straighten_end(path, config)
     path = _attach_start(path, marker, image, config)
     return path, gaps
 
@@ -829,6 +834,30 @@ def _smooth(path: np.ndarray, half_width: float) -> np.ndarray:
     i = np.arange(count)
     half = np.minimum(np.minimum(i, count - 1 - i), h)
     return (cumulative[i + half + 1] - cumulative[i - half]) / (2 * half + 1)[:, None]
+
+
+def _straighten_end(path: np.ndarray, config: VfpConfig) -> np.ndarray:
+    """Replace the path's last `end_fit_skip_px` by the straight continuation, as long, of the
+    line fitted to the `end_fit_length_px` before them.
+
+    A one-pixel skeleton ends in a hook about the cable's half width long (the thinning of a
+    round end keeps an off-axis pixel), which the refinement across the cable cannot centre
+    there; the far end is found along the cable's own line instead.
+    """
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    skip = config.end_fit_skip_px
+    cut = arc[-1] - skip
+    window = (arc >= cut - config.end_fit_length_px) & (arc < cut)
+    if skip <= 0 or window.sum() < 5:
+        return path
+    fit = path[window]
+    _, _, vt = np.linalg.svd(fit - fit.mean(axis=0))
+    direction = vt[0] if vt[0] @ (fit[-1] - fit[0]) > 0 else -vt[0]
+    kept = path[arc < cut]
+    steps = np.append(
+        np.arange(1.0, arc[-1] - arc[len(kept) - 1], 1.0), arc[-1] - arc[len(kept) - 1]
+    )
+    return np.vstack([kept, kept[-1] + steps[:, None] * direction])
 
 
 def _attach_start(path: np.ndarray, marker: _Marker, image, config: VfpConfig) -> np.ndarray:

@@ -73,6 +73,19 @@ def test_default_spacing_reaches_the_far_end():
     assert result.spacing_px <= result.path_length_px / (NUM_POINTS - 1)
 
 
+def test_a_hook_at_the_far_end_is_replaced_by_the_line_before_it():
+    """A path whose last pixel turns off the cable ends on the cable's line instead, as long
+    as before (rendered frames: tests/perception/test_camera_loop.py)."""
+    line = np.column_stack([np.linspace(10.0, 60.0, 51), np.linspace(20.0, 40.0, 51)])
+    hooked = np.vstack([line, line[-1] + [[0.4, 0.9]]])
+    straightened = vfp._straighten_end(hooked, vfp.VfpConfig())
+    arc = lambda path: np.linalg.norm(np.diff(path, axis=0), axis=1).sum()  # noqa: E731
+    assert arc(straightened) == pytest.approx(arc(hooked))
+    direction = (line[-1] - line[0]) / np.linalg.norm(line[-1] - line[0])
+    normal = np.array([-direction[1], direction[0]])
+    np.testing.assert_allclose((straightened - line[0]) @ normal, 0.0, atol=1e-9)
+
+
 def test_first_forward_crossing_when_the_circle_meets_the_cable_several_times():
     """On a hairpin, where a mask circle crosses the cable again ahead, the first crossing wins."""
     frame = render(Scene(curve_m=hairpin()))
