@@ -508,11 +508,14 @@ def _find_marker(image: np.ndarray, config: VfpConfig):
     blob = np.zeros_like(colour)
     blob[y : y + roi.shape[0], x : x + roi.shape[1]] = roi
     contour = contour.reshape(-1, 2).astype(float)
-    # The marker's own colour, away from its anti-aliased edge.
+    # The marker's own colour: of its pixels away from its edge, the most colourful quarter
+    # (a blur mixes the edge, and anything lying on the marker, into the rest).
     inner = cv2.erode(roi, _disc(5))
     if not inner.any():
         inner = roi
-    marker_bgr = np.median(image[y : y + roi.shape[0], x : x + roi.shape[1]][inner > 0], axis=0)
+    colours = image[y : y + roi.shape[0], x : x + roi.shape[1]][inner > 0].astype(float)
+    chroma = np.linalg.norm(colours - colours.mean(axis=1, keepdims=True), axis=1)
+    marker_bgr = np.median(colours[chroma >= np.percentile(chroma, 75)], axis=0)
     marker = _Marker(blob, centroid, contour, marker_bgr)
     return colour, marker
 
@@ -709,7 +712,7 @@ def _trace(pixels, half_width, marker: _Marker, dlo_mask, gray, image, config: V
     if config.refine_centreline:
         path = _refine_centreline(path, half_width, gray, config)
     path = _straighten_end(path, config)
-    path = _attach_start(path, marker, image, config)
+    path = _attach_start(path, marker, image, half_width, config)
     return path, gaps
 
 
@@ -860,15 +863,18 @@ def _straighten_end(path: np.ndarray, config: VfpConfig) -> np.ndarray:
     return np.vstack([kept, kept[-1] + steps[:, None] * direction])
 
 
-def _attach_start(path: np.ndarray, marker: _Marker, image, config: VfpConfig) -> np.ndarray:
-    """Replace the path's first `start_fit_skip_px` by its continuation to the marker's edge.
+def _attach_start(
+    path: np.ndarray, marker: _Marker, image, half_width: float, config: VfpConfig
+) -> np.ndarray:
+    """Replace the path's first `start_fit_skip_px` by its continuation to the cable's end at
+    the marker.
 
     A line (or with `start_fit_quadratic` a parabola, in the frame of the chord) is fitted to
-    the next `start_fit_length_px` of the path and followed back to the marker's edge: where
-    the colour along it is half-way between the cable's and the marker's (in chroma, which is
-    linear in the marker's coverage, so blur does not move the crossing). Without a clear
-    colour crossing the edge is half a pixel outside the marker contour (which runs through
-    its boundary pixels' centres); if the continuation misses the marker, the path is kept.
+    the next `start_fit_length_px` of the path and followed back into the marker, to where the
+    cable's share of the colour along it falls to half its share on the cable (`_cable_end`).
+    Without a clear crossing the end is half a pixel outside the marker contour (which runs
+    through its boundary pixels' centres); if the continuation misses the marker, the path is
+    kept.
     """
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
     skip, length = config.start_fit_skip_px, config.start_fit_length_px
@@ -901,7 +907,14 @@ def _attach_start(path: np.ndarray, marker: _Marker, image, config: VfpConfig) -
     if not hit.any():
         return path
     t_contour = float(t[hit].min())
-    t_exit = _colour_crossing(image, continuation, t_contour + 3.5, marker.bgr)
+    # The table beside the fitted stretch, clear of the cable's blurred edges and the marker.
+    beside = np.vstack([fit + side * (2.0 * half_width + 3.0) * normal for side in (-1.0, 1.0)])
+    table = _colours_at(image, beside)[~_inside(marker.mask, beside)]
+    t_exit = None
+    if len(table):
+        # Through the whole marker: a cable lying on it ends inside it.
+        t_far = float(t[hit].max()) + 1.0
+        t_exit = _cable_end(image, continuation, t_far, marker.bgr, np.median(table, axis=0))
     if t_exit is None:
         t_exit = t_contour - 0.5
     if t_exit <= 0 or t_exit > skip + length + config.max_start_distance_px:
@@ -912,36 +925,56 @@ def _attach_start(path: np.ndarray, marker: _Marker, image, config: VfpConfig) -
     return np.vstack([continuation(lead), rest])
 
 
-def _chroma(bgr: np.ndarray) -> np.ndarray:
-    """Colour minus its grey level: zero for greys, linear in the colour."""
-    bgr = np.asarray(bgr, float)
-    return bgr - bgr.mean(axis=-1, keepdims=True)
+def _colours_at(image, points: np.ndarray) -> np.ndarray:
+    """(K, 3) float BGR of `image` at the sub-pixel (u, v) `points`, bilinear."""
+    return (
+        cv2.remap(
+            image,
+            points[:, 0].astype(np.float32)[None, :],
+            points[:, 1].astype(np.float32)[None, :],
+            cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_REPLICATE,
+        )
+        .reshape(-1, 3)
+        .astype(float)
+    )
 
 
-def _colour_crossing(image, curve, t_max, marker_bgr) -> float | None:
-    """The t in [0, t_max] px where the colour along `curve(t)` is half the marker's."""
+def _inside(mask: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Whether each (u, v) point's pixel is set in `mask` (points off the image are not)."""
+    u, v = np.rint(points).astype(int).T
+    ok = (u >= 0) & (v >= 0) & (u < mask.shape[1]) & (v < mask.shape[0])
+    inside = np.zeros(len(points), bool)
+    inside[ok] = mask[v[ok], u[ok]] > 0
+    return inside
+
+
+def _cable_end(image, curve, t_max, marker_bgr, table_bgr) -> float | None:
+    """The t in [0, t_max] px where the cable's share of the colour along `curve(t)` first falls
+    to half its share at t <= 4 px (on the cable), or None.
+
+    Each colour is unmixed into the cable's, the marker's and the table's (least squares, the
+    shares summing to 1), the cable's being the median colour at t <= 4 px. A blur mixes the
+    three linearly, so the half-share crossing stays at the cable's end, also where a blur
+    wider than the cable lets the marker's colour show through a cable lying on it.
+    """
     steps = np.arange(0.0, t_max, 0.25)
-    samples = curve(steps)
-    colours = cv2.remap(
-        image,
-        samples[:, 0].astype(np.float32)[None, :],
-        samples[:, 1].astype(np.float32)[None, :],
-        cv2.INTER_LINEAR,
-        borderMode=cv2.BORDER_REPLICATE,
-    ).reshape(-1, 3)
-    chroma = _chroma(colours)
-    reference = np.median(chroma[steps <= 4.0], axis=0)
-    axis = _chroma(marker_bgr) - reference
-    if axis @ axis < 20.0**2:  # The marker does not differ from the cable in colour.
+    colours = _colours_at(image, curve(steps))
+    table = np.asarray(table_bgr, float)
+    cable = np.median(colours[steps <= 4.0], axis=0)
+    to_cable, to_marker = cable - table, np.asarray(marker_bgr, float) - table
+    # The marker must stand out from every mix of cable and table (20 grey levels off the line).
+    off_line = to_marker - (to_marker @ to_cable) / max(to_cable @ to_cable, 1e-9) * to_cable
+    if off_line @ off_line < 20.0**2 or to_cable @ to_cable < 20.0**2:
         return None
-    fraction = (chroma - reference) @ axis / (axis @ axis)
-    fraction = np.convolve(fraction, np.ones(3) / 3, mode="same")
-    above = np.flatnonzero(fraction[1:-1] >= 0.5) + 1
-    if above.size == 0:
+    shares, *_ = np.linalg.lstsq(np.column_stack([to_cable, to_marker]), (colours - table).T)
+    share = np.convolve(shares[0], np.ones(3) / 3, mode="same")
+    below = np.flatnonzero(share[1:-1] <= 0.5) + 1
+    if below.size == 0:
         return None
-    k = int(above[0])
-    f0, f1 = fraction[k - 1], fraction[k]
-    return float(steps[k - 1] + (0.5 - f0) / (f1 - f0) * (steps[k] - steps[k - 1]))
+    k = int(below[0])
+    f0, f1 = share[k - 1], share[k]
+    return float(steps[k - 1] + (f0 - 0.5) / (f0 - f1) * (steps[k] - steps[k - 1]))
 
 
 def _walk(path: np.ndarray, radius: float, num_points: int) -> np.ndarray:

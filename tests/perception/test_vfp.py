@@ -86,6 +86,28 @@ def test_a_hook_at_the_far_end_is_replaced_by_the_line_before_it():
     np.testing.assert_allclose((straightened - line[0]) @ normal, 0.0, atol=1e-9)
 
 
+@pytest.mark.parametrize("cable_share", [1.0, 0.57])
+def test_the_cable_end_is_where_its_share_of_the_colour_halves(cable_share):
+    """Along a line from the cable into the marker the end is found at the cable's end,
+    0.1 px, both when the cable covers its pixels and when a blur wider than the cable leaves
+    it 57 % of them, so that a cable lying on the marker looks marker-coloured (the frames of
+    a 6 px streak across a 3.3 px cable)."""
+    cable, marker, table = (
+        np.array([25, 25, 25]),
+        np.array([13, 13, 230]),
+        np.array([204, 209, 209]),
+    )
+    row = np.zeros((1, 40, 3))
+    u = np.arange(40)
+    row[0, u < 14] = cable_share * cable + (1 - cable_share) * table  # on the table
+    lying = (u >= 14) & (u < 20)  # on the marker, up to its end at u = 19.5
+    row[0, lying] = cable_share * cable + (1 - cable_share) * marker
+    row[0, u >= 20] = marker
+    image = np.repeat(row, 3, axis=0).astype(np.uint8)
+    end = vfp._cable_end(image, lambda t: np.column_stack([t, np.ones_like(t)]), 39, marker, table)
+    assert end == pytest.approx(19.5, abs=0.1)
+
+
 def test_first_forward_crossing_when_the_circle_meets_the_cable_several_times():
     """On a hairpin, where a mask circle crosses the cable again ahead, the first crossing wins."""
     frame = render(Scene(curve_m=hairpin()))
