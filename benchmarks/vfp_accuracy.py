@@ -5,7 +5,8 @@ Renders the default top camera's frames (`shape_source: !Camera {}`: 1.3 m above
 poses, runs what the camera shape source runs (`vfp.detect`, the centreline to metres, the
 points at chord l_s from the clamp point) and prints the point errors in mm and px, with the
 frames rendered at pixel centres only (pixel_samples 1) and with 2 x 2 and 3 x 3 samples
-averaged per pixel (`shape_source.pixel_samples`; the default is 2) side by side.
+averaged per pixel (`shape_source.pixel_samples`; the default is 2) side by side, with the
+median time to render a frame (the scene kept between frames, as in a running loop).
 
     .venv/bin/python benchmarks/vfp_accuracy.py [--json OUT]
 """
@@ -13,10 +14,11 @@ averaged per pixel (`shape_source.pixel_samples`; the default is 2) side by side
 import argparse
 import dataclasses
 import json
+import time
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
+from pydrake.systems.primitives import PassThrough
 
 from dlo_drake.dlo import DLO1
 from dlo_drake.perception import vfp
@@ -44,22 +46,40 @@ def shapes() -> list[tuple[str, np.ndarray]]:
     return out
 
 
-def render(camera: TopCamera, points: np.ndarray) -> np.ndarray:
-    """The camera's BGR frame of DLO1 lying in `points`."""
-    builder = DiagramBuilder()
-    shape = builder.AddSystem(ConstantVectorSource(points.reshape(-1)))
-    poses = builder.AddSystem(ConstantVectorSource(gripper_poses_from_points(points)))
-    frames = add_top_camera(builder, camera, DLO1, shape.get_output_port(), poses.get_output_port())
-    context = builder.Build().CreateDefaultContext()
-    rgba = frames.GetOutputPort("color_image").Eval(frames.GetMyContextFromRoot(context)).data
-    return np.ascontiguousarray(rgba[:, :, 2::-1])
+class Renderer:
+    """The camera's scene of DLO1, kept between frames as in a running loop."""
+
+    def __init__(self, camera: TopCamera):
+        builder = DiagramBuilder()
+        shape = builder.AddSystem(PassThrough(2 * DLO1.num_points))
+        poses = builder.AddSystem(PassThrough(6))
+        builder.ExportInput(shape.get_input_port(), "dlo_points")
+        builder.ExportInput(poses.get_input_port(), "gripper_poses")
+        self._frames = add_top_camera(
+            builder, camera, DLO1, shape.get_output_port(), poses.get_output_port()
+        )
+        self._diagram = builder.Build()
+        self._context = self._diagram.CreateDefaultContext()
+        self.render_s: list[float] = []
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        """The BGR frame of DLO1 lying in `points`; the time it took is added to render_s."""
+        self._diagram.GetInputPort("dlo_points").FixValue(self._context, points.reshape(-1))
+        self._diagram.GetInputPort("gripper_poses").FixValue(
+            self._context, gripper_poses_from_points(points)
+        )
+        start = time.perf_counter()
+        port = self._frames.GetOutputPort("color_image")
+        rgba = port.Eval(self._frames.GetMyContextFromRoot(self._context)).data
+        self.render_s.append(time.perf_counter() - start)
+        return np.ascontiguousarray(rgba[:, :, 2::-1])
 
 
-def errors_m(camera: TopCamera, points: np.ndarray) -> np.ndarray:
+def errors_m(camera: TopCamera, render: Renderer, points: np.ndarray) -> np.ndarray:
     """The N point errors (m) of the camera shape source on one frame."""
     calibration = camera.calibration(centreline_height(DLO1))
     result = vfp.detect(
-        render(camera, points), 2, calibration.spacing_px(DLO1.segment_length, camera.center)
+        render(points), 2, calibration.spacing_px(DLO1.segment_length, camera.center)
     )
     offset = 0.5 * DLO1.diameter
     estimate = points_from_centreline(
@@ -80,17 +100,24 @@ def main() -> None:
     mm_per_px = 1000 * default.distance() / default.focal_px
     figures = {}
     print(f"{len(shapes())} frames, {mm_per_px:.2f} mm per px at the table")
-    print("| pixel_samples | mean mm | max mm | mean px | max px | worst frame |")
-    print("|---|---|---|---|---|---|")
+    print("| pixel_samples | mean mm | max mm | mean px | max px | worst frame | render ms |")
+    print("|---|---|---|---|---|---|---|")
     for samples in sorted({1, 2, 3, default.pixel_samples}):
         camera = dataclasses.replace(default, pixel_samples=samples)
-        per_frame = [(name, errors_m(camera, points) * 1000) for name, points in shapes()]
+        render = Renderer(camera)
+        per_frame = [(name, errors_m(camera, render, points) * 1000) for name, points in shapes()]
         every = np.concatenate([e for _, e in per_frame])
         worst = max(per_frame, key=lambda item: item[1].max())[0]
-        figures[samples] = {"mean_mm": every.mean(), "max_mm": every.max(), "worst": worst}
+        render_ms = 1000 * float(np.median(render.render_s[1:]))  # the first sets the renderer up
+        figures[samples] = {
+            "mean_mm": every.mean(),
+            "max_mm": every.max(),
+            "worst": worst,
+            "render_ms_median": render_ms,
+        }
         print(
             f"| {samples} | {every.mean():.2f} | {every.max():.2f} | {every.mean() / mm_per_px:.2f}"
-            f" | {every.max() / mm_per_px:.2f} | {worst} |"
+            f" | {every.max() / mm_per_px:.2f} | {worst} | {render_ms:.1f} |"
         )
     if args.json:
         with open(args.json, "w") as stream:

@@ -4,7 +4,8 @@
                        [--lcm-url URL]
     dlo-drake fake-station FILE --scenario NAME [--lcm-url URL] [--realtime-rate R]
                            [--camera [--camera-channel CH] [--camera-rate HZ]
-                            [--camera-calibration OUT.yaml] [--truth-channel CH]]
+                            [--camera-pixel-samples S] [--camera-calibration OUT.yaml]
+                            [--truth-channel CH]]
     dlo-drake lcm-relay --station-url URL --controller-url URL [--fault YAML ...] [--seed S]
                         [--start-on CHANNEL] [--forward-channel CHANNEL ...]
                         [--back-channel CHANNEL ...] [--duration S] [--stats OUT.json]
@@ -38,6 +39,7 @@ when interrupted (the summary and log are still written).
 """
 
 import argparse
+import dataclasses
 import json
 import signal
 import sys
@@ -87,6 +89,12 @@ def _parser() -> argparse.ArgumentParser:
         "--camera-rate",
         type=float,
         help="frames per second, Hz (default 5: a render takes 60-130 ms)",
+    )
+    station.add_argument(
+        "--camera-pixel-samples",
+        type=int,
+        help="rendered samples per pixel along each axis, averaged (default 1: a render of the "
+        "arms takes about 50 ms at 1, 100 ms at 2, 210 ms at 3)",
     )
     station.add_argument(
         "--camera-calibration",
@@ -335,6 +343,7 @@ def _fake_station(args) -> int:
     from dlo_drake.hardware.station_camera import CameraFeed
     from dlo_drake.perception.calibration import CalibrationError
     from dlo_drake.plants.arm_rig import StationError
+    from dlo_drake.plants.iiwa_station import FRONT_CAMERA
     from dlo_drake.scenario import IiwaLcm
     from dlo_drake.task import task_shapes
 
@@ -346,6 +355,7 @@ def _fake_station(args) -> int:
     camera_options = {
         "--camera-channel": args.camera_channel,
         "--camera-rate": args.camera_rate,
+        "--camera-pixel-samples": args.camera_pixel_samples,
         "--camera-calibration": args.camera_calibration,
         "--truth-channel": args.truth_channel,
     }
@@ -353,6 +363,10 @@ def _fake_station(args) -> int:
     if args.camera:
         feed = {"channel": args.camera_channel, "rate": args.camera_rate}
         try:
+            if args.camera_pixel_samples is not None:
+                feed["camera"] = dataclasses.replace(
+                    FRONT_CAMERA, pixel_samples=args.camera_pixel_samples
+                )
             camera = CameraFeed(**{key: value for key, value in feed.items() if value is not None})
         except ValueError as error:
             raise _UsageError(f"fake-station --camera: {error}") from None

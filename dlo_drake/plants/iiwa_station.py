@@ -62,7 +62,6 @@ FRONT_CAMERA = TopCamera(
     height_px=480,
     focal_px=615.0,
     tilt=np.deg2rad(42.0),
-    pixel_samples=2,
 )
 
 

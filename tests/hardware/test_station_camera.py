@@ -145,13 +145,16 @@ def _alive(pid: int) -> bool:
         (["--camera-rate", "5"], "--camera-rate needs --camera"),
         (["--truth-channel", "DLO_TRUTH"], "--truth-channel needs --camera"),
         (["--camera", "--camera-rate", "0"], "rate must be a number of frames per second > 0"),
+        (["--camera", "--camera-pixel-samples", "0"], "pixel_samples must be >= 1"),
+        (["--camera-pixel-samples", "2"], "--camera-pixel-samples needs --camera"),
         (["--camera", "--truth-channel", "DLO_POINTS"], "must differ from the shape channel"),
         (["--camera", "--camera-calibration", "/no/such/dir/cal.yaml"], "--camera-calibration"),
     ],
 )
 def test_camera_option_mistakes_are_named(options, message, capsys):
-    """A camera option without --camera, a rate <= 0, the shape channel as the truth's, or an
-    unwritable calibration path: exit 2 with one line naming it, before anything starts."""
+    """A camera option without --camera, a rate <= 0, no pixel samples, the shape channel as
+    the truth's, or an unwritable calibration path: exit 2 with one line naming it, before
+    anything starts."""
     args = ["fake-station", ROOT / "diagrams" / "iiwa_lcm.yaml", "--scenario", "U1", *options]
     assert main([str(arg) for arg in args]) == 2
     error = capsys.readouterr().err
