@@ -66,15 +66,17 @@ def smooth_centreline(points, subdivisions: int) -> np.ndarray:
     clamped segment's heading), sampled `subdivisions` times per segment.
 
     Returns ((N - 1) * subdivisions + 1, 2) m; every `subdivisions`-th sample is a point.
+    Where two points coincide there is no spline: the samples are along the polyline.
     """
     points = np.asarray(points, dtype=float)
     chord = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
-    if subdivisions <= 1 or np.any(np.diff(chord) < 1e-10):
-        return points.copy()
+    fractions = np.arange(subdivisions) / subdivisions
+    if np.any(np.diff(chord) < 1e-10):  # coincident points: no spline, the polyline
+        steps = np.diff(points, axis=0)[:, None, :] * fractions[None, :, None]
+        return np.vstack([(points[:-1, None, :] + steps).reshape(-1, 2), points[-1:]])
     first = (points[1] - points[0]) / (chord[1] - chord[0])
     last = (points[-1] - points[-2]) / (chord[-1] - chord[-2])
     spline = CubicSpline(chord, points, bc_type=((1, first), (1, last)))
-    fractions = np.arange(subdivisions) / subdivisions
     samples = chord[:-1, None] + fractions[None, :] * np.diff(chord)[:, None]
     dense = spline(np.append(samples.reshape(-1), chord[-1]))
     dense[::subdivisions] = points  # exactly, not to rounding

@@ -90,3 +90,14 @@ def test_smooth_centreline_chords_stay_within_the_segment_circles():
         assert np.linalg.norm(piece - points[k], axis=1).max() <= l_s * (1 + 1e-9)
         arc = np.linalg.norm(np.diff(piece, axis=0), axis=1).sum()
         assert l_s <= arc < 1.03 * l_s
+
+
+def test_smooth_centreline_of_coincident_points_is_the_polyline():
+    """Points that coincide (e.g. a shape not yet set: all zeros) give the polyline's samples,
+    as many as a spline's."""
+    points = np.array([[0.0, 0.0], [0.0, 0.0], [0.1, 0.0], [0.1, 0.1]])
+    dense = smooth_centreline(points, 4)
+    assert dense.shape == (13, 2)
+    np.testing.assert_array_equal(dense[::4], points)
+    np.testing.assert_allclose(dense[9], [0.1, 0.025])
+    assert smooth_centreline(np.zeros((10, 2)), 8).shape == (73, 2)
