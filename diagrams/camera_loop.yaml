@@ -1,5 +1,5 @@
 # The U and OC scenarios of mass_spring.yaml (same names, shapes and defaults) with the loop
-# closed through pixels: a rendered top-view camera (640x480, 1 m above the table) and the VFP
+# closed through pixels: a rendered top-view camera (640x480, 1.3 m above the table) and the VFP
 # give the controller its DLO points; the plant is the mass-spring model. summary.json's
 # final_points stay the plant's true shape, and vfp_error_* say how far the estimate is.
 #
