@@ -107,23 +107,23 @@ def measure(num_points: int, scenario_name: str, repeats: int) -> dict:
     for _ in range(repeats):
         _, result = recorded_run(scenario_name, num_points)
         summary = result.summary
-        plain.append(summary["wall_time_s"] / max(summary["iterations"], 1))
+        plain.append(summary.wall_time_s / max(summary.iterations, 1))
         totals = dict.fromkeys(STAGES, 0.0)
         calls = dict.fromkeys(STAGES, 0)
         with timed_stages(totals, calls):
             _, timed = recorded_run(scenario_name, num_points)
-        iterations = max(timed.summary["iterations"], 1)
+        iterations = max(timed.summary.iterations, 1)
         row = {stage: total / iterations for stage, total in totals.items()}
         row["calls"] = {stage: count / iterations for stage, count in calls.items()}
-        row["total_instrumented"] = timed.summary["wall_time_s"] / iterations
+        row["total_instrumented"] = timed.summary.wall_time_s / iterations
         row["diagram_overhead"] = row["total_instrumented"] - sum(row[s] for s in STAGES)
         instrumented.append(row)
     result = {
         "scenario": scenario_name,
         "num_points": num_points,
-        "iterations": summary["iterations"],
-        "outcome": summary["outcome"],
-        "e_mean_mm": 1e3 * summary["e_mean_m"],
+        "iterations": summary.iterations,
+        "outcome": summary.outcome,
+        "e_mean_mm": 1e3 * summary.e_mean_m,
         "total": summarize(plain),
         "total_instrumented": summarize(r["total_instrumented"] for r in instrumented),
         "diagram_overhead": summarize(r["diagram_overhead"] for r in instrumented),

@@ -26,7 +26,7 @@ from dlo_drake.simulation import run
 def per_iteration(scenario, name: str, log_path: Path | None) -> float:
     """Wall time of the closed loop per iteration, in s."""
     summary = run(scenario, name=name, log_path=log_path).summary
-    return summary["wall_time_s"] / max(summary["iterations"], 1)
+    return summary.wall_time_s / max(summary.iterations, 1)
 
 
 def measure(scenario_name: str, num_points: int, repeats: int) -> dict:
@@ -42,10 +42,10 @@ def measure(scenario_name: str, num_points: int, repeats: int) -> dict:
             totals, calls = {"logger": 0.0}, {"logger": 0}
             with timed_stages(totals, calls, {"logger": (McapLogger, "_publish")}):
                 summary = run(scenario, name=scenario_name, log_path=log_path).summary
-            share.append(totals["logger"] / summary["wall_time_s"])
+            share.append(totals["logger"] / summary.wall_time_s)
             per_sample.append(totals["logger"] / max(calls["logger"], 1))
         size = log_path.stat().st_size
-    iterations = run(scenario, name=scenario_name).summary["iterations"]
+    iterations = run(scenario, name=scenario_name).summary.iterations
     return {
         "scenario": scenario_name,
         "num_points": num_points,

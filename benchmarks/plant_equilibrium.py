@@ -133,7 +133,7 @@ def sequence(scenario: str, num_points: int):
         "params": loaded.dlo_params(),
         "poses": np.asarray(record.gripper_poses, dtype=float),
         "points": np.asarray(record.points, dtype=float),
-        "settled": np.asarray(result.summary["settled_initial_points"], dtype=float),
+        "settled": np.asarray(result.summary.settled_initial_points, dtype=float),
     }
 
 
@@ -142,7 +142,7 @@ def closed_loop_iteration(scenario) -> float:
     from dlo_drake.simulation import run
 
     summary = run(scenario, name="plant-benchmark").summary
-    return summary["wall_time_s"] / max(summary["iterations"], 1)
+    return summary.wall_time_s / max(summary.iterations, 1)
 
 
 def measure(

@@ -27,9 +27,9 @@ def run_named(name: str, num_points: int | None = None) -> dict:
     summary = run(load(name, num_points), name=name).summary
     return {
         "scenario": name,
-        "iterations": summary["iterations"],
-        "outcome": summary["outcome"],
-        "loop_wall_s": summary["wall_time_s"],
+        "iterations": summary.iterations,
+        "outcome": summary.outcome,
+        "loop_wall_s": summary.wall_time_s,
         "run_wall_s": time.perf_counter() - start,
     }
 

@@ -21,11 +21,12 @@ import yaml
 from pydrake.common.yaml import yaml_load_typed
 
 from dlo_drake.dlo import DloParams
+from dlo_drake.errors import UserError
 from dlo_drake.perception.frame_faults import FrameFaults, frame_faults_problem
 from dlo_drake.shapes import FAMILIES
 
 
-class ScenarioError(ValueError):
+class ScenarioError(UserError):
     """A scenario that cannot be loaded or run; the message names the field."""
 
 

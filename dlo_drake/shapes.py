@@ -20,6 +20,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from dlo_drake.errors import UserError
+
 FAMILIES: tuple[str, ...] = ("I", "U", "S", "L", "M", "QSW", "HSW")
 
 # Every family's curve is continued past its nominal end, with the same formula, by this fraction
@@ -31,7 +33,7 @@ _END_MARGIN = 0.05
 _CHORD_RTOL = 1e-12
 
 
-class ShapeError(ValueError):
+class ShapeError(UserError):
     """A shape that cannot represent the DLO (message names what is wrong)."""
 
 

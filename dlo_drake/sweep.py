@@ -3,6 +3,7 @@
 import typing
 from pathlib import Path
 
+from dlo_drake.io.run_summary import RunSummary
 from dlo_drake.scenario import load_scenario, scenario_names
 from dlo_drake.simulation import run
 
@@ -23,8 +24,8 @@ def sweep(
     path: Path,
     override: str | None = None,
     names: list[str] | None = None,
-    progress: typing.Callable[[str, dict], None] | None = None,
-) -> list[dict]:
+    progress: typing.Callable[[str, RunSummary], None] | None = None,
+) -> list[RunSummary]:
     """The summaries of the named scenarios of `path` (all when None), in order.
 
     Args:
@@ -38,7 +39,7 @@ def sweep(
     summaries = []
     for name, scenario in scenarios:
         summary = run(scenario, name=name).summary
-        if summary["interrupted"]:
+        if summary.interrupted:
             raise KeyboardInterrupt  # A stop request ends the sweep, not only this run.
         summaries.append(summary)
         if progress is not None:
@@ -46,22 +47,22 @@ def sweep(
     return summaries
 
 
-def markdown_table(summaries: list[dict]) -> str:
+def markdown_table(summaries: list[RunSummary]) -> str:
     """A markdown table of run summaries, one row each."""
     lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     for s in summaries:
         cells = (
-            s["scenario"],
-            s["method"],
-            s["num_shapes"],
-            s["iterations"],
-            s["iteration_budget"],
-            f"{s['e_mean_m'] * 1e3:.2f}",
-            f"{s['e_std_m'] * 1e3:.2f}",
-            "yes" if s["converged"] else "**no**",
-            f"{s['wall_time_s']:.2f}",
+            s.scenario,
+            s.method,
+            s.num_shapes,
+            s.iterations,
+            s.iteration_budget,
+            f"{s.e_mean_m * 1e3:.2f}",
+            f"{s.e_std_m * 1e3:.2f}",
+            "yes" if s.converged else "**no**",
+            f"{s.wall_time_s:.2f}",
         )
         lines.append("| " + " | ".join(map(str, cells)) + " |")
-    converged = sum(s["converged"] for s in summaries)
+    converged = sum(s.converged for s in summaries)
     lines.append(f"\n{converged} of {len(summaries)} converged.")
     return "\n".join(lines)

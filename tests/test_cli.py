@@ -52,7 +52,7 @@ def test_run_writes_summary_log_and_report(tmp_path):
     for name in ("shapes.png", "error.png"):
         assert (tmp_path / name).stat().st_size > 10_000
     assert "| outcome | converged |" in (tmp_path / "report.md").read_text()
-    assert read_run(tmp_path / "run.mcap").summary == summary
+    assert read_run(tmp_path / "run.mcap").summary.to_dict() == summary
     again = tmp_path / "again"
     assert dlo_drake("report", tmp_path / "run.mcap", "--out", again).returncode == 0
     assert (again / "report.md").read_text() == (tmp_path / "report.md").read_text()
@@ -138,7 +138,7 @@ def test_interrupted_run_exits_130_and_leaves_its_summary(tmp_path, signum):
     assert summary["interrupted"] and summary["outcome"] == "interrupted"
     assert 0 < summary["iterations"] < summary["iteration_budget"]
     record = read_run(log)
-    assert record.summary == summary
+    assert record.summary.to_dict() == summary
     assert len(record.metrics) == summary["iterations"] + 1
 
 

@@ -37,20 +37,20 @@ def test_u1_converges_from_yaml():
     shape is the plant's."""
     result = run(load_scenario(MASS_SPRING, "U1"), name="U1")
     summary = result.summary
-    assert summary["converged"], summary["e_mean_m"]
-    assert summary["iterations"] <= 20 * summary["num_shapes"]
-    final = np.asarray(summary["final_points"])
+    assert summary.converged, summary.e_mean_m
+    assert summary.iterations <= 20 * summary.num_shapes
+    final = np.asarray(summary.final_points)
     np.testing.assert_allclose(
-        np.linalg.norm(final - summary["desired_points"], axis=1).mean(), summary["e_mean_m"]
+        np.linalg.norm(final - summary.desired_points, axis=1).mean(), summary.e_mean_m
     )
     # One sample per control tick, the first the settled initial shape, the last the final
     # one (the run stops at the tick where it is done).
     record = result.record
-    assert len(record.points) == summary["iterations"] + 1
-    np.testing.assert_allclose(record.points[0], summary["settled_initial_points"])
+    assert len(record.points) == summary.iterations + 1
+    np.testing.assert_allclose(record.points[0], summary.settled_initial_points)
     np.testing.assert_allclose(record.points[-1], final)
-    assert [m["iteration"] for m in record.metrics] == list(range(summary["iterations"] + 1))
-    assert record.metrics[-1]["e_mean_m"] == summary["e_mean_m"]
+    assert [m["iteration"] for m in record.metrics] == list(range(summary.iterations + 1))
+    assert record.metrics[-1]["e_mean_m"] == summary.e_mean_m
 
 
 @pytest.mark.slow
@@ -58,8 +58,8 @@ def test_u1_converges_from_yaml():
 def test_every_shipped_scenario_converges(name):
     """Each shipped scenario (DLO1, N = 10, ISG) converges within the 20 K budget."""
     summary = run(load_scenario(MASS_SPRING, name), name=name).summary
-    assert summary["converged"], f"{name}: e_mean {summary['e_mean_m'] * 1e3:.2f} mm"
-    assert summary["failed_solves"] == 0
+    assert summary.converged, f"{name}: e_mean {summary.e_mean_m * 1e3:.2f} mm"
+    assert summary.failed_solves == 0
 
 
 def test_u1_converges_on_the_simulated_arms():
@@ -73,6 +73,6 @@ def test_u1_converges_on_the_simulated_arms():
     }
     assert EXPORTED <= names
     summary = run(scenario, name="U1").summary
-    assert summary["converged"], summary["e_mean_m"]
-    assert summary["joint_limit_violations"] == 0
-    assert 0 < summary["max_joint_speed_fraction"] <= 1
+    assert summary.converged, summary.e_mean_m
+    assert summary.joint_limit_violations == 0
+    assert 0 < summary.max_joint_speed_fraction <= 1

@@ -24,7 +24,7 @@ def test_golden_file_covers_every_scenario():
 def test_scenario_summary_is_unchanged(name):
     """Outcome, iterations and plan size match exactly; final and settled points to 1e-12 m."""
     expected = GOLDEN[name]
-    summary = run(load_scenario(SCENARIOS, name), name=name).summary
+    summary = run(load_scenario(SCENARIOS, name), name=name).summary.to_dict()
     assert summary["outcome"] == expected["outcome"]
     assert summary["iterations"] == expected["iterations"]
     assert summary["num_shapes"] == expected["num_shapes"]

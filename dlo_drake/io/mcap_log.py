@@ -105,6 +105,7 @@ from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
 from dlo_drake.io.run_record import RunRecord
+from dlo_drake.io.run_summary import RunSummary
 from dlo_drake.metrics import iteration_metrics
 
 if typing.TYPE_CHECKING:
@@ -1032,5 +1033,9 @@ def read_run(path: str | Path) -> RunRecord:
         commands=np.array(commands, dtype=float).reshape(len(stamps), 6),
         metrics=metrics,
         scenario_yaml=scenario_yaml,
-        summary=json.loads(summary["json"]) if summary is not None else None,
+        summary=(
+            RunSummary.from_dict(json.loads(summary["json"]), f"{path}: summary")
+            if summary is not None
+            else None
+        ),
     )

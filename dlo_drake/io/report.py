@@ -55,7 +55,7 @@ def plot_error(record: RunRecord, path: Path) -> None:
         label="e_mean to current target",
     )
     if record.summary:
-        axes.axhline(record.summary["threshold_m"] * 1e3, color="k", ls=":", label="threshold")
+        axes.axhline(record.summary.threshold_m * 1e3, color="k", ls=":", label="threshold")
     axes.set_xlabel("control iteration")
     axes.set_ylabel("error (mm)")
     kappa_axes = axes.twinx()
@@ -72,7 +72,7 @@ def report_markdown(record: RunRecord) -> str:
     """A small markdown table of the run's outcome."""
     final = record.metrics[-1]
     rows = [
-        ("outcome", (record.summary or {}).get("outcome", "unknown")),
+        ("outcome", record.summary.outcome if record.summary else "unknown"),
         ("iterations", final["iteration"]),
         ("shapes K", final["K"]),
         ("e_mean (mm)", f"{final['e_mean_m'] * 1e3:.2f}"),
@@ -84,8 +84,8 @@ def report_markdown(record: RunRecord) -> str:
         ),
     ]
     if record.summary:
-        rows.insert(4, ("threshold (mm)", f"{record.summary['threshold_m'] * 1e3:.2f}"))
-        rows.append(("wall time of the loop (s)", f"{record.summary['wall_time_s']:.3f}"))
+        rows.insert(4, ("threshold (mm)", f"{record.summary.threshold_m * 1e3:.2f}"))
+        rows.append(("wall time of the loop (s)", f"{record.summary.wall_time_s:.3f}"))
     lines = ["| quantity | value |", "|---|---|"] + [f"| {k} | {v} |" for k, v in rows]
     return "\n".join(lines) + "\n"
 
@@ -125,9 +125,10 @@ def write_camera_overlay(log: Path, path: Path) -> bool:
 
 
 def _title(record: RunRecord) -> str:
-    summary = record.summary or {}
+    summary = record.summary
+    scenario, method = (summary.scenario, summary.method) if summary else ("run", "?")
     final = record.metrics[-1]
     return (
-        f"{summary.get('scenario', 'run')} ({summary.get('method', '?')}): "
+        f"{scenario} ({method}): "
         f"e_mean {final['e_mean_m'] * 1e3:.2f} mm after {final['iteration']} iterations"
     )

@@ -4,6 +4,8 @@ import dataclasses
 
 import numpy as np
 
+from dlo_drake.io.run_summary import RunSummary
+
 
 @dataclasses.dataclass(frozen=True)
 class RunRecord:
@@ -19,7 +21,7 @@ class RunRecord:
         commands: (T, 6) the commanded gripper velocity, m/s and rad/s.
         metrics: one dict per control iteration (see dlo_drake.io.mcap_log).
         scenario_yaml: the resolved scenario, as YAML text.
-        summary: the run's summary.json content, when the log holds it (else None).
+        summary: the run's summary, when the log holds it (else None).
     """
 
     times: np.ndarray
@@ -31,4 +33,4 @@ class RunRecord:
     commands: np.ndarray
     metrics: list[dict]
     scenario_yaml: str
-    summary: dict | None = None
+    summary: RunSummary | None = None

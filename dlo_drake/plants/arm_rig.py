@@ -15,6 +15,7 @@ from pydrake.multibody.parsing import LoadModelDirectives, ProcessModelDirective
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.solvers import Solve
 
+from dlo_drake.errors import UserError
 from dlo_drake.geometry import gripper_transform
 from dlo_drake.models import make_parser, resolve
 
@@ -36,7 +37,7 @@ POSITION_LIMIT_FRACTION = 0.97
 VELOCITY_LIMIT_FRACTION = 0.9
 
 
-class StationError(ValueError):
+class StationError(UserError):
     """Arms that cannot be set up (unreachable pose, bad model, silent robot); the message says
     which."""
 

@@ -73,6 +73,7 @@ import numpy as np
 from scipy.linalg import eig_banded, lapack
 
 from dlo_drake.dlo import DloParams
+from dlo_drake.errors import DloDrakeError
 
 _EPS = np.finfo(float).eps
 # Half-bandwidth of the Hessian in the flattened coordinates: a bending term couples the
@@ -195,7 +196,7 @@ class _Terms(NamedTuple):
     dgamma: np.ndarray  # (N-1,) gamma_{i-1} - gamma_i (zero-padded), rad
 
 
-class EquilibriumError(RuntimeError):
+class EquilibriumError(DloDrakeError):
     """Newton found no equilibrium within its iteration limit."""
 
 

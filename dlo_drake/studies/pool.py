@@ -44,6 +44,8 @@ import typing
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
+from dlo_drake.errors import UserError
+
 BACKENDS = ("local", "ray")
 # Summary fields that measure the machine, not the run: left out when runs are compared.
 WALL_TIME_FIELDS = ("wall_time_s", "realtime_factor")
@@ -51,7 +53,7 @@ WALL_TIME_FIELDS = ("wall_time_s", "realtime_factor")
 _MAX_ATTEMPTS = 2
 
 
-class BackendError(RuntimeError):
+class BackendError(UserError):
     """A backend that cannot be used here (Ray not installed, a bad worker count)."""
 
 
@@ -91,7 +93,7 @@ def execute(spec: RunSpec) -> dict:
         from dlo_drake.simulation import run
 
         scenario = load_scenario(_scenario_path(spec), spec.name, spec.override)
-        summary = run(scenario, name=spec.name).summary
+        summary = run(scenario, name=spec.name).summary.to_dict()
         settings = {
             "broyden_rate": scenario.controller.broyden_rate,
             "controller_period_s": scenario.controller.period,

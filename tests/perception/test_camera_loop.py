@@ -155,15 +155,15 @@ def test_u1_converges_through_pixels(tmp_path):
     the summary says how far the estimate was, and the log holds one JPEG frame per sample."""
     log = tmp_path / "run.mcap"
     summary = run(load_scenario(CAMERA_LOOP, "U1"), name="U1", log_path=log).summary
-    assert summary["converged"], summary["e_mean_m"]
-    assert summary["vfp_error_mean_m"] < 0.004 and summary["vfp_failed_frames"] == 0
+    assert summary.converged, summary.e_mean_m
+    assert summary.vfp_error_mean_m < 0.004 and summary.vfp_failed_frames == 0
     assert schema_names(log)["/camera/color"] == "foxglove.CompressedImage"
     with log.open("rb") as stream:
         frames = [
             CompressedImage.FromString(message.data)
             for _, _, message in make_reader(stream).iter_messages(topics=["/camera/color"])
         ]
-    assert len(frames) == summary["iterations"] + 1
+    assert len(frames) == summary.iterations + 1
     image = cv2.imdecode(np.frombuffer(frames[-1].data, np.uint8), cv2.IMREAD_COLOR)
     assert frames[-1].format == "jpeg" and image.shape == (480, 640, 3)
     # The last frame's annotations: the true shape, then the VFP's points as a polyline and
@@ -209,9 +209,9 @@ def test_u1_on_the_simulated_arms_converges_through_pixels(tmp_path):
     and the logged frames are the station's."""
     scenario = load_scenario(CAMERA_LOOP.parent / "iiwa_camera.yaml", "U1")
     summary = run(scenario, name="U1", log_path=tmp_path / "run.mcap").summary
-    assert summary["converged"], summary["e_mean_m"]
-    assert summary["vfp_failed_frames"] == 0 and summary["vfp_error_mean_m"] < 0.005
-    assert summary["joint_limit_violations"] == 0
+    assert summary.converged, summary.e_mean_m
+    assert summary.vfp_failed_frames == 0 and summary.vfp_error_mean_m < 0.005
+    assert summary.joint_limit_violations == 0
     frame = last_camera_frame(tmp_path / "run.mcap")
     assert frame.image_bgr.shape == (480, 640, 3) and len(frame.annotations) == 3
 

@@ -58,5 +58,5 @@ def test_a_plant_with_3n_masses_runs_the_controller_at_n():
     assert fine.shape == (30, 2)
     np.testing.assert_allclose(resample_by_arc_length(fine, 10), initial, atol=2e-3)
     summary = run(scenario, name="U1").summary
-    assert np.array(summary["final_points"]).shape == (10, 2)
-    assert summary["plant_dlo"]["num_points"] == 30 and summary["converged"]
+    assert np.array(summary.final_points).shape == (10, 2)
+    assert summary.plant_dlo["num_points"] == 30 and summary.converged

@@ -116,16 +116,16 @@ def run_case(case: Case, directory: Path) -> dict:
     scenario = load_scenario(MASS_SPRING, case.scenario, case.override)
     summary = run(scenario, name=case.scenario, log_path=log).summary
     logged = read_run(log).summary
-    complete = logged["outcome"] == summary["outcome"] and bool(logged["reason"])
-    passed = summary["outcome"] == case.outcome and complete
+    complete = logged.outcome == summary.outcome and bool(logged.reason)
+    passed = summary.outcome == case.outcome and complete
     return {
         "case": f"{case.name} ({case.scenario})",
         "fault": case.fault,
         "expected": case.why,
-        "observed": f"{summary['outcome']}: {summary['reason']}"
+        "observed": f"{summary.outcome}: {summary.reason}"
         + ("" if complete else "; the log's summary does not match"),
-        "figures": f"e_mean {summary['e_mean_m'] * 1e3:.2f} mm, "
-        f"{summary['iterations']}/{summary['iteration_budget']} iterations",
+        "figures": f"e_mean {summary.e_mean_m * 1e3:.2f} mm, "
+        f"{summary.iterations}/{summary.iteration_budget} iterations",
         "passed": passed,
     }
 

@@ -99,21 +99,21 @@ def run_case(case: Case, directory: Path) -> dict:
     held_ticks = np.flatnonzero(np.diff(held_count) > 0) + 1
     still = bool(np.all(record.commands[held_ticks] == 0.0))
     if case.held == "never":  # Nothing ran: no tick, no command, the reason says why.
-        held_ok = len(record.times) == 0 and "first frame" in summary["reason"]
+        held_ok = len(record.times) == 0 and "first frame" in summary.reason
     elif case.held == "none":
-        held_ok = summary["held_ticks"] == 0
+        held_ok = summary.held_ticks == 0
     elif case.held == "some":
-        held_ok = 0 < summary["held_ticks"] < summary["iterations"]
+        held_ok = 0 < summary.held_ticks < summary.iterations
     else:  # every tick from the fault on holds, and the grippers never move after it
         after = _start_tick(case) + 1
         poses = record.gripper_poses[after:]
-        held_ok = summary["held_ticks"] >= summary["iterations"] - after and np.allclose(
+        held_ok = summary.held_ticks >= summary.iterations - after and np.allclose(
             poses, poses[0], atol=1e-12
         )
-    counted = case.held == "never" or summary["held_ticks"] == summary["vfp_failed_frames"]
+    counted = case.held == "never" or summary.held_ticks == summary.vfp_failed_frames
     logged = read_run(log).summary
-    complete = logged["outcome"] == summary["outcome"] and bool(logged["reason"])
-    passed = bool(summary["outcome"] == case.outcome and held_ok and still and counted and complete)
+    complete = logged.outcome == summary.outcome and bool(logged.reason)
+    passed = bool(summary.outcome == case.outcome and held_ok and still and counted and complete)
     expected = {
         "none": "converged, no frame fails",
         "some": "failed frames reported, held on them, resumed, converged",
@@ -124,13 +124,13 @@ def run_case(case: Case, directory: Path) -> dict:
         "case": f"{case.name} ({case.scenario})",
         "fault": f"faults: {case.faults}",
         "expected": expected,
-        "observed": f"{summary['outcome']}: {summary['reason']}",
-        "figures": f"e_mean {summary['e_mean_m'] * 1e3:.2f} mm, held "
-        f"{summary['held_ticks']}/{summary['iterations']} ticks, commands on held ticks "
+        "observed": f"{summary.outcome}: {summary.reason}",
+        "figures": f"e_mean {summary.e_mean_m * 1e3:.2f} mm, held "
+        f"{summary.held_ticks}/{summary.iterations} ticks, commands on held ticks "
         f"{'zero' if still else 'NOT ZERO'}"
         + (
-            f", VFP error {summary['vfp_error_mean_m'] * 1e3:.2f} mm"
-            if "vfp_error_mean_m" in summary
+            f", VFP error {summary.vfp_error_mean_m * 1e3:.2f} mm"
+            if summary.vfp_error_mean_m is not None
             else ""
         ),
         "passed": passed,

@@ -44,15 +44,15 @@ def solver_failure_row(directory: Path) -> dict:
     )
     logged = read_run(log).summary
     passed = bool(
-        summary["converged"] and summary["failed_solves"] == 3 and held and logged["outcome"]
+        summary.converged and summary.failed_solves == 3 and held and logged.outcome
     )
     return {
         "case": "forced OCP failure (U1)",
         "fault": "the solves of ticks 5-7 fail",
         "expected": "zero command on those ticks, failures counted, then converged",
-        "observed": f"{summary['outcome']}: {summary['reason']}; "
+        "observed": f"{summary.outcome}: {summary.reason}; "
         f"{'held' if held else 'MOVED'} on the failed ticks",
-        "figures": f"{summary['failed_solves']} failed solves, e_mean "
-        f"{summary['e_mean_m'] * 1e3:.2f} mm, {summary['iterations']} iterations",
+        "figures": f"{summary.failed_solves} failed solves, e_mean "
+        f"{summary.e_mean_m * 1e3:.2f} mm, {summary.iterations} iterations",
         "passed": passed,
     }

@@ -7,7 +7,7 @@ def test_a_failed_solve_holds_for_that_cycle_and_the_run_recovers(tmp_path):
     are counted, and U1 still converges afterwards."""
     result = run_with_failing_solves(tmp_path / "run.mcap")
     summary, record = result.summary, result.record
-    assert summary["converged"] and summary["failed_solves"] == 3
+    assert summary.converged and summary.failed_solves == 3
     # The commands solved at ticks 5-7 (logged with ticks 6-8) are zero and the grippers stay
     # put over those periods.
     np.testing.assert_array_equal(record.commands[6:9], 0.0)
