@@ -43,9 +43,7 @@ def solver_failure_row(directory: Path) -> dict:
         record.gripper_poses[6:9], record.gripper_poses[5:8], atol=1e-15
     )
     logged = read_run(log).summary
-    passed = bool(
-        summary.converged and summary.failed_solves == 3 and held and logged.outcome
-    )
+    passed = bool(summary.converged and summary.failed_solves == 3 and held and logged.outcome)
     return {
         "case": "forced OCP failure (U1)",
         "fault": "the solves of ticks 5-7 fail",
