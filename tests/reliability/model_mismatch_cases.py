@@ -1,10 +1,19 @@
 """Model mismatch and gripper slip: the plant's DLO is not the one the controller assumes, or a
 DLO end turns in its tool mid-run. Each case runs the closed loop on the mass-spring plant with
 an MCAP log and checks the outcome the summary states, and that the log opens and holds it.
+
+A case counts only if its fault changes what the plant does: the shape the controller sees at
+the first tick of the fault (t = 0 for a model error, the first tick after a slip) must lie
+more than `MIN_EFFECT` from the same tick of the run without the fault (until then both runs
+are the same). Young's modulus is not a case here: with no gravity or contact, E scales every
+stiffness of the quasi-static model alike and the equilibrium does not depend on it.
 Shared by tests/reliability/test_model_mismatch.py and make_table.py."""
 
 import dataclasses
+import functools
 from pathlib import Path
+
+import numpy as np
 
 from dlo_drake.io.mcap_log import read_run
 from dlo_drake.scenario import load_scenario
@@ -22,12 +31,13 @@ class Case:
     outcome: str  # the outcome expected in the summary
     why: str  # what is expected, in words
     scenario: str = "OC1"
+    fault_time: float = 0.0  # When the fault starts, s.
+
+
+MIN_EFFECT = 0.001  # A fault must move the shape by more than this, m.
 
 
 UNREACHABLE = "budget_exhausted: a cable of another length cannot take the desired shape"
-# E scales both stiffnesses of the model: with no gravity or contact the equilibrium does not
-# depend on it, and the run is the unchanged one.
-SAME_SHAPE = "converged, as without the error (E scales every stiffness alike)"
 CASES = [
     Case(
         "length -30 %",
@@ -65,20 +75,6 @@ CASES = [
         "converged",
     ),
     Case(
-        "stiffness -30 %",
-        "plant_dlo.youngs_modulus 88.2 MPa",
-        "{plant_dlo: {youngs_modulus: 88.2e6}}",
-        "converged",
-        SAME_SHAPE,
-    ),
-    Case(
-        "stiffness +30 %",
-        "plant_dlo.youngs_modulus 163.8 MPa",
-        "{plant_dlo: {youngs_modulus: 163.8e6}}",
-        "converged",
-        SAME_SHAPE,
-    ),
-    Case(
         "DLO2 in the plant",
         "plant_dlo DLO2 (0.5 m, 4 mm, 100 MPa)",
         "{plant_dlo: %s}" % DLO2,
@@ -91,6 +87,7 @@ CASES = [
         "{gripper_slips: [{time: 20, gripper: 1, angle_deg: 5}]}",
         "converged",
         "converged",
+        fault_time=20.0,
     ),
     Case(
         "slip at gripper 2",
@@ -98,6 +95,7 @@ CASES = [
         "{gripper_slips: [{time: 20, gripper: 2, angle_deg: -5}]}",
         "converged",
         "converged",
+        fault_time=20.0,
     ),
     Case(
         "slip at gripper 1",
@@ -106,6 +104,7 @@ CASES = [
         "converged",
         "converged",
         "U1",
+        fault_time=10.0,
     ),
 ]
 
@@ -114,10 +113,12 @@ def run_case(case: Case, directory: Path) -> dict:
     """Run one case; its row: case, fault, expected, observed, figures, passed."""
     log = directory / f"{case.scenario}_{case.name.replace(' ', '_').replace('%', 'pc')}.mcap"
     scenario = load_scenario(MASS_SPRING, case.scenario, case.override)
-    summary = run(scenario, name=case.scenario, log_path=log).summary
+    result = run(scenario, name=case.scenario, log_path=log)
+    summary = result.summary
     logged = read_run(log).summary
     complete = logged.outcome == summary.outcome and bool(logged.reason)
-    passed = summary.outcome == case.outcome and complete
+    effect = fault_effect(case, result.record)
+    passed = summary.outcome == case.outcome and complete and effect > MIN_EFFECT
     return {
         "case": f"{case.name} ({case.scenario})",
         "fault": case.fault,
@@ -125,9 +126,24 @@ def run_case(case: Case, directory: Path) -> dict:
         "observed": f"{summary.outcome}: {summary.reason}"
         + ("" if complete else "; the log's summary does not match"),
         "figures": f"e_mean {summary.e_mean_m * 1e3:.2f} mm, "
-        f"{summary.iterations}/{summary.iteration_budget} iterations",
+        f"{summary.iterations}/{summary.iteration_budget} iterations; the fault moves the "
+        f"shape by {effect * 1e3:.2f} mm",
         "passed": passed,
     }
+
+
+@functools.cache
+def _unfaulted(scenario: str):
+    """The record of the scenario's run without any fault."""
+    return run(load_scenario(MASS_SPRING, scenario), name=scenario).record
+
+
+def fault_effect(case: Case, record) -> float:
+    """The largest distance, m, between the shape of the faulted run and of the unfaulted one
+    at the first tick at or after the fault's start."""
+    clean = _unfaulted(case.scenario)
+    tick = int(np.searchsorted(record.times, case.fault_time + 1e-9 * (case.fault_time > 0)))
+    return float(np.max(np.linalg.norm(record.points[tick] - clean.points[tick], axis=1)))
 
 
 def mismatch_rows(directory: Path) -> list[dict]:

@@ -20,6 +20,7 @@ class Case:
     expected: str  # a substring of the one-line error
     override: str | None = None
     file_text: str | None = None
+    scenario: str = "A"  # The --scenario given.
 
 
 POINTS_9 = [[0.7 / 9 * i, 0.0] for i in range(9)]
@@ -164,8 +165,8 @@ CASES = [
         override="{plant: !IiwaLcm {workspace: [1.0, 0.0, 0.0, 1.0]}}",
     ),
     Case(
-        "desired out of the arms' reach",
-        "desired 3 m away on the arms",
+        "initial shape out of the arms' reach",
+        "initial shape 3 m away on the arms",
         "out of its reach",
         override="{plant: !IiwaSim {}, task: {initial: {position: [3.0, 0.0]}}}",
     ),
@@ -209,7 +210,5 @@ CASES = [
     Case("override not YAML", "--override '{a: [1'", "--override", override="{a: [1"),
     Case("scenario file not YAML", "A: [unclosed", "not valid YAML", file_text="A: [unclosed"),
     Case("scenario file a list", "- 1", "must map scenario names", file_text="- 1\n- 2\n"),
-    Case(
-        "unknown scenario name", "--scenario B", "no scenario", file_text=BASE.replace("A:", "C:")
-    ),
+    Case("unknown scenario name", "--scenario B in a file holding A", "no scenario", scenario="B"),
 ]

@@ -11,7 +11,15 @@ def run_case(case, tmp_path) -> tuple[int, str]:
     """Run `dlo-drake run` in-process on the case; returns (exit code, stderr)."""
     path = tmp_path / "s.yaml"
     path.write_text(case.file_text if case.file_text is not None else BASE)
-    argv = ["run", str(path), "--scenario", "A", "--out", str(tmp_path / "out"), "--quiet"]
+    argv = [
+        "run",
+        str(path),
+        "--scenario",
+        case.scenario,
+        "--out",
+        str(tmp_path / "out"),
+        "--quiet",
+    ]
     if case.override is not None:
         argv += ["--override", case.override]
     stderr = io.StringIO()
