@@ -265,12 +265,12 @@ def _vfp(args) -> int:
 def _camera_shapes(args) -> int:
     from pydrake.lcm import DrakeLcm
 
-    from dlo_drake.perception.calibration import PlaneCalibration
-    from dlo_drake.perception.frame_sources import open_frame_source
-    from dlo_drake.perception.shape_publisher import (
+    from dlo_drake.hardware.shape_publisher import (
         build_camera_shape_process,
         run_camera_shape_process,
     )
+    from dlo_drake.perception.calibration import PlaneCalibration
+    from dlo_drake.perception.frame_sources import open_frame_source
     from dlo_drake.scenario import IiwaLcm
 
     scenario = _lcm_scenario(args)

@@ -39,11 +39,11 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
 from dlo_drake.dlo import DloParams
+from dlo_drake.dlo_geometry import add_dlo_geometry
 from dlo_drake.perception.calibration import PlaneCalibration
 from dlo_drake.perception.camera import TopCamera, add_scene_camera
 from dlo_drake.perception.lcm_images import encode_image_array
 from dlo_drake.plants.arm_rig import load_directives
-from dlo_drake.plants.dlo_geometry import add_dlo_geometry
 from dlo_drake.plants.iiwa_station import FRONT_CAMERA
 
 _WAIT_S = 0.2  # The camera process's longest wait for a snapshot before it checks for a stop, s.

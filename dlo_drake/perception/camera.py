@@ -43,9 +43,9 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort, Sy
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
 from dlo_drake.dlo import DloParams
+from dlo_drake.dlo_geometry import add_dlo_geometry, perception_properties
 from dlo_drake.perception.calibration import PlaneCalibration
 from dlo_drake.perception.pixel_area import PixelAreaImage
-from dlo_drake.plants.dlo_geometry import add_dlo_geometry, perception_properties
 
 _RENDERER = "vtk"
 _TABLE_RGBA = (0.82, 0.82, 0.80, 1.0)

@@ -29,6 +29,7 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, Multibody
 from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 
 from dlo_drake.dlo import DloParams
+from dlo_drake.dlo_geometry import add_dlo_geometry
 from dlo_drake.perception.calibration import PlaneCalibration
 from dlo_drake.perception.camera import TopCamera, add_scene_camera
 from dlo_drake.plants.arm_command_path import ArmCommandPath
@@ -41,7 +42,6 @@ from dlo_drake.plants.arm_rig import (
 )
 from dlo_drake.plants.clamp_pose_sensor import ClampPoseSensor, planar_pose
 from dlo_drake.plants.dlo_follower import DloFollower
-from dlo_drake.plants.dlo_geometry import add_dlo_geometry
 from dlo_drake.plants.joint_limit_monitor import JointLimitMonitor
 from dlo_drake.plants.mass_spring import MassSpringModel, gripper_poses_from_points
 

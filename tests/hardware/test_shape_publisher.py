@@ -6,12 +6,12 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from dlo_drake.dlo import DLO1
-from dlo_drake.perception.camera import TopCamera, add_top_camera, centreline_height
-from dlo_drake.perception.frame_sources import ImageFolderSource
-from dlo_drake.perception.shape_publisher import (
+from dlo_drake.hardware.shape_publisher import (
     build_camera_shape_process,
     run_camera_shape_process,
 )
+from dlo_drake.perception.camera import TopCamera, add_top_camera, centreline_height
+from dlo_drake.perception.frame_sources import ImageFolderSource
 from dlo_drake.plants.mass_spring import gripper_poses_from_points
 from dlo_drake.scenario import Camera
 from dlo_drake.shapes import family_shape

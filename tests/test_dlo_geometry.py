@@ -5,9 +5,9 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from dlo_drake.dlo import DLO1
+from dlo_drake.dlo_geometry import PIECE_LENGTH, add_dlo_geometry, subdivisions
 from dlo_drake.geometry import smooth_centreline
 from dlo_drake.perception.camera import TopCamera, add_scene_camera, centreline_height
-from dlo_drake.plants.dlo_geometry import PIECE_LENGTH, add_dlo_geometry, subdivisions
 from dlo_drake.shapes import family_shape
 
 CAMERA = TopCamera((0.35, 0.02), 1.3, np.pi / 2, 640, 480, 615.0)  # pixel centres only
