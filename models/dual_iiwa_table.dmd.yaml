@@ -12,7 +12,7 @@
 # it needs the shoulder above the workspace; see models/README.md). iiwa_left (gripper 1, the
 # colour-marked tool_left holding c_1) hangs behind gripper 1's side, at x = -0.40 m, base x
 # axis along world +x; iiwa_right (gripper 2, tool_right holding c_N) hangs at x = 0.35 m, base
-# x axis along world -x. models/check_workspace.py checks every tick of every scenario.
+# x axis along world -x. `dlo-drake check-workspace` checks every tick of every scenario.
 #
 # The default joint positions put each clamp at the straight DLO's ends (scenario U1's start:
 # (0, 0, phi = 0) and (0.7, 0, phi = pi)) with the tool vertical; they seed the workspace IK.

@@ -1,7 +1,6 @@
 """The shipped models: the iiwa 14 against REFERENCE.md section 10, the tools, the directives and
 the two arms' workspace over the scenarios of diagrams/mass_spring.yaml."""
 
-import importlib.util
 import math
 from pathlib import Path
 
@@ -14,22 +13,18 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import RevoluteJoint
 from pydrake.systems.framework import DiagramBuilder
 
-MODELS = Path(__file__).resolve().parents[2] / "models"
+from dlo_drake.commands.check_workspace import scenario_tracks
+from dlo_drake.models import MODELS_DIR, make_parser, resolve_scenario_file
+from dlo_drake.plants import workspace_check as cw
+from dlo_drake.plants.arm_rig import ARMS, POSITION_LIMIT_FRACTION
+
+DIRECTIVES = MODELS_DIR / "dual_iiwa_table.dmd.yaml"
 IIWA_URL = "package://dlo_drake_models/iiwa14/iiwa14.sdf"
 TOOL_URLS = {
     "dlo_tool": "package://dlo_drake_models/tools/dlo_tool.sdf",
     "dlo_tool_marked": "package://dlo_drake_models/tools/dlo_tool_marked.sdf",
 }
 
-
-def _load_check_workspace():
-    spec = importlib.util.spec_from_file_location("check_workspace", MODELS / "check_workspace.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-cw = _load_check_workspace()
 
 # REFERENCE.md section 10, typed in independently of the SDF: joint i's origin in link i-1
 # (xyz m, rpy rad), position limit (rad), velocity limit (rad/s), effort limit (N m).
@@ -69,7 +64,7 @@ INERTIAS = [
 
 def _add_lone_arm(plant: MultibodyPlant, tool: str | None) -> None:
     """Add an iiwa (base welded at the world origin), optionally with a tool on the flange."""
-    parser = cw.make_parser(plant)
+    parser = make_parser(plant)
     parser.AddModels(url=IIWA_URL)
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0"))
     if tool is not None:
@@ -92,7 +87,7 @@ def _scene(directives: Path | None = None, tool: str | None = None):
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
     if directives is not None:
-        ProcessModelDirectives(LoadModelDirectives(str(directives)), plant, cw.make_parser(plant))
+        ProcessModelDirectives(LoadModelDirectives(str(directives)), plant, make_parser(plant))
     else:
         _add_lone_arm(plant, tool)
     plant.Finalize()
@@ -150,7 +145,7 @@ def station():
 @pytest.fixture(scope="module")
 def tracks():
     """Every scenario of diagrams/mass_spring.yaml run once on the mass-spring plant."""
-    return cw.scenario_tracks()
+    return scenario_tracks(resolve_scenario_file("mass_spring.yaml"))
 
 
 def test_sdf_parses_offline_with_drakes_names(arm):
@@ -179,13 +174,13 @@ def test_every_model_parses_strictly_offline():
         "package://dlo_drake_models/gantry.sdf",
     ]:
         plant = MultibodyPlant(0.0)
-        parser = cw.make_parser(plant)
+        parser = make_parser(plant)
         parser.SetStrictParsing()
         assert len(parser.AddModels(url=url)) == 1, url
     plant = MultibodyPlant(0.0)
-    parser = cw.make_parser(plant)
+    parser = make_parser(plant)
     parser.SetStrictParsing()
-    ProcessModelDirectives(LoadModelDirectives(str(cw.DIRECTIVES)), plant, parser)
+    ProcessModelDirectives(LoadModelDirectives(str(DIRECTIVES)), plant, parser)
     plant.Finalize()
 
 
@@ -267,7 +262,7 @@ def _diffuse_colours(plant, scene_graph, instance_name: str) -> list[tuple]:
 
 def test_only_the_start_tool_is_red():
     """tool_left (the marked start tool) has a diffuse 1 0 0 1 visual; tool_right has none."""
-    _, plant, scene_graph = _scene(cw.DIRECTIVES)
+    _, plant, scene_graph = _scene(DIRECTIVES)
     assert (1.0, 0.0, 0.0, 1.0) in _diffuse_colours(plant, scene_graph, "tool_left")
     assert (1.0, 0.0, 0.0, 1.0) not in _diffuse_colours(plant, scene_graph, "tool_right")
 
@@ -285,7 +280,7 @@ def test_directives_load_both_arms_tools_and_table(station):
     assert top.translation()[2] == 0
     assert cw.clamp_height(station) == pytest.approx(0.05)
     world_welded = {b.index() for b in station.GetBodiesWeldedTo(station.world_body())}
-    for arm, tool in zip(cw.ARMS, cw.TOOLS, strict=True):
+    for arm, tool in ARMS:
         arm_instance = station.GetModelInstanceByName(arm)
         tool_instance = station.GetModelInstanceByName(tool)
         assert station.GetBodyByName("iiwa_link_0", arm_instance).index() in world_welded
@@ -309,7 +304,7 @@ def test_default_positions_clamp_the_straight_dlo_ends(station):
 
 def test_workspace_settled_initial_and_final_shapes(station, tracks):
     """For every scenario, IK from the home posture reaches both clamps of the settled initial
-    and final shapes within 1 mm / 1 deg and the joint limits shrunk by 5 %."""
+    and final shapes within 1 mm / 1 deg and the station's joint-limit margin."""
     ik = cw.ClampIk(station)
     for name, track in tracks.items():
         for which in ("settled", "final"):
@@ -327,6 +322,6 @@ def test_workspace_every_tick_continuous(station, tracks):
     for name, track in tracks.items():
         check = cw.check_track(ik, track["ticks"])
         assert check.failures == [], f"{name}: ticks {check.failures} unreachable"
-        assert check.min_margin >= 0.05 * 2.0944 - 1e-6, name
+        assert check.min_margin >= (1 - POSITION_LIMIT_FRACTION) * 2.0944 - 1e-6, name
         # One control tick moves a clamp at most 3 cm / 0.08 rad: the joints follow smoothly.
         assert check.max_step < 0.3, f"{name}: joint step {check.max_step:.3f} rad"
