@@ -1,5 +1,5 @@
-# Two KUKA LBR iiwa 14 arms holding a DLO by its ends above a table (dlo_drake, REFERENCE.md
-# sections 1 and 6-7). Load with Drake's model directives and a Parser whose package map has
+# Two KUKA LBR iiwa 14 arms holding a DLO by its ends above a table (dlo_drake; docs/method.md,
+# Conventions and Arms). Load with Drake's model directives and a Parser whose package map has
 # read models/package.xml (package://dlo_drake_models/...); see models/README.md.
 #
 # World frame: z up, the table top surface at z = 0. The DLO lies in the plane z = 0.05 m

@@ -101,6 +101,7 @@ def test_wheel_installs_into_a_fresh_venv_and_runs_outside_the_repository(tmp_pa
     into a new venv, and from a directory outside the repository `dlo-drake run` completes a
     mass-spring scenario and a short two-arm scenario from the installed scenario files."""
     source = tmp_path / "source"  # a copy, so that building leaves no build/ in the repository
+    source.mkdir()
     for name in ("pyproject.toml", "README.md", "dlo_drake", "models", "diagrams"):
         if (REPO / name).is_dir():
             ignore = shutil.ignore_patterns("__pycache__", "*.pyc")

@@ -1,4 +1,4 @@
-"""The shipped models: the iiwa 14 against REFERENCE.md section 10, the tools, the directives and
+"""The shipped models: the iiwa 14 against docs/method.md, Arms, the tools, the directives and
 the two arms' workspace over the scenarios of diagrams/mass_spring.yaml."""
 
 import math
@@ -26,7 +26,7 @@ TOOL_URLS = {
 }
 
 
-# REFERENCE.md section 10, typed in independently of the SDF: joint i's origin in link i-1
+# docs/method.md, Arms, typed in independently of the SDF: joint i's origin in link i-1
 # (xyz m, rpy rad), position limit (rad), velocity limit (rad/s), effort limit (N m).
 PI = math.pi
 JOINTS = [
@@ -122,7 +122,7 @@ def _rz(q: float) -> np.ndarray:
 
 
 def _reference_fk(q) -> list[np.ndarray]:
-    """4x4 poses in the base frame of links 1..7 and the flange, from the REFERENCE table."""
+    """4x4 poses in the base frame of links 1..7 and the flange, from docs/method.md, Arms."""
     T = np.eye(4)
     poses = []
     for (xyz, rpy, *_), qi in zip(JOINTS, q, strict=True):
@@ -185,7 +185,7 @@ def test_every_model_parses_strictly_offline():
 
 
 def test_joint_limits_match_reference(arm):
-    """Position, velocity and effort limits of the 7 joints are the REFERENCE table's."""
+    """Position, velocity and effort limits of the 7 joints match docs/method.md, Arms."""
     for i, (_, _, limit, velocity, effort) in enumerate(JOINTS, start=1):
         joint = arm.GetJointByName(f"iiwa_joint_{i}")
         assert joint.position_lower_limits()[0] == -limit
