@@ -3,13 +3,15 @@ two units (subpackages or top-level modules) import each other, even through oth
 
 The order, lowest first (docs/method.md, Layers, says why):
 
-    core        dlo, shapes, metrics, geometry, dlo_geometry, errors, models, stop
+    core        dlo, shapes, metrics, geometry, dlo_geometry, errors, exit_codes, models,
+                outcome, stop
     algorithms  planning, control
     perception  perception
     plants      plants
     hardware    hardware
     records     io, viz
-    app         scenario, task, diagram, simulation, sweep, studies, commands, cli
+    app         scenario, task, diagram, summarize, run_outputs, simulation, sweep, studies,
+                commands, cli
 
 Every import counts, including those inside functions (the package defers heavy imports there).
 A new subpackage or top-level module must be given a layer here.
@@ -22,14 +24,16 @@ import pytest
 
 PACKAGE = "dlo_drake"
 ROOT = Path(__file__).resolve().parents[1] / PACKAGE
+CORE = {"dlo", "shapes", "metrics", "geometry", "dlo_geometry", "errors", "exit_codes", "models"}
+APP = {"scenario", "task", "diagram", "summarize", "run_outputs", "simulation", "sweep"}
 LAYERS = (
-    ("core", {"dlo", "shapes", "metrics", "geometry", "dlo_geometry", "errors", "models", "stop"}),
+    ("core", CORE | {"outcome", "stop"}),
     ("algorithms", {"planning", "control"}),
     ("perception", {"perception"}),
     ("plants", {"plants"}),
     ("hardware", {"hardware"}),
     ("records", {"io", "viz"}),
-    ("app", {"scenario", "task", "diagram", "simulation", "sweep", "studies", "commands", "cli"}),
+    ("app", APP | {"studies", "commands", "cli"}),
 )
 LAYER_OF = {unit: rank for rank, (_, units) in enumerate(LAYERS) for unit in units}
 LAYER_OF[PACKAGE] = 0  # dlo_drake/__init__.py
