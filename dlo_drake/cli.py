@@ -18,7 +18,8 @@
                             [--clamp-offset M] [--rate HZ] [--max-age S] [--lcm-url URL]
                             [--duration S]
     dlo-drake reproduce --study STUDY [--out DIR] [--workers K] [--backend local|ray]
-    dlo-drake list FILE
+    dlo-drake list [FILE]
+    dlo-drake check-workspace [--scenarios FILE] [--directives URL] [--clearance] [NAME ...]
 
 Each command is a module of dlo_drake.commands. Exit status (dlo_drake.exit_codes): 0 when
 the runs completed (converged or not), 1 for a bug (its traceback is shown), 2 for a user

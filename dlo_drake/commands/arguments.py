@@ -3,6 +3,7 @@
 from pathlib import Path
 
 from dlo_drake.errors import UserError
+from dlo_drake.models import resolve_scenario_file
 from dlo_drake.scenario import IiwaLcm, Scenario, load_scenario
 
 
@@ -20,11 +21,13 @@ def make_dir(path: Path, option: str) -> Path:
 
 
 def lcm_scenario(args) -> Scenario:
-    """The scenario of `args.file`, `args.scenario`, `args.override`, with `--lcm-url` applied.
+    """The scenario of `args.file` (a path, or a shipped file's name), `args.scenario`,
+    `args.override`, with `--lcm-url` applied.
 
     Raises:
         UserError: --lcm-url given for a scenario whose plant is not `!IiwaLcm`.
     """
+    args.file = resolve_scenario_file(args.file)
     scenario = load_scenario(args.file, args.scenario, args.override)
     if args.lcm_url is not None:
         if not isinstance(scenario.plant, IiwaLcm):

@@ -15,7 +15,7 @@ from dlo_drake.errors import UserError
 
 def add_parser(commands) -> None:
     parser = commands.add_parser("camera-shapes", help="publish the VFP's shapes of a camera")
-    parser.add_argument("file", type=Path, help="scenario YAML file with plant: !IiwaLcm")
+    parser.add_argument("file", help="scenario YAML file with plant: !IiwaLcm (or a shipped name)")
     parser.add_argument("--scenario", help="scenario name in FILE (its DLO and LCM settings)")
     parser.add_argument("--override", help="YAML/JSON mapping applied over the scenario")
     parser.add_argument(
@@ -47,12 +47,12 @@ def add_parser(commands) -> None:
 def run(args) -> int:
     from pydrake.lcm import DrakeLcm
 
-    from dlo_drake.perception.calibration import PlaneCalibration
-    from dlo_drake.perception.frame_sources import open_frame_source
-    from dlo_drake.perception.shape_publisher import (
+    from dlo_drake.hardware.shape_publisher import (
         build_camera_shape_process,
         run_camera_shape_process,
     )
+    from dlo_drake.perception.calibration import PlaneCalibration
+    from dlo_drake.perception.frame_sources import open_frame_source
     from dlo_drake.scenario import IiwaLcm
 
     scenario = lcm_scenario(args)

@@ -13,7 +13,7 @@ from dlo_drake.scenario import ScenarioError
 
 def add_parser(commands) -> None:
     parser = commands.add_parser("fake-station", help="stand in for the two arms over LCM")
-    parser.add_argument("file", type=Path, help="scenario YAML file with plant: !IiwaLcm")
+    parser.add_argument("file", help="scenario YAML file with plant: !IiwaLcm (or a shipped name)")
     parser.add_argument("--scenario", help="scenario name in FILE (its initial shape is used)")
     parser.add_argument("--override", help="YAML/JSON mapping applied over the scenario")
     parser.add_argument("--lcm-url", help="LCM URL (default: the scenario's)")

@@ -23,7 +23,7 @@ MESHCAT_HOST = "localhost"
 def add_parser(commands) -> None:
     parser = commands.add_parser("run", help="simulate one scenario's closed loop")
     parser.add_argument(
-        "file", type=Path, help="scenario YAML file, e.g. diagrams/mass_spring.yaml"
+        "file", help="scenario YAML file (e.g. diagrams/mass_spring.yaml) or a shipped file's name"
     )
     parser.add_argument("--scenario", help="scenario name in FILE (needed when it holds several)")
     parser.add_argument("--override", help="YAML/JSON mapping applied over the scenario")

@@ -6,11 +6,12 @@ import sys
 from pathlib import Path
 
 from dlo_drake.commands.arguments import make_dir
+from dlo_drake.models import resolve_scenario_file
 
 
 def add_parser(commands) -> None:
     parser = commands.add_parser("table", help="run several scenarios and tabulate them")
-    parser.add_argument("file", type=Path, help="scenario YAML file")
+    parser.add_argument("file", help="scenario YAML file, or a shipped file's name")
     parser.add_argument("--scenario", nargs="+", help="scenario names (default: all)")
     parser.add_argument("--override", help="YAML/JSON mapping applied over every scenario")
     parser.add_argument("--out", type=Path, help="also write summaries.json and table.md here")
@@ -25,7 +26,7 @@ def run(args) -> int:
             f"  {name}: {summary.outcome} e_mean={summary.e_mean_m * 1e3:.2f} mm", file=sys.stderr
         )
 
-    summaries = sweep(args.file, args.override, args.scenario, progress)
+    summaries = sweep(resolve_scenario_file(args.file), args.override, args.scenario, progress)
     table = markdown_table(summaries)
     print(table)
     if args.out:
