@@ -153,6 +153,15 @@ class IiwaLcm:
     workspace: list[float] = dataclasses.field(default_factory=lambda: [-0.3, 1.0, -0.8, 0.8])
     # The grippers stay closer than this fraction of the DLO length (never stretch it).
     max_gripper_distance_fraction: float = 0.98
+    # drake-iiwa-driver aborts on a command within --start_command_guard of its first status:
+    # the first command waits for that guard (s) plus the margin (s) after the first status.
+    start_command_guard: float = 0.25
+    start_command_margin: float = 0.25
+    # Arms per driver process: 1, a driver per arm on the suffixed channels; 2, one driver run
+    # with --num_robots 2 for both, on IIWA_STATUS<shared_channel_suffix> and
+    # IIWA_COMMAND<shared_channel_suffix> with 14 joints (the left arm's first: its --fri_port).
+    driver_num_robots: int = 1
+    shared_channel_suffix: str = ""
     # The fake station's simulation (ignored with real arms):
     time_step: float = 0.001  # MultibodyPlant time step, s.
     dlo_period: float = 0.05  # Period of the DLO following the clamps and of its messages, s.
@@ -466,6 +475,13 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
         box = scenario.plant.workspace
         if len(box) != 4 or not (box[0] < box[1] and box[2] < box[3]):
             fail("plant.workspace", "[x_min, x_max, y_min, y_max] with min < max, m", box)
+        for key in ("start_command_guard", "start_command_margin"):
+            value = getattr(scenario.plant, key)
+            if not (math.isfinite(value) and value >= 0):
+                fail(f"plant.{key}", "a finite number of seconds >= 0", value)
+        robots = scenario.plant.driver_num_robots
+        if robots not in (1, 2):
+            fail("plant.driver_num_robots", "1 (a driver per arm) or 2 (one driver)", robots)
         if not scenario.plant.lcm_url.startswith(("udpm://", "memq://")):
             fail("plant.lcm_url", "an LCM URL (udpm://... or memq://...)", scenario.plant.lcm_url)
     if isinstance(scenario.plant, IiwaSim | IiwaLcm):

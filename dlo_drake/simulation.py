@@ -123,6 +123,8 @@ def _simulate(scenario: Scenario, name: str, loop: ClosedLoop, progress) -> _Sim
         return EventStatus.Succeeded()
 
     simulator.set_monitor(monitor)
+    if isinstance(loop.station, IiwaLcmInterface):
+        loop.station.connect()  # Waits (wall clock) for the arms, the shape, the drivers' guard.
     loop.set_initial_state(diagram_context)
     if isinstance(scenario.plant, IiwaLcm):
         simulator.set_target_realtime_rate(1.0)  # Real robots: the diagram's clock is the wall's.

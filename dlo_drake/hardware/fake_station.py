@@ -1,10 +1,15 @@
 """A stand-in for the two robots that speaks their LCM protocol (`dlo-drake fake-station`).
 
-Both arms in a MultibodyPlant behind Drake's own iiwa LCM driver systems (`BuildIiwaControl`:
-IiwaCommandReceiver, a position controller, IiwaStatusSender, status every 5 ms on
-IIWA_STATUS<suffix>, commands read from IIWA_COMMAND<suffix>), the mass-spring DLO following the
-tools, and its true points published on the shape channel as drake.lcmt_scope. It runs paced at
-real time (or faster) until stopped.
+Both arms in a MultibodyPlant, each under Drake's `SimIiwaDriver` (the robot's position
+control), behind an emulation of drake-iiwa-driver's `kuka_driver.cc`
+(dlo_drake.hardware.kuka_driver_emulator: its clock-sync stamps, start-command guard, entry
+hold, joint-limit clamp, external-torque stop and telemetry): a driver per arm on
+IIWA_STATUS<suffix> / IIWA_COMMAND<suffix> / IIWA_STATUS_TELEMETRY<suffix>, or one for both
+(`driver_num_robots: 2`, as `--num_robots 2`), status every 5 ms. The mass-spring DLO follows
+the tools, pulls on them (dlo_drake.hardware.tool_loads: a load on the plant and in the
+reported external torques, with an optional push on one tool), and its true points go out on
+the shape channel as drake.lcmt_scope. It runs paced at real time (or faster) until stopped,
+or until a driver aborts (`DriverAbort`, as the real driver's process would).
 
 With a camera (`CameraFeed`) the station stands in for the camera too: frames of its whole
 scene go out as JPEG lcmt_image_array (dlo_drake.hardware.station_camera, rendered in a process
@@ -15,17 +20,28 @@ measure that process's error.
 """
 
 import numpy as np
-from pydrake.lcm import DrakeLcm, DrakeLcmParams
-from pydrake.manipulation import BuildIiwaControl, IiwaDriver
+from pydrake.lcm import DrakeLcm
+from pydrake.manipulation import IiwaDriver, SimIiwaDriver
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
-from pydrake.systems.lcm import LcmInterfaceSystem
 
 from dlo_drake import stop
 from dlo_drake.dlo import DloParams
+from dlo_drake.hardware.kuka_driver_emulator import DriverBehaviour, KukaDriverEmulator
 from dlo_drake.hardware.lcm_io import DloPointsPublisher
 from dlo_drake.hardware.station_camera import CameraFeed, CameraStats, StationCamera
+from dlo_drake.hardware.tool_loads import ToolLoads, ToolPush
 from dlo_drake.plants.iiwa_station import add_arms_and_dlo
+from dlo_drake.plants.mass_spring import MassSpringModel
+
+STATUS, COMMAND, TELEMETRY = "IIWA_STATUS", "IIWA_COMMAND", "IIWA_STATUS_TELEMETRY"
+DRIVER_OUTPUTS = (
+    "position_measured",
+    "velocity_estimated",
+    "position_commanded",
+    "torque_measured",
+    "torque_commanded",
+)
 
 
 class FakeStation:
@@ -41,6 +57,8 @@ class FakeStation:
             channel).
         truth_channel: with a camera, also publish the true points on this channel (None: not
             at all).
+        behaviour: which of the real driver's behaviours the drivers follow (None: all).
+        push: a push on one tool, or None.
 
     Raises:
         ValueError: a truth channel without a camera, or the shape channel as truth channel.
@@ -53,6 +71,8 @@ class FakeStation:
         initial_points: np.ndarray,
         camera: CameraFeed | None = None,
         truth_channel: str | None = None,
+        behaviour: DriverBehaviour | None = None,
+        push: ToolPush | None = None,
     ):
         if truth_channel is not None and camera is None:
             raise ValueError("a truth channel needs a camera (without one the truth is the shape)")
@@ -64,24 +84,64 @@ class FakeStation:
         self._config = config
         builder = DiagramBuilder()
         arms_and_dlo = add_arms_and_dlo(builder, config, params, initial_points)
-        # One LCM bus per arm: the suffix makes IIWA_STATUS into IIWA_STATUS_LEFT, etc.
-        self._buses = []
-        for arm, suffix in zip(
-            arms_and_dlo.arms,
-            (config.left_channel_suffix, config.right_channel_suffix),
-            strict=True,
-        ):
-            bus = DrakeLcm(DrakeLcmParams(lcm_url=config.lcm_url, channel_suffix=suffix))
-            builder.AddNamedSystem(f"{arm.name}.lcm", LcmInterfaceSystem(bus))
-            BuildIiwaControl(
-                builder,
-                bus,
-                arms_and_dlo.plant,
-                arm.instance,
-                IiwaDriver(control_mode="position_only"),
-                arm.controller_plant,
+        plant, arms = arms_and_dlo.plant, arms_and_dlo.arms
+        loads = builder.AddNamedSystem(
+            "tool_loads", ToolLoads(plant, arms, MassSpringModel(params), push)
+        )
+        builder.Connect(plant.get_state_output_port(), loads.GetInputPort("plant_state"))
+        builder.Connect(arms_and_dlo.dlo_points, loads.GetInputPort("dlo_points"))
+        builder.Connect(
+            loads.GetOutputPort("applied_spatial_force"),
+            plant.get_applied_spatial_force_input_port(),
+        )
+        lcm = DrakeLcm(config.lcm_url)
+        behaviour = behaviour or DriverBehaviour()
+        if config.driver_num_robots == 2:  # One driver for both arms (--num_robots 2).
+            groups = [(config.shared_channel_suffix, [0, 1])]
+        else:
+            groups = [(config.left_channel_suffix, [0]), (config.right_channel_suffix, [1])]
+        self.drivers = []
+        for suffix, members in groups:
+            driver = builder.AddNamedSystem(
+                f"driver{suffix}",
+                KukaDriverEmulator(
+                    lcm,
+                    (STATUS + suffix, COMMAND + suffix, TELEMETRY + suffix),
+                    [arms[m].name for m in members],
+                    [arms_and_dlo.initial_positions[m] for m in members],
+                    behaviour,
+                    f"driver of {STATUS + suffix}",
+                    config.ik_period,
+                ),
             )
-            self._buses.append(bus)
+            for m in members:
+                arm = arms[m]
+                sim_driver = SimIiwaDriver.AddToBuilder(
+                    builder,
+                    plant,
+                    arm.instance,
+                    IiwaDriver(control_mode="position_only"),
+                    arm.controller_plant,
+                )
+                sim_driver.set_name(f"{arm.name}.sim_driver")
+                builder.Connect(
+                    driver.GetOutputPort(f"{arm.name}.position"),
+                    sim_driver.GetInputPort("position"),
+                )
+                for port in DRIVER_OUTPUTS:
+                    builder.Connect(
+                        sim_driver.GetOutputPort(port),
+                        driver.GetInputPort(f"{arm.name}.{port}"),
+                    )
+                builder.Connect(
+                    sim_driver.GetOutputPort("torque_external"),
+                    loads.GetInputPort(f"{arm.name}.contact_torque"),
+                )
+                builder.Connect(
+                    loads.GetOutputPort(f"{arm.name}.torque_external"),
+                    driver.GetInputPort(f"{arm.name}.torque_external"),
+                )
+            self.drivers.append(driver)
         points_channel = config.shape_channel if camera is None else truth_channel
         if points_channel is not None:
             publisher = builder.AddNamedSystem(

@@ -14,10 +14,23 @@ simulated arms turns gripper commands into joint commands, and the safety module
 (dlo_drake.hardware.safety). The interface exports the simulated plants' ports
 (`gripper_velocity_command` in, `dlo_points`, `gripper_poses` out) plus `fault`.
 
-Start-up: `IiwaLcmInterface(...)` waits for a settled stream (three consistent messages in a
-row) of status from both arms and of shape (clear error naming a silent channel), then
-`set_initial_state` starts every integrator and the first command at the measured positions:
-no jump.
+Layouts: a drake-iiwa-driver per arm (`driver_num_robots: 1`, channels with the left and
+right suffixes), or one driver run with `--num_robots 2` for both arms (`driver_num_robots: 2`:
+one status and one command channel, `IIWA_STATUS<shared_channel_suffix>`, 14 joints, the left
+arm's first; kuka_driver.cc's `KukaLCMClient` copies robot i's joints at offset 7 i).
+
+Start-up: constructing `IiwaLcmInterface(...)` builds the Diagram and subscribes, without
+waiting; `connect()` then blocks until every link speaks (clear error naming a silent channel
+after `startup_timeout`), before the simulation starts. It follows kuka_driver.cc:
+- a status stamped `utime = -1` (`TimeSyncFilter::to_host` before `sync_(200)` measurements)
+  is "not synchronized": ignored, never a duplicate; the status stream must then settle on the
+  driver's host-time stamps (three consistent statuses in a row);
+- no command goes out within `start_command_guard + start_command_margin` of the first status
+  this process heard (`KukaLCMClient::HandleCommandMessage` throws "First command received
+  within guard time" while `--start_command_guard` runs, which starts at the driver's first
+  status: ours can only be later), whichever process started first.
+`set_initial_state` then starts every integrator and the first command at the measured
+positions: no jump.
 """
 
 import numpy as np
@@ -28,6 +41,7 @@ from pydrake.manipulation import IiwaCommandSender, IiwaControlMode
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.lcm import LcmPublisherSystem
+from pydrake.systems.primitives import Multiplexer
 
 from dlo_drake.dlo import DloParams
 from dlo_drake.hardware.lcm_io import (
@@ -89,10 +103,11 @@ class JointClampPoseSensor(LeafSystem):
 
 
 class IiwaStatusDecoder(LeafSystem):
-    """``position_measured`` and ``velocity_estimated`` (7 each, rad and rad/s) of the latest
-    valid lcmt_iiwa_status."""
+    """``position_measured`` and ``velocity_estimated`` (7 each, rad and rad/s) of one arm in the
+    latest valid lcmt_iiwa_status: joints ``offset .. offset + 6`` (offset 7 for the second arm
+    of a `--num_robots 2` driver)."""
 
-    def __init__(self):
+    def __init__(self, offset: int = 0):
         super().__init__()
         self._message = self.DeclareAbstractInputPort(
             "message", AbstractValue.Make(lcmt_iiwa_status())
@@ -105,7 +120,7 @@ class IiwaStatusDecoder(LeafSystem):
                 name,
                 7,
                 lambda context, output, field=field: output.SetFromVector(
-                    getattr(self._message.Eval(context), field)
+                    getattr(self._message.Eval(context), field)[offset : offset + 7]
                 ),
             )
 
@@ -126,6 +141,15 @@ class DloPointsDecoder(LeafSystem):
 class IiwaLcmInterface:
     """Builds the LCM interface Diagram to the two arms; see the module docstring.
 
+    Construction does not wait for the network; call `connect()` before simulating.
+
+    Attributes:
+        diagram: the interface Diagram.
+        measured_positions: each arm's joint positions (rad) at `connect()`.
+        measured_poses: the planar gripper poses (6) at `connect()`, m and rad.
+        settled_initial_points: (N, 2) m, the first shape received: NaN until `connect()`
+            fills this same array.
+
     Args:
         config: the scenario's IiwaLcm settings.
         params: the DLO.
@@ -136,18 +160,27 @@ class IiwaLcmInterface:
     def __init__(
         self, config, params: DloParams, max_linear_speed: float, max_angular_speed: float
     ):
+        self._config = config
         kinematics = MultibodyPlant(0.0)
         load_directives(kinematics, config.directives)
         self._arms = arm_models(kinematics)
-        suffixes = (config.left_channel_suffix, config.right_channel_suffix)
         period = config.ik_period
         builder = DiagramBuilder()
-        self._status_inputs = [
-            builder.AddNamedSystem(
-                f"{arm.name}.status_input", _status_input(config, STATUS + suffix, arm)
-            )
-            for arm, suffix in zip(self._arms, suffixes, strict=True)
-        ]
+        if config.driver_num_robots == 2:  # One driver, one channel pair, 14 joints.
+            suffixes = (config.shared_channel_suffix,)
+            self._status_inputs = [
+                builder.AddNamedSystem(
+                    "status_input", _status_input(config, STATUS + suffixes[0], self._arms)
+                )
+            ]
+        else:
+            suffixes = (config.left_channel_suffix, config.right_channel_suffix)
+            self._status_inputs = [
+                builder.AddNamedSystem(
+                    f"{arm.name}.status_input", _status_input(config, STATUS + suffix, [arm])
+                )
+                for arm, suffix in zip(self._arms, suffixes, strict=True)
+            ]
         self._shape_input = builder.AddNamedSystem(
             "shape_input",
             LcmMessageInput(
@@ -159,20 +192,12 @@ class IiwaLcmInterface:
                 clock_slack=0.5 * config.shape_timeout,
             ),
         )
-        # Start-up: every link must speak before anything is commanded.
-        self._first_links = [
-            link.wait_for_stream(config.startup_timeout)
-            for link in (*self._status_inputs, self._shape_input)
-        ]
-        self.measured_positions = [
-            np.array(link.stream.used.message.joint_position_measured)
-            for link in self._first_links[:2]
-        ]
-        self.settled_initial_points = np.array(
-            self._first_links[2].stream.used.message.value
-        ).reshape(-1, 2)
+        self._first_links = None
+        self.measured_positions = [arm.default_positions.copy() for arm in self._arms]
+        self.settled_initial_points = np.full((params.num_points, 2), np.nan)
 
         sensor = builder.AddNamedSystem("clamp_pose_sensor", JointClampPoseSensor(self._arms))
+        self._sensor = sensor
         self.measured_poses = sensor.poses(self.measured_positions)
         decoder = builder.AddNamedSystem("shape_decoder", DloPointsDecoder(params.num_points))
         builder.Connect(self._shape_input.GetOutputPort("message"), decoder.get_input_port())
@@ -184,6 +209,7 @@ class IiwaLcmInterface:
         )
         gripper_safety = builder.AddNamedSystem("gripper_safety", GripperCommandSafety(limits))
         builder.Connect(sensor.get_output_port(), gripper_safety.GetInputPort("gripper_poses"))
+        # The IK's nominal posture is the measured one, set by connect().
         self._path = ArmCommandPath(
             builder,
             self._arms,
@@ -208,11 +234,12 @@ class IiwaLcmInterface:
                     link.GetOutputPort(port), watchdog.GetInputPort(f"{link.channel}.{port}")
                 )
         self._joint_safety = []
-        command_lcm = DrakeLcm(config.lcm_url)
-        for index, (arm, status_input, suffix) in enumerate(
-            zip(self._arms, self._status_inputs, suffixes, strict=True)
-        ):
-            receiver = builder.AddNamedSystem(f"{arm.name}.status_decoder", IiwaStatusDecoder())
+        for index, arm in enumerate(self._arms):
+            status_input = self._status_inputs[index if len(self._status_inputs) == 2 else 0]
+            offset = 7 * index if len(self._status_inputs) == 1 else 0
+            receiver = builder.AddNamedSystem(
+                f"{arm.name}.status_decoder", IiwaStatusDecoder(offset)
+            )
             builder.Connect(status_input.GetOutputPort("message"), receiver.get_input_port())
             builder.Connect(
                 receiver.GetOutputPort("position_measured"),
@@ -233,12 +260,26 @@ class IiwaLcmInterface:
                 self._path.joint_positions(index), safety.GetInputPort("position_desired")
             )
             builder.Connect(watchdog.get_output_port(), safety.GetInputPort("fault"))
+            self._joint_safety.append(safety)
+        command_lcm = DrakeLcm(config.lcm_url)
+        if len(suffixes) == 1:  # Both arms' commands in one message, the left arm's first.
+            both = builder.AddNamedSystem("joint_commands", Multiplexer([7, 7]))
+            for index, safety in enumerate(self._joint_safety):
+                builder.Connect(safety.get_output_port(), both.get_input_port(index))
+            command_sources = [("", both.get_output_port(), 14)]
+        else:
+            command_sources = [
+                (f"{arm.name}.", safety.get_output_port(), 7)
+                for arm, safety in zip(self._arms, self._joint_safety, strict=True)
+            ]
+        for (prefix, source, num_joints), suffix in zip(command_sources, suffixes, strict=True):
             sender = builder.AddNamedSystem(
-                f"{arm.name}.command_sender", IiwaCommandSender(7, IiwaControlMode.kPositionOnly)
+                f"{prefix}command_sender",
+                IiwaCommandSender(num_joints, IiwaControlMode.kPositionOnly),
             )
-            builder.Connect(safety.get_output_port(), sender.GetInputPort("position"))
+            builder.Connect(source, sender.GetInputPort("position"))
             publisher = builder.AddNamedSystem(
-                f"{arm.name}.command_publisher",
+                f"{prefix}command_publisher",
                 LcmPublisherSystem.Make(
                     COMMAND + suffix,
                     lcmt_iiwa_command,
@@ -248,7 +289,6 @@ class IiwaLcmInterface:
                 ),
             )
             builder.Connect(sender.get_output_port(), publisher.get_input_port())
-            self._joint_safety.append(safety)
         builder.ExportInput(
             gripper_safety.GetInputPort("gripper_velocity_command"), "gripper_velocity_command"
         )
@@ -258,8 +298,42 @@ class IiwaLcmInterface:
         self.diagram: Diagram = builder.Build()
         self.diagram.set_name("iiwa_lcm")
 
+    def connect(self) -> None:
+        """Wait (wall clock) until every link speaks and the drivers' start-up passed; take the
+        measured joint positions, gripper poses and first shape (see the module docstring).
+
+        Raises:
+            StationError: naming a channel whose stream did not settle within
+                `startup_timeout` s (and why its messages were ignored, if any were).
+        """
+        config = self._config
+        hold_off = config.start_command_guard + config.start_command_margin
+        self._first_links = [
+            link.wait_for_stream(config.startup_timeout, hold_off) for link in self._status_inputs
+        ] + [self._shape_input.wait_for_stream(config.startup_timeout)]
+        statuses = [
+            np.asarray(link.stream.used.message.joint_position_measured)
+            for link in self._first_links[:-1]
+        ]
+        if len(statuses) == 1:
+            statuses = [statuses[0][:7], statuses[0][7:14]]
+        self.measured_positions = statuses
+        self.measured_poses = self._sensor.poses(self.measured_positions)
+        self.settled_initial_points[:] = np.reshape(
+            self._first_links[-1].stream.used.message.value, (-1, 2)
+        )
+        for integrator, q in zip(self._path.integrators, statuses, strict=True):
+            integrator.get_mutable_parameters().set_nominal_joint_position(q)
+
     def set_initial_state(self, context) -> None:
-        """Start every integrator, the held commands and the inputs at what was measured."""
+        """Start every integrator, the held commands and the inputs at what `connect()`
+        measured.
+
+        Raises:
+            RuntimeError: `connect()` was not called.
+        """
+        if self._first_links is None:
+            raise RuntimeError("IiwaLcmInterface.connect() must come before set_initial_state")
         diagram = self.diagram
         self._path.set_initial_state(diagram, context, self.measured_positions, self.measured_poses)
         for safety, q in zip(self._joint_safety, self.measured_positions, strict=True):
@@ -286,12 +360,14 @@ class IiwaLcmInterface:
         )
 
 
-def _status_input(config, channel: str, arm: ArmModel) -> LcmMessageInput:
-    """The status input of one arm: statuses within its joint limits, newer than the last one
-    used and no faster than its velocity limits allow."""
-    plant = arm.controller_plant
-    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
-    velocity_limits = plant.GetVelocityUpperLimits()
+def _status_input(config, channel: str, arms: list[ArmModel]) -> LcmMessageInput:
+    """The status input of one driver serving `arms` (one, or both in order): statuses within
+    their joint limits, newer than the last one used and no faster than their velocity limits
+    allow."""
+    plants = [arm.controller_plant for arm in arms]
+    lower = np.concatenate([plant.GetPositionLowerLimits() for plant in plants])
+    upper = np.concatenate([plant.GetPositionUpperLimits() for plant in plants])
+    velocity_limits = np.concatenate([plant.GetVelocityUpperLimits() for plant in plants])
     return LcmMessageInput(
         config.lcm_url,
         channel,

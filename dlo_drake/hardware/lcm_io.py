@@ -39,8 +39,19 @@ SETTLE = 3
 def iiwa_status_problem(
     message: lcmt_iiwa_status, lower: np.ndarray, upper: np.ndarray
 ) -> Problem | None:
-    """Why an iiwa status cannot be used: a joint count or array size other than len(lower),
-    non-finite values, or measured positions outside [lower, upper] (rad); else None."""
+    """Why an iiwa status cannot be used: a negative utime (drake-iiwa-driver's "not yet
+    synchronized" stamp), a joint count or array size other than len(lower), non-finite values,
+    or measured positions outside [lower, upper] (rad); else None.
+
+    kuka_driver.cc stamps each status with `TimeSyncFilter::to_host`, which returns -1 until
+    the filter holds `sync_(200)` measurements (about the first second of statuses): such a
+    status is not used, and is not a duplicate of the one before either.
+    """
+    if message.utime < 0:
+        return Problem(
+            "not synchronized",
+            f"utime {message.utime}: the driver's clock sync is still settling",
+        )
     num_joints = len(lower)
     if message.num_joints != num_joints:
         return Problem("wrong size", f"num_joints {message.num_joints}, expected {num_joints}")
@@ -188,10 +199,9 @@ class LcmMessageInput(LeafSystem):
         self._inbox: list[tuple[float, float, bytes]] = []
         self._polled_at = time.monotonic()  # When the latest poll of the channel started.
         self._previous_poll = self._polled_at
-        self._lcm.Subscribe(
-            channel,
-            lambda data: self._inbox.append((self._previous_poll, time.monotonic(), data)),
-        )
+        # When the first message on the channel was handled (time.monotonic(), s), None before.
+        self.first_heard_at: float | None = None
+        self._lcm.Subscribe(channel, self._receive)
         self._state_index = self.DeclareAbstractState(AbstractValue.Make(LinkState()))
         self._received_index = self.DeclareDiscreteState(np.array([-1.0]))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._poll)
@@ -218,9 +228,10 @@ class LcmMessageInput(LeafSystem):
             prerequisites_of_calc=ticket,
         )
 
-    def wait_for_stream(self, timeout: float) -> LinkState:
+    def wait_for_stream(self, timeout: float, hold_off: float = 0.0) -> LinkState:
         """Block (wall clock) until SETTLE consecutive messages were used, each consistent with
-        the one before, and return the link's state (for `start`).
+        the one before, and at least `hold_off` s have passed since the first message on the
+        channel was heard (any message, used or not); return the link's state (for `start`).
 
         Raises:
             StationError: naming the channel (and why its messages were ignored, if any were),
@@ -231,7 +242,7 @@ class LcmMessageInput(LeafSystem):
         while time.monotonic() < deadline:
             self._handle(10)
             link = self._take_inbox(link)
-            if link.stream.settled >= SETTLE:
+            if link.stream.settled >= SETTLE and time.monotonic() >= self.first_heard_at + hold_off:
                 return link
         heard = (
             f"; {link.total_ignored()} messages ignored, the latest: {link.latest_problem}"
@@ -252,6 +263,12 @@ class LcmMessageInput(LeafSystem):
         )
         context.get_mutable_abstract_state(self._state_index).set_value(link)
         context.SetDiscreteState(self._received_index, [context.get_time()])
+
+    def _receive(self, data: bytes) -> None:
+        now = time.monotonic()
+        if self.first_heard_at is None:
+            self.first_heard_at = now
+        self._inbox.append((self._previous_poll, now, data))
 
     def _handle(self, timeout_ms: int) -> None:
         """Handle the pending messages, stamped with the window in which they arrived."""
