@@ -59,7 +59,7 @@ class DriverBehaviour:
 
     sync_measurements: int = 200  # TimeSyncFilter's count; 0: host time from the first status.
     start_command_guard: float = 0.25  # --start_command_guard, s; 0: no guard.
-    hold_entry_position: bool = True  # False: hold nothing, command the latest (none: entry).
+    hold_entry_position: bool = True  # False: command the measured position until a command.
     clamp_joint_limits: bool = True  # ApplyJointLimits.
     torque_stop: bool = True  # CheckSafety.
     ext_trq_limit: float = EXT_TRQ_LIMIT  # --ext_trq_limit, N m.
@@ -243,16 +243,18 @@ class KukaDriverEmulator(LeafSystem):
                 print(self._robot_state(status, robot, joint), file=sys.stderr)
                 print(f"dlo-drake: {self._name}: {process.stopped}", file=sys.stderr)
                 return
-        command = np.concatenate([self._command(robot) for robot in range(len(self._arms))])
+        command = np.concatenate([self._command(robot, status) for robot in range(len(self._arms))])
         discrete_state.get_mutable_vector(self._position_index).SetFromVector(command)
         self._publish(status)
 
-    def _command(self, robot: int) -> np.ndarray:
-        """KukaFRIClient::command: the entry position until a valid command, then the latest
-        command's joints of this robot, clamped."""
+    def _command(self, robot: int, status: lcmt_iiwa_status) -> np.ndarray:
+        """KukaFRIClient::command: the entry position until a valid command (without the
+        hold: the measured one), then the latest command's joints of this robot, clamped."""
         command = self.process.command
         if command is None or command.utime == -1:
-            return self._entry[robot]
+            if self._behaviour.hold_entry_position:
+                return self._entry[robot]
+            return np.asarray(self._robot(status.joint_position_measured, robot))
         q = np.asarray(self._robot(command.joint_position, robot), dtype=float)
         if len(q) != NUM_JOINTS:  # The driver asserts num_joints >= its joints.
             raise DriverAbort(

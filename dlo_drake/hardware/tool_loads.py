@@ -1,5 +1,5 @@
-"""What loads the fake station's tools: the cable's pull and an optional push, as forces on the
-MultibodyPlant and as the external joint torques the iiwa reports.
+"""What loads the fake station's tools: the cable's pull and an optional push, in the external
+joint torques the iiwa reports (and the push also on the MultibodyPlant).
 
 The quasi-static DLO (dlo_drake.plants.mass_spring) holds each gripper's two clamped points:
 the cable's force on a clamped point c_k is -dE/dc_k, so gripper 1 (c_1, c_2) feels the planar
@@ -7,7 +7,10 @@ force F = -(g_1 + g_2) at c_1 and the moment M_z = cross(c_2 - c_1, -g_2) about 
 c_N and c_{N-1}, likewise). A push is a constant force (N) on one tool's clamp point from a
 time on: someone leaning on an arm. The plant's own contact forces reach the external torque
 through SimIiwaDriver's `torque_external`; the cable and the push through the clamp frame's
-Jacobian, tau = J^T [M; F] (the torque the arm's sensors attribute to an outside load).
+Jacobian, tau = J^T [M; F] (the torque the arm's sensors attribute to an outside load). The
+cable's load is not applied to the plant: the DLO follows the clamps at its own period, and a
+stiff spring sampled that late would drive the arms unstably, while the stiff position control
+resists a load of this size with no visible motion anyway.
 """
 
 import dataclasses
