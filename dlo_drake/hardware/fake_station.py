@@ -90,10 +90,11 @@ class FakeStation:
         )
         builder.Connect(plant.get_state_output_port(), loads.GetInputPort("plant_state"))
         builder.Connect(arms_and_dlo.dlo_points, loads.GetInputPort("dlo_points"))
-        builder.Connect(
-            loads.GetOutputPort("applied_spatial_force"),
-            plant.get_applied_spatial_force_input_port(),
-        )
+        if push is not None:  # Else no load on the plant: spare its every step the port.
+            builder.Connect(
+                loads.GetOutputPort("applied_spatial_force"),
+                plant.get_applied_spatial_force_input_port(),
+            )
         lcm = DrakeLcm(config.lcm_url)
         behaviour = behaviour or DriverBehaviour()
         if config.driver_num_robots == 2:  # One driver for both arms (--num_robots 2).

@@ -67,11 +67,13 @@ class ToolLoads(LeafSystem):
         - <arm>.contact_torque
         output_ports:
         - applied_spatial_force
+        - load_torques
         - <arm>.torque_external
 
     ``plant_state`` the plant's state; ``dlo_points`` (2N, m); ``<arm>.contact_torque`` (7,
     N m) SimIiwaDriver's external torque from contact; ``applied_spatial_force`` the loads for
-    the plant; ``<arm>.torque_external`` (7, N m) contact plus J^T (cable + push).
+    the plant; ``load_torques`` (14, N m) J^T (cable + push) of both arms;
+    ``<arm>.torque_external`` (7, N m) the contact torque plus its share of ``load_torques``.
 
     Args:
         plant: the station's plant (finalized).
@@ -103,12 +105,19 @@ class ToolLoads(LeafSystem):
             lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
             self._calc_forces,
         )
+        # J^T (cable + push) of both arms, computed once per context (a cached output).
+        self._load_torques = self.DeclareVectorOutputPort(
+            "load_torques",
+            14,
+            lambda context, output: output.SetFromVector(np.concatenate(self._torques(context))),
+        )
         for index, arm in enumerate(arms):
             self.DeclareVectorOutputPort(
                 f"{arm.name}.torque_external",
                 7,
                 lambda context, output, index=index: output.SetFromVector(
-                    self._contact[index].Eval(context) + self._torques(context)[index]
+                    self._contact[index].Eval(context)
+                    + self._load_torques.Eval(context)[7 * index : 7 * index + 7]
                 ),
             )
 

@@ -1,0 +1,163 @@
+"""The controller against the fake station's drake-iiwa-driver emulation, two processes over
+udpm with ttl=0 (every packet stays on this host): start orders, the start guard, a torque stop,
+the one-driver layout. Shared by tests/hardware/test_driver_start_up.py and
+benchmarks/lcm_start_order.py (the start-order table)."""
+
+import contextlib
+import dataclasses
+import functools
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from drake import lcmt_iiwa_command, lcmt_iiwa_status
+from pydrake.lcm import DrakeLcm
+
+ROOT = Path(__file__).parents[2]
+LCM_FILE = ROOT / "diagrams" / "iiwa_lcm.yaml"
+# U1 at four times the paper's pace (the same step per iteration): about 7 s of commands.
+FAST = "controller: {period: 0.25, max_linear_speed: 0.12, max_angular_speed: 0.32}"
+WAIT = 90.0  # Bound on any one process's life in these runs, s.
+
+
+def lcm_url(offset: int) -> str:
+    return f"udpm://239.255.76.67:{8300 + (os.getpid() * 13 + offset) % 100}?ttl=0"
+
+
+def dlo_drake(*args, log: Path) -> subprocess.Popen:
+    """A `dlo-drake` process, its stderr and stdout in `log`."""
+    with open(log, "w") as stream:
+        return subprocess.Popen(
+            [sys.executable, "-m", "dlo_drake.cli", *map(str, args)],
+            cwd=ROOT,
+            stdout=stream,
+            stderr=subprocess.STDOUT,
+        )
+
+
+def stop(process: subprocess.Popen, timeout: float = 20.0) -> int:
+    """SIGTERM, then SIGKILL if it does not end; the exit code."""
+    if process.poll() is None:
+        process.send_signal(signal.SIGTERM)
+    try:
+        return process.wait(timeout)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        return process.wait()
+
+
+@contextlib.contextmanager
+def processes():
+    """A list to add processes to; every one is stopped on exit."""
+    started: list[subprocess.Popen] = []
+    try:
+        yield started
+    finally:
+        for process in started:
+            stop(process)
+
+
+def station_process(url: str, log: Path, *flags) -> subprocess.Popen:
+    return dlo_drake(
+        "fake-station", LCM_FILE, "--scenario", "U1", "--lcm-url", url, *flags, log=log
+    )
+
+
+def run_process(url: str, out: Path, plant: str = "", *extra) -> subprocess.Popen:
+    """The controller on U1 (FAST), waiting up to 60 s for the arms; `plant` adds IiwaLcm
+    fields, e.g. "driver_num_robots: 2"."""
+    fields = ", ".join(field for field in ("startup_timeout: 60", plant) if field)
+    return dlo_drake(
+        "run",
+        LCM_FILE,
+        "--scenario",
+        "U1",
+        "--lcm-url",
+        url,
+        "--out",
+        out,
+        "--quiet",
+        "--override",
+        f"{{plant: !IiwaLcm {{{fields}}}, {FAST}}}",
+        *extra,
+        log=out.parent / f"{out.name}.log",
+    )
+
+
+def wait_for(process: subprocess.Popen, timeout: float = WAIT) -> int:
+    """The exit code, or the SIGTERM'd one when `process` runs past `timeout` s."""
+    try:
+        return process.wait(timeout)
+    except subprocess.TimeoutExpired:
+        return stop(process)
+
+
+class Listener:
+    """Statuses and commands on the bus: per channel, (wall time, message)."""
+
+    def __init__(self, url: str, channels: list[str]):
+        self._bus = DrakeLcm(url)
+        self.messages: dict[str, list] = {channel: [] for channel in channels}
+        for channel in channels:
+            kind = lcmt_iiwa_status if "STATUS" in channel else lcmt_iiwa_command
+            self._bus.Subscribe(channel, functools.partial(self._on, channel, kind))
+
+    def _on(self, channel: str, kind, data: bytes) -> None:
+        self.messages[channel].append((time.monotonic(), kind.decode(data)))
+
+    def poll_until(self, condition, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if condition():
+                return True
+            self._bus.HandleSubscriptions(5)
+        return condition()
+
+
+@dataclasses.dataclass
+class StartOrder:
+    """One start-order run: which process first, how long before the other, the outcome."""
+
+    first: str  # "controller" or "station"
+    delay: float  # s between the two starts
+    run_exit: int
+    station_exit: int | None  # None: still running when the run ended (no guard trip)
+    outcome: str
+    iterations: int
+    e_mean_m: float
+    station_output: str
+
+
+def start_order(first: str, delay: float, out: Path, offset: int) -> StartOrder:
+    """Start the controller or the station first, the other `delay` s later; U1 to its end."""
+    out.mkdir(parents=True, exist_ok=True)
+    url = lcm_url(offset)
+    with processes() as started:
+        if first == "controller":
+            started.append(run_process(url, out / "run"))
+            time.sleep(delay)  # The start order itself is what this measures.
+            started.append(station_process(url, out / "station.log"))
+            run, station = started
+        else:
+            started.append(station_process(url, out / "station.log"))
+            time.sleep(delay)
+            started.append(run_process(url, out / "run"))
+            station, run = started
+        run_exit = wait_for(run)
+        station_exit = station.poll()
+    summary_path = out / "run" / "summary.json"
+    summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
+    return StartOrder(
+        first,
+        delay,
+        run_exit,
+        station_exit,
+        summary.get("outcome", "no summary"),
+        summary.get("iterations", 0),
+        summary.get("e_mean_m", float("nan")),
+        (out / "station.log").read_text(),
+    )
