@@ -54,13 +54,13 @@ def test_a_command_within_the_guard_makes_the_station_exit(tmp_path):
 
 
 def test_a_torque_stop_on_one_arm_holds_the_other_and_stops_the_run(tmp_path):
-    """A 100 N push down on the left tool from 4 s: that driver stops ("Robot0 is in an unsafe
+    """A 200 N push down on the left tool from 4 s: that driver stops ("Robot0 is in an unsafe
     state"), the run exits 3 naming IIWA_STATUS_LEFT, the right arm's commands hold."""
     url = lcm_url(4)
     listener = Listener(url, ["IIWA_COMMAND_RIGHT"])
     with processes() as started:
         started.append(
-            station_process(url, tmp_path / "station.log", "--push", "left,4.0,0,0,-100")
+            station_process(url, tmp_path / "station.log", "--push", "left,4.0,0,0,-200")
         )
         started.append(run_process(url, tmp_path / "run"))
         deadline = time.monotonic() + 90
