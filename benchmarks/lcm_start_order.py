@@ -58,8 +58,9 @@ def main() -> None:
                 station = (
                     "running" if result.station_exit is None else f"exit {result.station_exit}"
                 )
+                outcome = result.outcome if result.run_exit == 0 else result.reason
                 rows.append(
-                    f"| {first} | {delay:g} | exit {result.run_exit}, {result.outcome} | "
+                    f"| {first} | {delay:g} | exit {result.run_exit}, {outcome} | "
                     f"{result.iterations} | {result.e_mean_m * 1e3:.2f} | {station}, {guard} |"
                 )
                 print(rows[-1], file=sys.stderr)

@@ -127,6 +127,7 @@ class StartOrder:
     run_exit: int
     station_exit: int | None  # None: still running when the run ended (no guard trip)
     outcome: str
+    reason: str
     iterations: int
     e_mean_m: float
     station_output: str
@@ -157,6 +158,7 @@ def start_order(first: str, delay: float, out: Path, offset: int) -> StartOrder:
         run_exit,
         station_exit,
         summary.get("outcome", "no summary"),
+        summary.get("reason", ""),
         summary.get("iterations", 0),
         summary.get("e_mean_m", float("nan")),
         (out / "station.log").read_text(),
