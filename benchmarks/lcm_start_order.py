@@ -50,20 +50,21 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         offset = 10
-        for first in ("controller", "station"):
-            for delay in args.delays:
-                offset += 1
-                result = start_order(first, delay, tmp / f"{first}_{delay:g}", offset)
-                guard = "GUARD TRIPPED" if "guard time" in result.station_output else "no trip"
-                station = (
-                    "running" if result.station_exit is None else f"exit {result.station_exit}"
-                )
-                outcome = result.outcome if result.run_exit == 0 else result.reason
-                rows.append(
-                    f"| {first} | {delay:g} | exit {result.run_exit}, {outcome} | "
-                    f"{result.iterations} | {result.e_mean_m * 1e3:.2f} | {station}, {guard} |"
-                )
-                print(rows[-1], file=sys.stderr)
+        cases = [(first, delay, ()) for first in ("controller", "station") for delay in args.delays]
+        cases.append(("controller", args.delays[0], ("--sync-measurements", "0")))
+        for first, delay, flags in cases:
+            offset += 1
+            out = tmp / f"{first}_{delay:g}_{len(flags)}"
+            result = start_order(first, delay, out, offset, flags)
+            guard = "GUARD TRIPPED" if "guard time" in result.station_output else "no trip"
+            station = "running" if result.station_exit is None else f"exit {result.station_exit}"
+            outcome = result.outcome if result.run_exit == 0 else result.reason
+            rows.append(
+                f"| {first} | {' '.join(flags) or 'defaults'} | {delay:g} | "
+                f"exit {result.run_exit}, {outcome} | "
+                f"{result.iterations} | {result.e_mean_m * 1e3:.2f} | {station}, {guard} |"
+            )
+            print(rows[-1], file=sys.stderr)
         code, output = guard_trip(tmp)
     stamp = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     text = "\n".join(
@@ -75,8 +76,9 @@ def main() -> None:
             "station emulating kuka_driver.cc (utime -1 for its first statuses, 0.25 s start",
             "guard). The second process starts `delay` s after the first.",
             "",
-            "| first | delay (s) | run | iterations | e_mean (mm) | station at the run's end |",
-            "|---|---|---|---|---|---|",
+            "| first | station flags | delay (s) | run | iterations | e_mean (mm) | station at the "
+            "run's end |",
+            "|---|---|---|---|---|---|---|",
             *rows,
             "",
             "A command sent at the station's first status (within its guard): the station exits "

@@ -96,6 +96,7 @@ class FakeStation:
                 plant.get_applied_spatial_force_input_port(),
             )
         lcm = DrakeLcm(config.lcm_url)
+        self.lcm = lcm  # The drivers' bus (with memq://, the only one that reaches them).
         behaviour = behaviour or DriverBehaviour()
         if config.driver_num_robots == 2:  # One driver for both arms (--num_robots 2).
             groups = [(config.shared_channel_suffix, [0, 1])]

@@ -49,6 +49,7 @@ from dlo_drake.hardware.lcm_io import (
     dlo_points_problem,
     iiwa_status_problem,
     joint_motion_problem,
+    wait_for_streams,
 )
 from dlo_drake.hardware.safety import (
     GripperCommandSafety,
@@ -308,9 +309,11 @@ class IiwaLcmInterface:
         """
         config = self._config
         hold_off = config.start_command_guard + config.start_command_margin
-        self._first_links = [
-            link.wait_for_stream(config.startup_timeout, hold_off) for link in self._status_inputs
-        ] + [self._shape_input.wait_for_stream(config.startup_timeout)]
+        self._first_links = wait_for_streams(
+            [*self._status_inputs, self._shape_input],
+            config.startup_timeout,
+            [hold_off] * len(self._status_inputs) + [0.0],
+        )
         statuses = [
             np.asarray(link.stream.used.message.joint_position_measured)
             for link in self._first_links[:-1]

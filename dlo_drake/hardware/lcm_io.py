@@ -229,27 +229,35 @@ class LcmMessageInput(LeafSystem):
         )
 
     def wait_for_stream(self, timeout: float, hold_off: float = 0.0) -> LinkState:
-        """Block (wall clock) until SETTLE consecutive messages were used, each consistent with
-        the one before, and at least `hold_off` s have passed since the first message on the
-        channel was heard (any message, used or not); return the link's state (for `start`).
+        """Block (wall clock) until the stream is ready (`stream_ready`) and return the link's
+        state (for `start`); `wait_for_streams` does this for several links at once.
 
         Raises:
             StationError: naming the channel (and why its messages were ignored, if any were),
-                when the stream does not settle within `timeout` s.
+                when the stream is not ready within `timeout` s.
         """
-        link = LinkState()
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            self._handle(10)
-            link = self._take_inbox(link)
-            if link.stream.settled >= SETTLE and time.monotonic() >= self.first_heard_at + hold_off:
-                return link
+        return wait_for_streams([self], timeout, [hold_off])[0]
+
+    def poll_stream(self, link: LinkState, timeout_ms: int = 0) -> LinkState:
+        """`link` after the channel's pending messages (waiting up to `timeout_ms` for one)."""
+        self._handle(timeout_ms)
+        return self._take_inbox(link)
+
+    def stream_ready(self, link: LinkState, hold_off: float = 0.0) -> bool:
+        """Whether SETTLE consecutive messages were used, each consistent with the one before,
+        and at least `hold_off` s (wall clock) have passed since the first message on the
+        channel was heard (any message, used or not)."""
+        return link.stream.settled >= SETTLE and time.monotonic() >= self.first_heard_at + hold_off
+
+    def silent_error(self, link: LinkState, timeout: float) -> StationError:
+        """The error for a stream not ready within `timeout` s: the channel and what was
+        ignored."""
         heard = (
             f"; {link.total_ignored()} messages ignored, the latest: {link.latest_problem}"
             if link.latest_problem is not None
             else ""
         )
-        raise StationError(
+        return StationError(
             f"no valid message stream on LCM channel {self.channel} within {timeout:.1f} s "
             f"(is the robot driver or the fake station running, on {self._lcm.get_lcm_url()}?)"
             f"{heard}"
@@ -343,6 +351,30 @@ class LcmMessageInput(LeafSystem):
         state.get_mutable_abstract_state(self._state_index).set_value(link)
         if link.used > before.used:
             state.get_mutable_discrete_state(self._received_index).SetFromVector([now])
+
+
+def wait_for_streams(
+    inputs: list[LcmMessageInput], timeout: float, hold_offs: list[float]
+) -> list[LinkState]:
+    """Poll every input together (no channel's messages wait while another is awaited) until
+    each stream is ready (`LcmMessageInput.stream_ready` with its hold-off, s); their states.
+
+    Raises:
+        StationError: for the first input, in order, not ready within `timeout` s (wall clock).
+    """
+    links = [LinkState() for _ in inputs]
+    deadline = time.monotonic() + timeout
+    while True:
+        links = [source.poll_stream(link, 2) for source, link in zip(inputs, links, strict=True)]
+        ready = [
+            source.stream_ready(link, hold_off)
+            for source, link, hold_off in zip(inputs, links, hold_offs, strict=True)
+        ]
+        if all(ready):
+            return links
+        if time.monotonic() >= deadline:
+            index = ready.index(False)
+            raise inputs[index].silent_error(links[index], timeout)
 
 
 class DloPointsPublisher(LeafSystem):

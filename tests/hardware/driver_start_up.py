@@ -133,18 +133,21 @@ class StartOrder:
     station_output: str
 
 
-def start_order(first: str, delay: float, out: Path, offset: int) -> StartOrder:
-    """Start the controller or the station first, the other `delay` s later; U1 to its end."""
+def start_order(
+    first: str, delay: float, out: Path, offset: int, station_flags: tuple[str, ...] = ()
+) -> StartOrder:
+    """Start the controller or the station (with `station_flags`) first, the other `delay` s
+    later; U1 to its end."""
     out.mkdir(parents=True, exist_ok=True)
     url = lcm_url(offset)
     with processes() as started:
         if first == "controller":
             started.append(run_process(url, out / "run"))
             time.sleep(delay)  # The start order itself is what this measures.
-            started.append(station_process(url, out / "station.log"))
+            started.append(station_process(url, out / "station.log", *station_flags))
             run, station = started
         else:
-            started.append(station_process(url, out / "station.log"))
+            started.append(station_process(url, out / "station.log", *station_flags))
             time.sleep(delay)
             started.append(run_process(url, out / "run"))
             station, run = started

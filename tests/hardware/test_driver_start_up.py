@@ -21,11 +21,19 @@ from hardware.driver_start_up import (
 GUARD_MESSAGE = "First command received within guard time.  Aborting."
 
 
-@pytest.mark.parametrize("first", ["controller", "station"])
-def test_either_start_order_converges_without_tripping_the_guard(tmp_path, first):
+@pytest.mark.parametrize(
+    "first, offset, flags",
+    [
+        ("controller", 1, ()),
+        ("station", 2, ()),
+        # Host stamps from the first status: only the controller's own hold-off keeps the guard.
+        ("controller", 6, ("--sync-measurements", "0")),
+    ],
+)
+def test_either_start_order_converges_without_tripping_the_guard(tmp_path, first, offset, flags):
     """Controller first (the station 1 s later) or station first: U1 converges and the station
     is still running when the run ends, its guard never tripped."""
-    result = start_order(first, 1.0, tmp_path, offset=1 if first == "controller" else 2)
+    result = start_order(first, 1.0, tmp_path, offset, flags)
     assert result.run_exit == 0, (tmp_path / "run.log").read_text()[-2000:]
     assert result.outcome == "converged"
     assert result.station_exit is None, result.station_output
