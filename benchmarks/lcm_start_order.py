@@ -6,6 +6,8 @@ comes within its start guard; writes docs/results/lcm_start_order.md.
 """
 
 import argparse
+import os
+import re
 import sys
 import tempfile
 import time
@@ -59,10 +61,12 @@ def main() -> None:
             guard = "GUARD TRIPPED" if "guard time" in result.station_output else "no trip"
             station = "running" if result.station_exit is None else f"exit {result.station_exit}"
             outcome = result.outcome if result.run_exit == 0 else result.reason
+            pace = re.search(r"\(([\d.]+) x real time\)", result.station_output)
             rows.append(
                 f"| {first} | {' '.join(flags) or 'defaults'} | {delay:g} | "
                 f"exit {result.run_exit}, {outcome} | "
-                f"{result.iterations} | {result.e_mean_m * 1e3:.2f} | {station}, {guard} |"
+                f"{result.iterations} | {result.e_mean_m * 1e3:.2f} | {station}, {guard} | "
+                f"{pace.group(1) if pace else '?'} | {os.getloadavg()[0]:.1f} |"
             )
             print(rows[-1], file=sys.stderr)
         code, output = guard_trip(tmp)
@@ -74,11 +78,13 @@ def main() -> None:
             f"Written by `benchmarks/lcm_start_order.py` on {stamp}. U1 over LCM",
             "(udpm, ttl=0) at four times the paper's pace (controller period 0.25 s), the fake",
             "station emulating kuka_driver.cc (utime -1 for its first statuses, 0.25 s start",
-            "guard). The second process starts `delay` s after the first.",
+            "guard). The second process starts `delay` s after the first. The machine's other",
+            f"work shows in the load average ({os.cpu_count()} CPUs): a station that falls",
+            "behind real time stalls its statuses past the controller's 100 ms watchdog.",
             "",
             "| first | station flags | delay (s) | run | iterations | e_mean (mm) | station at the "
-            "run's end |",
-            "|---|---|---|---|---|---|---|",
+            "run's end | station pace (x real time) | load average (1 min) |",
+            "|---|---|---|---|---|---|---|---|---|",
             *rows,
             "",
             "A command sent at the station's first status (within its guard): the station exits "

@@ -226,6 +226,7 @@ class IiwaLcmInterface:
                 [(s.channel, config.status_timeout) for s in self._status_inputs]
                 + [(self._shape_input.channel, config.shape_timeout)],
                 period,
+                labels=_link_labels(self._status_inputs, self._arms),
             ),
         )
         self._watchdog = watchdog
@@ -361,6 +362,16 @@ class IiwaLcmInterface:
         return self._watchdog.fault_message(
             self.diagram.GetSubsystemContext(self._watchdog, context)
         )
+
+
+def _link_labels(status_inputs: list[LcmMessageInput], arms: list[ArmModel]) -> dict[str, str]:
+    """Which arms each status channel serves, for the watchdog's message."""
+    if len(status_inputs) == 1:
+        return {status_inputs[0].channel: f"{arms[0].name} and {arms[1].name}, one driver"}
+    return {
+        link.channel: f"{arm.name}, gripper {index + 1}"
+        for index, (link, arm) in enumerate(zip(status_inputs, arms, strict=True))
+    }
 
 
 def _status_input(config, channel: str, arms: list[ArmModel]) -> LcmMessageInput:

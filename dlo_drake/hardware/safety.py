@@ -179,11 +179,19 @@ class LinkWatchdog(LeafSystem):
     Args:
         links: (name, timeout in s) for each watched link.
         period: the checking period, s.
+        labels: what a link's name stands for, said after it in the fault message (e.g.
+            {"IIWA_STATUS_LEFT": "iiwa_left, gripper 1"}).
     """
 
-    def __init__(self, links: list[tuple[str, float]], period: float):
+    def __init__(
+        self,
+        links: list[tuple[str, float]],
+        period: float,
+        labels: dict[str, str] | None = None,
+    ):
         super().__init__()
         self._links = links
+        self._labels = labels or {}
         self._received = [
             self.DeclareVectorInputPort(f"{name}.received_at", 1) for name, _ in links
         ]
@@ -211,7 +219,9 @@ class LinkWatchdog(LeafSystem):
             if received_at >= 0 and now - received_at > timeout:
                 state.get_mutable_discrete_state(self._fault_index).SetFromVector([1.0])
                 state.get_mutable_abstract_state(self._message_index).set_value(
-                    f"no valid message on {name} for {(now - received_at) * 1e3:.0f} ms "
+                    f"no valid message on {name}"
+                    + (f" ({self._labels[name]})" if name in self._labels else "")
+                    + f" for {(now - received_at) * 1e3:.0f} ms "
                     f"(timeout {timeout * 1e3:.0f} ms); {since_used.Eval(context)}"
                 )
                 return

@@ -82,7 +82,7 @@ def test_a_torque_stop_on_one_arm_holds_the_other_and_stops_the_run(tmp_path):
     assert exit_code == 3, (tmp_path / "run.log").read_text()[-2000:]
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["outcome"] == "fault"
-    assert "no valid message on IIWA_STATUS_LEFT" in summary["reason"]
+    assert "no valid message on IIWA_STATUS_LEFT (iiwa_left, gripper 1)" in summary["reason"]
     trip_utime = (summary["simulated_time_s"] - 0.05) * 1e6  # The run's 50 ms hold.
     held = np.array(
         [
