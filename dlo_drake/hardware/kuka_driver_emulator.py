@@ -24,7 +24,9 @@ Each behaviour follows the driver's source and can be switched off (`DriverBehav
 - `--num_robots 2`: one driver, one channel pair, 14 joints per status and command, robot i's
   joints at offset 7 i (`joint_offset = robot_id * kNumJoints`).
 Not emulated: the FRI session states (re-entering the command state holds and ignores LCM
-unless `--restart_fri`), torque mode, real-time scheduling.
+unless `--restart_fri`), torque mode, real-time scheduling, and the two-robot driver's extra
+statuses (it publishes after either robot's step, keeping robot 0's stamp; here both robots
+step together, one status per period).
 """
 
 import dataclasses
