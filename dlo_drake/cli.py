@@ -46,6 +46,7 @@ import sys
 from pathlib import Path
 
 from dlo_drake import stop
+from dlo_drake.hardware.driver_flags import add_driver_arguments
 from dlo_drake.scenario import ScenarioError, load_scenario, scenario_names
 from dlo_drake.studies.cli import add_reproduce_parser, reproduce_command
 
@@ -104,37 +105,7 @@ def _parser() -> argparse.ArgumentParser:
     station.add_argument(
         "--truth-channel", help="with --camera, publish the true DLO points on this channel"
     )
-    driver = station.add_argument_group(
-        "driver", "the emulated drake-iiwa-driver (kuka_driver.cc; each behaviour on by default)"
-    )
-    driver.add_argument(
-        "--num-robots", type=int, choices=(1, 2), help="arms per driver (default: the scenario's)"
-    )
-    driver.add_argument(
-        "--sync-measurements",
-        type=int,
-        default=200,
-        help="statuses of the clock sync before host-time stamps (utime -1 until then; 0: off)",
-    )
-    driver.add_argument(
-        "--start-command-guard",
-        type=float,
-        default=0.25,
-        help="abort on a command within this many s of the first status (0: off)",
-    )
-    driver.add_argument("--ext-trq-limit", type=float, default=60.0, help="N m, scaled per joint")
-    driver.add_argument("--joint-ext-trq-limit", help="7 comma-separated limits, N m")
-    for name, what in (
-        ("entry-hold", "holding the entry position until a command"),
-        ("limit-clamp", "clamping commands 1 degree inside the joint limits"),
-        ("torque-stop", "stopping a driver on an external torque above its limit"),
-        ("telemetry", "publishing IIWA_STATUS_TELEMETRY"),
-    ):
-        driver.add_argument(f"--no-{name}", action="store_true", help=f"no {what}")
-    driver.add_argument(
-        "--push",
-        help="ARM,T,FX,FY,FZ: push the left or right tool with this force (N, world) from T s",
-    )
+    add_driver_arguments(station)
     relay = commands.add_parser("lcm-relay", help="relay LCM to the controller with faults")
     relay.add_argument("--station-url", required=True, help="LCM URL of the arms")
     relay.add_argument("--controller-url", required=True, help="LCM URL of the controller")
@@ -370,6 +341,8 @@ def _lcm_scenario(args):
 def _fake_station(args) -> int:
     import time
 
+    from dlo_drake.errors import UserError
+    from dlo_drake.hardware.driver_flags import driver_options
     from dlo_drake.hardware.fake_station import FakeStation
     from dlo_drake.hardware.kuka_driver_emulator import DriverAbort
     from dlo_drake.hardware.station_camera import CameraFeed
@@ -413,7 +386,10 @@ def _fake_station(args) -> int:
             raise _UsageError(f"{given[0]} needs --camera")
     if args.num_robots is not None:
         scenario.plant.driver_num_robots = args.num_robots
-    behaviour, push = _driver_behaviour(args)
+    try:
+        behaviour, push = driver_options(args)
+    except UserError as error:
+        raise _UsageError(str(error)) from None
     initial, _ = task_shapes(scenario)
     try:
         station = FakeStation(
@@ -461,53 +437,6 @@ def _fake_station(args) -> int:
             file=sys.stderr,
         )
     return 0
-
-
-def _driver_behaviour(args):
-    """The fake station's DriverBehaviour and ToolPush (or None) from its flags."""
-    from dlo_drake.hardware.kuka_driver_emulator import (
-        DriverBehaviour,
-        parse_joint_ext_trq_limit,
-    )
-    from dlo_drake.hardware.tool_loads import ToolPush
-
-    if args.sync_measurements < 0:
-        raise _UsageError(f"--sync-measurements must be >= 0, got {args.sync_measurements}")
-    if not args.start_command_guard >= 0:
-        raise _UsageError(f"--start-command-guard must be >= 0 s, got {args.start_command_guard}")
-    if not args.ext_trq_limit > 0:
-        raise _UsageError(f"--ext-trq-limit must be > 0 N m, got {args.ext_trq_limit}")
-    joint_limits = None
-    if args.joint_ext_trq_limit is not None:
-        try:
-            joint_limits = parse_joint_ext_trq_limit(args.joint_ext_trq_limit)
-        except ValueError as error:
-            raise _UsageError(str(error)) from None
-    behaviour = DriverBehaviour(
-        sync_measurements=args.sync_measurements,
-        start_command_guard=args.start_command_guard,
-        hold_entry_position=not args.no_entry_hold,
-        clamp_joint_limits=not args.no_limit_clamp,
-        torque_stop=not args.no_torque_stop,
-        ext_trq_limit=args.ext_trq_limit,
-        joint_ext_trq_limit=joint_limits,
-        telemetry=not args.no_telemetry,
-    )
-    push = None
-    if args.push is not None:
-        parts = args.push.split(",")
-        try:
-            arm = ("left", "right").index(parts[0])
-            start, *force = (float(part) for part in parts[1:])
-            if len(force) != 3 or not start >= 0:
-                raise ValueError
-        except ValueError:
-            raise _UsageError(
-                f"--push must be ARM,T,FX,FY,FZ with ARM left or right, T >= 0 s and the force "
-                f"in N, got {args.push!r}"
-            ) from None
-        push = ToolPush(arm, start, tuple(force))
-    return behaviour, push
 
 
 def _lcm_relay(args) -> int:
