@@ -100,3 +100,19 @@ def test_construction_does_not_wait_and_connect_names_the_silent_channel():
         interface.set_initial_state(interface.diagram.CreateDefaultContext())
     with pytest.raises(StationError, match="IIWA_STATUS_LEFT"):
         interface.connect()
+
+
+@pytest.mark.parametrize(
+    "fields, named",
+    [
+        ("driver_num_robots: 3", "plant.driver_num_robots"),
+        ("start_command_guard: -0.1", "plant.start_command_guard"),
+        ("start_command_margin: .nan", "plant.start_command_margin"),
+    ],
+)
+def test_the_start_up_fields_are_validated(fields, named):
+    """A driver layout other than 1 or 2 and a negative or non-finite wait are named."""
+    from dlo_drake.scenario import ScenarioError, load_scenario
+
+    with pytest.raises(ScenarioError, match=named):
+        load_scenario("diagrams/iiwa_lcm.yaml", "U1", f"{{plant: !IiwaLcm {{{fields}}}}}")
