@@ -12,6 +12,7 @@ from pydrake.systems.framework import EventStatus
 
 from dlo_drake import stop
 from dlo_drake.diagram import ClosedLoop, build_diagram
+from dlo_drake.hardware.lcm_iiwa import IiwaLcmInterface
 from dlo_drake.metrics import mean_error
 from dlo_drake.outcome import Outcome
 from dlo_drake.perception.vfp_system import ShapeSourceError
@@ -121,6 +122,8 @@ def _simulate(scenario: Scenario, name: str, loop: ClosedLoop, progress) -> _Sim
         return EventStatus.Succeeded()
 
     simulator.set_monitor(monitor)
+    if isinstance(loop.station, IiwaLcmInterface):
+        loop.station.connect()  # Waits (wall clock) for the arms, the shape, the drivers' guard.
     loop.set_initial_state(diagram_context)
     if isinstance(scenario.plant, IiwaLcm):
         simulator.set_target_realtime_rate(1.0)  # Real robots: the diagram's clock is the wall's.

@@ -79,9 +79,7 @@ def scenario_tracks(path, names=None) -> dict:
         result = run_scenario(load_scenario(path, name), name=name)
         tracks[name] = {
             "ticks": np.array([gripper_poses_from_points(p) for p in result.record.points]),
-            "settled": gripper_poses_from_points(
-                np.array(result.summary.settled_initial_points)
-            ),
+            "settled": gripper_poses_from_points(np.array(result.summary.settled_initial_points)),
             "final": gripper_poses_from_points(np.array(result.summary.final_points)),
         }
     return tracks

@@ -8,6 +8,8 @@ from pathlib import Path
 
 from dlo_drake.commands.arguments import lcm_scenario
 from dlo_drake.errors import UserError
+from dlo_drake.exit_codes import error_exit_status
+from dlo_drake.hardware.driver_flags import add_driver_arguments
 from dlo_drake.scenario import ScenarioError
 
 
@@ -50,13 +52,16 @@ def add_parser(commands) -> None:
     parser.add_argument(
         "--truth-channel", help="with --camera, publish the true DLO points on this channel"
     )
+    add_driver_arguments(parser)
     parser.set_defaults(func=run)
 
 
 def run(args) -> int:
     import time
 
+    from dlo_drake.hardware.driver_flags import driver_options
     from dlo_drake.hardware.fake_station import FakeStation
+    from dlo_drake.hardware.kuka_driver_emulator import DriverAbort
     from dlo_drake.hardware.station_camera import CameraFeed
     from dlo_drake.perception.calibration import CalibrationError
     from dlo_drake.plants.arm_rig import StationError
@@ -96,10 +101,19 @@ def run(args) -> int:
         given = [option for option, value in camera_options.items() if value is not None]
         if given:
             raise UserError(f"{given[0]} needs --camera")
+    if args.num_robots is not None:
+        scenario.plant.driver_num_robots = args.num_robots
+    behaviour, push = driver_options(args)
     initial, _ = task_shapes(scenario)
     try:
         station = FakeStation(
-            scenario.plant, scenario.dlo_params(), initial, camera, args.truth_channel
+            scenario.plant,
+            scenario.dlo_params(),
+            initial,
+            camera,
+            args.truth_channel,
+            behaviour=behaviour,
+            push=push,
         )
     except StationError as error:
         raise ScenarioError(f"{args.file}: {error}") from None
@@ -116,7 +130,11 @@ def run(args) -> int:
                 file=sys.stderr,
             )
         started = time.monotonic()
-        reached = station.run(args.duration)
+        try:
+            reached = station.run(args.duration)
+        except DriverAbort as error:  # As kuka_driver.cc's process, the station ends.
+            print(f"dlo-drake: fake station: {error}", file=sys.stderr)
+            return error_exit_status(error)
         wall = time.monotonic() - started
         stats = station.camera_stats()
     print(

@@ -39,8 +39,19 @@ SETTLE = 3
 def iiwa_status_problem(
     message: lcmt_iiwa_status, lower: np.ndarray, upper: np.ndarray
 ) -> Problem | None:
-    """Why an iiwa status cannot be used: a joint count or array size other than len(lower),
-    non-finite values, or measured positions outside [lower, upper] (rad); else None."""
+    """Why an iiwa status cannot be used: a negative utime (drake-iiwa-driver's "not yet
+    synchronized" stamp), a joint count or array size other than len(lower), non-finite values,
+    or measured positions outside [lower, upper] (rad); else None.
+
+    kuka_driver.cc stamps each status with `TimeSyncFilter::to_host`, which returns -1 until
+    the filter holds `sync_(200)` measurements (about the first second of statuses): such a
+    status is not used, and is not a duplicate of the one before either.
+    """
+    if message.utime < 0:
+        return Problem(
+            "not synchronized",
+            f"utime {message.utime}: the driver's clock sync is still settling",
+        )
     num_joints = len(lower)
     if message.num_joints != num_joints:
         return Problem("wrong size", f"num_joints {message.num_joints}, expected {num_joints}")
@@ -188,10 +199,9 @@ class LcmMessageInput(LeafSystem):
         self._inbox: list[tuple[float, float, bytes]] = []
         self._polled_at = time.monotonic()  # When the latest poll of the channel started.
         self._previous_poll = self._polled_at
-        self._lcm.Subscribe(
-            channel,
-            lambda data: self._inbox.append((self._previous_poll, time.monotonic(), data)),
-        )
+        # When the first message on the channel was handled (time.monotonic(), s), None before.
+        self.first_heard_at: float | None = None
+        self._lcm.Subscribe(channel, self._receive)
         self._state_index = self.DeclareAbstractState(AbstractValue.Make(LinkState()))
         self._received_index = self.DeclareDiscreteState(np.array([-1.0]))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._poll)
@@ -218,27 +228,36 @@ class LcmMessageInput(LeafSystem):
             prerequisites_of_calc=ticket,
         )
 
-    def wait_for_stream(self, timeout: float) -> LinkState:
-        """Block (wall clock) until SETTLE consecutive messages were used, each consistent with
-        the one before, and return the link's state (for `start`).
+    def wait_for_stream(self, timeout: float, hold_off: float = 0.0) -> LinkState:
+        """Block (wall clock) until the stream is ready (`stream_ready`) and return the link's
+        state (for `start`); `wait_for_streams` does this for several links at once.
 
         Raises:
             StationError: naming the channel (and why its messages were ignored, if any were),
-                when the stream does not settle within `timeout` s.
+                when the stream is not ready within `timeout` s.
         """
-        link = LinkState()
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            self._handle(10)
-            link = self._take_inbox(link)
-            if link.stream.settled >= SETTLE:
-                return link
+        return wait_for_streams([self], timeout, [hold_off])[0]
+
+    def poll_stream(self, link: LinkState, timeout_ms: int = 0) -> LinkState:
+        """`link` after the channel's pending messages (waiting up to `timeout_ms` for one)."""
+        self._handle(timeout_ms)
+        return self._take_inbox(link)
+
+    def stream_ready(self, link: LinkState, hold_off: float = 0.0) -> bool:
+        """Whether SETTLE consecutive messages were used, each consistent with the one before,
+        and at least `hold_off` s (wall clock) have passed since the first message on the
+        channel was heard (any message, used or not)."""
+        return link.stream.settled >= SETTLE and time.monotonic() >= self.first_heard_at + hold_off
+
+    def silent_error(self, link: LinkState, timeout: float) -> StationError:
+        """The error for a stream not ready within `timeout` s: the channel and what was
+        ignored."""
         heard = (
             f"; {link.total_ignored()} messages ignored, the latest: {link.latest_problem}"
             if link.latest_problem is not None
             else ""
         )
-        raise StationError(
+        return StationError(
             f"no valid message stream on LCM channel {self.channel} within {timeout:.1f} s "
             f"(is the robot driver or the fake station running, on {self._lcm.get_lcm_url()}?)"
             f"{heard}"
@@ -252,6 +271,12 @@ class LcmMessageInput(LeafSystem):
         )
         context.get_mutable_abstract_state(self._state_index).set_value(link)
         context.SetDiscreteState(self._received_index, [context.get_time()])
+
+    def _receive(self, data: bytes) -> None:
+        now = time.monotonic()
+        if self.first_heard_at is None:
+            self.first_heard_at = now
+        self._inbox.append((self._previous_poll, now, data))
 
     def _handle(self, timeout_ms: int) -> None:
         """Handle the pending messages, stamped with the window in which they arrived."""
@@ -326,6 +351,30 @@ class LcmMessageInput(LeafSystem):
         state.get_mutable_abstract_state(self._state_index).set_value(link)
         if link.used > before.used:
             state.get_mutable_discrete_state(self._received_index).SetFromVector([now])
+
+
+def wait_for_streams(
+    inputs: list[LcmMessageInput], timeout: float, hold_offs: list[float]
+) -> list[LinkState]:
+    """Poll every input together (no channel's messages wait while another is awaited) until
+    each stream is ready (`LcmMessageInput.stream_ready` with its hold-off, s); their states.
+
+    Raises:
+        StationError: for the first input, in order, not ready within `timeout` s (wall clock).
+    """
+    links = [LinkState() for _ in inputs]
+    deadline = time.monotonic() + timeout
+    while True:
+        links = [source.poll_stream(link, 2) for source, link in zip(inputs, links, strict=True)]
+        ready = [
+            source.stream_ready(link, hold_off)
+            for source, link, hold_off in zip(inputs, links, hold_offs, strict=True)
+        ]
+        if all(ready):
+            return links
+        if time.monotonic() >= deadline:
+            index = ready.index(False)
+            raise inputs[index].silent_error(links[index], timeout)
 
 
 class DloPointsPublisher(LeafSystem):
