@@ -1,0 +1,77 @@
+"""`plant: !MultibodyCable {...}`: the configuration of the MultibodyPlant cable.
+
+The cable is a chain of rigid capsule links lying on a table under gravity, with Coulomb friction
+and bending stiffness from E I (dlo_drake.plants.multibody_cable, docs/multibody_cable.md). This
+module holds only the schema and its validation, so that the scenario schema can import it
+without importing Drake's MultibodyPlant.
+"""
+
+import dataclasses
+import math
+import typing
+
+from dlo_drake.errors import UserError
+
+
+class CableConfigError(UserError, ValueError):
+    """A `!MultibodyCable` field out of range; the message names the field (exit 2)."""
+
+
+# Largest MultibodyPlant time step the model accepts, s. The joints are implicit and stay stable
+# far beyond it, but a capsule falls through the table's contact layer and the tools' motion
+# over one step exceeds the cable's radius beyond it (benchmarks/multibody_cost.py measures the
+# time steps below it).
+MAX_TIME_STEP = 0.02
+
+
+@dataclasses.dataclass
+class MultibodyCable:
+    """`plant: !MultibodyCable {...}`, the DLO as a chain of rigid capsule links in a Drake
+    MultibodyPlant, lying on the table under gravity with Coulomb friction; its end links are
+    clamped in two tools that the planar command moves by stiff implicit PD joints."""
+
+    # Rigid links per feature-point segment l_s (>= 1); the inner N - 3 segments are chained.
+    links_per_segment: int = 2
+    time_step: float = 0.005  # MultibodyPlant discrete (SAP) time step, s, <= 0.02.
+    # Coulomb friction coefficient cable-table (>= 0): PVC on a melamine laminate, ~0.3-0.5.
+    friction: float = 0.4
+    density: float = 1400.0  # Mass density of the cable, kg/m^3 (PVC: 1300-1450).
+    # Bending damping time tau, s: each joint's damping is tau times its stiffness E I / l.
+    damping_time: float = 0.05
+    contact_stiffness: float = 1.0e4  # Point-contact stiffness of the cable on the table, N/m.
+    settle_time: float = 3.0  # Longest time the laid cable is let settle at start, s.
+    # The run fails (plant_failed) when the chain's end is this fraction of L off its tool.
+    max_stretch: float = 0.02
+
+
+def validate(config: MultibodyCable, where: str = "scenario") -> None:
+    """Check the fields' ranges.
+
+    Args:
+        config: the plant's configuration.
+        where: the file and scenario, for the message.
+
+    Raises:
+        CableConfigError: naming the field (``plant.<field>``) and what was expected.
+    """
+
+    def fail(field: str, expected: str, value) -> typing.NoReturn:
+        raise CableConfigError(f"{where}: plant.{field}: expected {expected}, got {value!r}")
+
+    def number(value) -> bool:
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+    links = config.links_per_segment
+    if isinstance(links, bool) or not isinstance(links, int) or links < 1:
+        fail("links_per_segment", "an integer >= 1", links)
+    step = config.time_step
+    if not (number(step) and math.isfinite(step) and 0 < step <= MAX_TIME_STEP):
+        fail("time_step", f"a time step in (0, {MAX_TIME_STEP}] s", step)
+    for field in ("density", "contact_stiffness", "settle_time", "max_stretch"):
+        value = getattr(config, field)
+        if not (number(value) and math.isfinite(value) and value > 0):
+            fail(field, "a finite number > 0", value)
+    for field in ("friction", "damping_time"):
+        value = getattr(config, field)
+        if not (number(value) and math.isfinite(value) and value >= 0):
+            fail(field, "a finite number >= 0", value)

@@ -1,0 +1,347 @@
+"""The MultibodyPlant cable: a chain of rigid capsule links on a table, held by two tools.
+
+Builds the physics Diagram (MultibodyPlant with discrete SAP contact + SceneGraph + the tools'
+reference) that `dlo_drake.plants.multibody_cable.MultibodyCablePlant` steps one control period
+at a time. Chain geometry and mechanics: `dlo_drake.plants.multibody_cable_chain`; equations:
+docs/multibody_cable.md.
+
+Bodies and joints (frames: x along the cable, z up; table top at z = 0, the cable's centreline
+at z = d/2):
+
+- each tool: world -> prismatic x -> prismatic y -> revolute z (the tool, x axis along the
+  heading phi into the cable), every joint driven by an implicit PD actuator towards the
+  commanded planar pose; tool 1 carries the clamped segment ``c_1 c_2``;
+- the chain: yaw joint at c_2, then per link a first half body, a pitch joint at its middle and a
+  second half body, a yaw joint at its end; the last yaw joint (at c_{N-1}) carries the clamped
+  segment ``c_{N-1} c_N``, which a weld constraint holds in tool 2;
+- every chain joint is a bending spring and damper, modelled as an implicit PD actuator with
+  gains ``(k_b, tau k_b)`` and desired state zero (stable at any time step);
+- the half links' capsules touch the table (a half-space) with point contact and Coulomb
+  friction; the cable's own capsules do not collide with each other.
+"""
+
+import dataclasses
+
+import numpy as np
+from pydrake.geometry import (
+    AddContactMaterial,
+    Capsule,
+    CollisionFilterDeclaration,
+    GeometrySet,
+    HalfSpace,
+    ProximityProperties,
+)
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    CoulombFriction,
+    DiscreteContactApproximation,
+    MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import (
+    FixedOffsetFrame,
+    PdControllerGains,
+    PrismaticJoint,
+    RevoluteJoint,
+    SpatialInertia,
+    UnitInertia,
+)
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource
+
+from dlo_drake.dlo import DloParams
+from dlo_drake.plants.multibody_cable_chain import (
+    bending_stiffness,
+    cylinder_inertia,
+    cylinder_mass,
+    feature_point_indices,
+    laid_joint_angles,
+    link_length,
+    num_links,
+)
+from dlo_drake.plants.multibody_cable_config import MultibodyCable
+
+# Mass of each of a tool's three bodies (two carriages and the tool), kg, and the tool's
+# rotational inertia about z, kg m^2: a light end effector.
+_TOOL_MASS = 0.5
+_TOOL_INERTIA = 1e-3
+# The tools' PD tracking: natural frequency (rad/s) and damping ratio of a tool body on its gains.
+_TOOL_FREQUENCY = 1000.0
+_TOOL_DAMPING_RATIO = 1.0
+# Relaxation time of SAP's contact dissipation, s.
+_CONTACT_RELAXATION_TIME = 0.01
+
+
+class ToolReference(LeafSystem):
+    """The tools' desired joint state: ``q_d = p0 + v (t - t0)``, ``v_d = v``.
+
+    Its numeric parameter ``[p0 (6), v (6), t0]`` is set once per control period: the desired
+    planar poses at the period's start (m, rad), the held velocity (m/s, rad/s) and the start
+    time (s).
+
+    .. pydrake_system::
+
+        name: ToolReference
+        output_ports:
+        - desired_state
+
+    ``desired_state`` (12): ``[x1, y1, phi1, x2, y2, phi2]`` then their rates.
+    """
+
+    def __init__(self, initial_poses: np.ndarray):
+        super().__init__()
+        value = np.concatenate([np.asarray(initial_poses, dtype=float), np.zeros(7)])
+        self._index = self.DeclareNumericParameter(BasicVector(value))
+        self.DeclareVectorOutputPort("desired_state", 12, self._calc)
+
+    def set_ramp(self, context, poses: np.ndarray, velocity: np.ndarray, start: float) -> None:
+        """Hold ``velocity`` from ``poses`` at time ``start`` on."""
+        context.get_mutable_numeric_parameter(self._index).SetFromVector(
+            np.concatenate([poses, velocity, [start]])
+        )
+
+    def _calc(self, context, output):
+        p = context.get_numeric_parameter(self._index).get_value()
+        velocity = p[6:12]
+        output.SetFromVector(
+            np.concatenate([p[:6] + velocity * (context.get_time() - p[12]), velocity])
+        )
+
+
+@dataclasses.dataclass
+class CableModel:
+    """The built physics Diagram and what the plant reads from it."""
+
+    diagram: object  # pydrake Diagram: plant, scene_graph, reference
+    plant: object  # MultibodyPlant
+    reference: ToolReference
+    tool_joints: list  # [x1, y1, yaw1, x2, y2, yaw2] joints
+    tool_bodies: list  # [tool 1, tool 2]
+    first_halves: list  # the M links' first half bodies (origins at the link junctions)
+    chain_joints: list  # yaw joints (M + 1) then pitch joints (M)
+    last_clamp: object  # the body of the clamped segment c_{N-1} c_N
+    params: DloParams
+    config: MultibodyCable
+    feature_indices: np.ndarray  # feature points among the chain's vertices
+
+    def laid_positions(self, points: np.ndarray) -> np.ndarray:
+        """The plant's generalized positions that lay the cable flat in a shape ((N, 2), m)."""
+        from dlo_drake.plants.mass_spring import gripper_poses_from_points
+
+        context = self.plant.CreateDefaultContext()
+        poses = gripper_poses_from_points(points)
+        for joint, value in zip(self.tool_joints, poses, strict=True):
+            joint.set_translation(context, value) if isinstance(
+                joint, PrismaticJoint
+            ) else joint.set_angle(context, value)
+        yaw = laid_joint_angles(points, self.config.links_per_segment)
+        for joint, angle in zip(self.chain_joints, yaw, strict=False):
+            joint.set_angle(context, angle)
+        return self.plant.GetPositions(context)
+
+    def vertices(self, plant_context) -> np.ndarray:
+        """``(M + 3, 3)`` the chain's vertices in world, m: c_1, c_2, the junctions, c_{N-1},
+        c_N (the clamp point of tool 2)."""
+        pose = self.plant.EvalBodyPoseInWorld
+        tool1 = pose(plant_context, self.tool_bodies[0])
+        points = [tool1.translation(), tool1 @ np.array([self.params.segment_length, 0.0, 0.0])]
+        for body in self.first_halves[1:] + [self.last_clamp, self.tool_bodies[1]]:
+            points.append(pose(plant_context, body).translation())
+        return np.array(points)
+
+    def clamp_gap(self, plant_context) -> float:
+        """Distance (m) between the chain's end and tool 2's clamp point: the weld's stretch."""
+        end = self.plant.EvalBodyPoseInWorld(plant_context, self.last_clamp) @ np.array(
+            [self.params.segment_length, 0.0, 0.0]
+        )
+        tool = self.plant.EvalBodyPoseInWorld(plant_context, self.tool_bodies[1]).translation()
+        return float(np.linalg.norm(end - tool))
+
+    def feature_points(self, plant_context) -> np.ndarray:
+        """``(N, 2)`` the feature points (m): the chain's vertices at arc lengths n l_s."""
+        return self.vertices(plant_context)[self.feature_indices, :2]
+
+    def gripper_poses(self, plant_context) -> np.ndarray:
+        """(6,) the tools' measured planar poses ``[x1, y1, phi1, x2, y2, phi2]``, m and rad."""
+        return np.array(
+            [
+                j.get_translation(plant_context)
+                if isinstance(j, PrismaticJoint)
+                else j.get_angle(plant_context)
+                for j in self.tool_joints
+            ]
+        )
+
+
+def _capsule_body(plant, name, instance, diameter, length, density):
+    """A half-link body: a solid cylinder from its frame's origin along x."""
+    mass = cylinder_mass(diameter, length, density)
+    moments = cylinder_inertia(mass, diameter, length)
+    inertia = SpatialInertia(
+        mass,
+        [length / 2.0, 0.0, 0.0],
+        UnitInertia(*(moments / mass)).ShiftFromCenterOfMass([-length / 2.0, 0.0, 0.0]),
+    )
+    return plant.AddRigidBody(name, instance, inertia)
+
+
+def _x_axis_capsule(length: float) -> RigidTransform:
+    """Pose of a capsule (axis z in Drake) that spans [0, length] along the body's x."""
+    return RigidTransform(RotationMatrix.MakeYRotation(np.pi / 2.0), [length / 2.0, 0.0, 0.0])
+
+
+def build_cable_model(
+    config: MultibodyCable, params: DloParams, initial_poses: np.ndarray
+) -> CableModel:
+    """Build the physics Diagram of the cable held by two tools.
+
+    Args:
+        config: a validated `MultibodyCable`.
+        params: the DLO (L, d, E, N).
+        initial_poses: (6,) the tools' planar poses the reference starts at, m and rad.
+    """
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=config.time_step, discrete_contact_approximation="sap"),
+        builder,
+    )
+    plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
+    tools = plant.AddModelInstance("tools")
+    cable = plant.AddModelInstance("cable")
+    d, ls, rho = params.diameter, params.segment_length, config.density
+    height = d / 2.0
+    k = config.links_per_segment
+    m_links = num_links(params, k)
+    half = link_length(params, k) / 2.0
+    kb = bending_stiffness(params, k)
+    cable_gains = PdControllerGains(p=kb, d=config.damping_time * kb)
+
+    # The tools: two carriages and the tool body per side, each joint PD-driven.
+    carriage = SpatialInertia(
+        _TOOL_MASS, np.zeros(3), UnitInertia(*(np.full(3, _TOOL_INERTIA / _TOOL_MASS)))
+    )
+    lin_kp = _TOOL_MASS * _TOOL_FREQUENCY**2
+    rot_kp = _TOOL_INERTIA * _TOOL_FREQUENCY**2
+    tool_joints, tool_bodies = [], []
+    for side in (1, 2):
+        parent = plant.world_frame()
+        offset = RigidTransform([0.0, 0.0, height])
+        for axis, name in (((1.0, 0.0, 0.0), "x"), ((0.0, 1.0, 0.0), "y"), (None, "yaw")):
+            body = plant.AddRigidBody(f"tool{side}_{name}", tools, carriage)
+            if axis is None:
+                joint = plant.AddJoint(
+                    RevoluteJoint(f"tool{side}_{name}", parent, body.body_frame(), [0.0, 0.0, 1.0])
+                )
+                kp, mass = rot_kp, _TOOL_INERTIA
+            else:
+                frame = (
+                    plant.AddFrame(_fixed_frame(f"tool{side}_{name}_parent", parent, offset))
+                    if offset is not None
+                    else parent
+                )
+                joint = plant.AddJoint(
+                    PrismaticJoint(f"tool{side}_{name}", frame, body.body_frame(), axis)
+                )
+                kp, mass = lin_kp, _TOOL_MASS
+            offset = None
+            kd = 2.0 * _TOOL_DAMPING_RATIO * np.sqrt(kp * mass)
+            plant.AddJointActuator(f"tool{side}_{name}", joint).set_controller_gains(
+                PdControllerGains(p=kp, d=kd)
+            )
+            tool_joints.append(joint)
+            parent = body.body_frame()
+        tool_bodies.append(body)
+
+    # The chain.
+    first_halves, yaw_joints, pitch_joints, collision = [], [], [], []
+    parent_frame = plant.AddFrame(
+        _fixed_frame("clamp1_end", tool_bodies[0].body_frame(), RigidTransform([ls, 0, 0]))
+    )
+    for i in range(m_links + 1):
+        if i < m_links:
+            bodies = [_capsule_body(plant, f"link{i}_{part}", cable, d, half, rho) for part in "ab"]
+        else:
+            # The clamped segment is a jaw of tool 2, of the tool's mass: the weld constraint
+            # that holds it is then as stiff as the tool's own joints.
+            bodies = [plant.AddRigidBody("clamp2", cable, carriage)]
+        yaw = plant.AddJoint(
+            RevoluteJoint(f"yaw{i}", parent_frame, bodies[0].body_frame(), [0.0, 0.0, 1.0])
+        )
+        yaw_joints.append(yaw)
+        if i < m_links:
+            first_halves.append(bodies[0])
+            mid = plant.AddFrame(
+                _fixed_frame(f"link{i}_mid", bodies[0].body_frame(), RigidTransform([half, 0, 0]))
+            )
+            pitch_joints.append(
+                plant.AddJoint(
+                    RevoluteJoint(f"pitch{i}", mid, bodies[1].body_frame(), [0.0, 1.0, 0.0])
+                )
+            )
+            for body in bodies:
+                collision.append(_register_collision(plant, body, d, half, config))
+            parent_frame = plant.AddFrame(
+                _fixed_frame(f"link{i}_end", bodies[1].body_frame(), RigidTransform([half, 0, 0]))
+            )
+    last_clamp = bodies[0]
+    for joint in yaw_joints + pitch_joints:
+        plant.AddJointActuator(joint.name(), joint).set_controller_gains(cable_gains)
+    plant.AddWeldConstraint(
+        last_clamp,
+        RigidTransform(RotationMatrix.MakeZRotation(np.pi), [ls, 0.0, 0.0]),
+        tool_bodies[1],
+        RigidTransform(),
+    )
+
+    table = ProximityProperties()
+    AddContactMaterial(
+        point_stiffness=config.contact_stiffness,
+        friction=CoulombFriction(config.friction, config.friction),
+        properties=table,
+    )
+    table.AddProperty("material", "relaxation_time", _CONTACT_RELAXATION_TIME)
+    plant.RegisterCollisionGeometry(
+        plant.world_body(), RigidTransform(), HalfSpace(), "table", table
+    )
+    plant.Finalize()
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeWithin(GeometrySet(collision))
+    )
+
+    reference = builder.AddNamedSystem("reference", ToolReference(initial_poses))
+    builder.Connect(reference.get_output_port(), plant.get_desired_state_input_port(tools))
+    rest = builder.AddNamedSystem(
+        "rest", ConstantVectorSource(np.zeros(2 * len(yaw_joints + pitch_joints)))
+    )
+    builder.Connect(rest.get_output_port(), plant.get_desired_state_input_port(cable))
+    diagram = builder.Build()
+    return CableModel(
+        diagram=diagram,
+        plant=plant,
+        reference=reference,
+        tool_joints=tool_joints,
+        tool_bodies=tool_bodies,
+        first_halves=first_halves,
+        chain_joints=yaw_joints + pitch_joints,
+        last_clamp=last_clamp,
+        params=params,
+        config=config,
+        feature_indices=feature_point_indices(params.num_points, k),
+    )
+
+
+def _fixed_frame(name, parent, pose):
+    return FixedOffsetFrame(name, parent, pose)
+
+
+def _register_collision(plant, body, diameter, length, config):
+    properties = ProximityProperties()
+    AddContactMaterial(
+        point_stiffness=config.contact_stiffness,
+        friction=CoulombFriction(config.friction, config.friction),
+        properties=properties,
+    )
+    properties.AddProperty("material", "relaxation_time", _CONTACT_RELAXATION_TIME)
+    return plant.RegisterCollisionGeometry(
+        body, _x_axis_capsule(length), Capsule(diameter / 2.0, length), body.name(), properties
+    )
