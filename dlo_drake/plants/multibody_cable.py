@@ -145,7 +145,9 @@ class MultibodyCablePlant(LeafSystem):
         try:
             self._simulator.AdvanceTo(time)
         except RuntimeError as error:
-            raise EquilibriumError(f"multibody cable simulation failed {when}: {error}") from None
+            # Drake's solver messages go on with advice on debugging: keep the first sentence.
+            reason = str(error).split(". ")[0]
+            raise EquilibriumError(f"multibody cable simulation failed {when}: {reason}") from None
         problem = self._health_problem()
         if problem:
             raise EquilibriumError(f"multibody cable simulation failed {when}: {problem}")

@@ -1,9 +1,10 @@
 """Pure geometry and mechanics of the MultibodyPlant cable's chain of rigid links.
 
-The DLO of length L is represented by N feature points spaced ``l_s = L / (N - 1)`` apart. The
-first and the last segment (``c_1 c_2`` and ``c_{N-1} c_N``) are clamped in the tools; the
-``N - 3`` inner segments are each made of ``k`` rigid links of length ``l = l_s / k``, so the
-chain has ``M = k (N - 3)`` free links. Each link is two half-link bodies of length ``h = l / 2``
+The DLO of length L is represented by N feature points spaced ``l_s = L / (N - 1)`` apart. Each
+of the N - 1 segments is made of ``k`` rigid links of length ``l = l_s / k``. The first and the
+last link are clamped in the tools (the cable leaves tool 1 at ``c_1`` with heading ``phi_1``),
+so the chain has ``M = k (N - 1) - 2`` free links. Each free link is two half-link bodies of
+length ``h = l / 2``
 (solid cylinders of diameter d): a yaw joint (about the body's z, in-plane bending) joins links at
 their ends and a pitch joint (about the body's y, out-of-plane bending) joins the two halves of a
 link at its middle, so that the cable can bend in the table plane and drape onto the table.
@@ -21,8 +22,8 @@ from dlo_drake.dlo import DloParams
 
 
 def num_links(params: DloParams, links_per_segment: int) -> int:
-    """M = k (N - 3), the number of free links between the two clamped segments."""
-    return links_per_segment * (params.num_points - 3)
+    """M = k (N - 1) - 2, the number of free links between the two clamped links."""
+    return links_per_segment * (params.num_points - 1) - 2
 
 
 def link_length(params: DloParams, links_per_segment: int) -> float:
@@ -58,11 +59,11 @@ def wrap_angle(angle):
 
 
 def laid_joint_angles(points: np.ndarray, links_per_segment: int) -> np.ndarray:
-    """The yaw joint angles (rad) that lay the chain along a shape's inner segments.
+    """The yaw joint angles (rad) that lay the chain along a shape's segments.
 
-    Each inner segment ``c_n c_{n+1}`` (n = 2 .. N-2) is laid with its k links along the
-    segment's heading. Yaw joint j (j = 0 .. M) sits at the start of link j (link 0 is the clamp
-    of tool 1, link M + 1 the clamp of tool 2) and turns by the heading change there.
+    Each segment ``c_n c_{n+1}`` is laid with its k links along the segment's heading. Yaw joint
+    j (j = 0 .. M) sits at the end of link j (link 0 is clamped in tool 1, link M + 1 in tool 2)
+    and turns by the heading change there.
 
     Args:
         points: ``(N, 2)`` shape in m, consecutive points l_s apart.
@@ -71,13 +72,9 @@ def laid_joint_angles(points: np.ndarray, links_per_segment: int) -> np.ndarray:
     Returns:
         ``(M + 1,)`` turning angles in rad, in [-pi, pi).
     """
-    pts = np.asarray(points, dtype=float)
-    d = np.diff(pts, axis=0)
-    heading = np.arctan2(d[:, 1], d[:, 0])  # (N - 1,) headings of the segments
-    link_heading = np.concatenate(
-        [heading[:1], np.repeat(heading[1:-1], links_per_segment), heading[-1:]]
-    )
-    return wrap_angle(np.diff(link_heading))
+    d = np.diff(np.asarray(points, dtype=float), axis=0)
+    heading = np.repeat(np.arctan2(d[:, 1], d[:, 0]), links_per_segment)
+    return wrap_angle(np.diff(heading))
 
 
 def chain_points(
@@ -102,11 +99,7 @@ def chain_points(
 def feature_point_indices(num_points: int, links_per_segment: int) -> np.ndarray:
     """Indices of the feature points among the chain's vertices.
 
-    The vertices are ``[c_1, c_2, v_1 .. v_{M-1}, c_{N-1}, c_N]`` (the clamps' ends and the
-    M - 1 inner link junctions): ``c_n`` for 3 <= n <= N - 2 is the junction after
-    ``k (n - 2)`` links.
+    The chain's ``k (N - 1) + 1`` vertices are its link ends from ``c_1`` to ``c_N``: ``c_n`` is
+    the vertex after ``k (n - 1)`` links, at arc length ``(n - 1) l_s``.
     """
-    k = links_per_segment
-    inner = 1 + k * np.arange(1, num_points - 3)  # c_3 .. c_{N-2}
-    last = 1 + k * (num_points - 3)  # c_{N-1}
-    return np.concatenate([[0, 1], inner, [last, last + 1]])
+    return links_per_segment * np.arange(num_points)

@@ -10,10 +10,10 @@ at z = d/2):
 
 - each tool: world -> prismatic x -> prismatic y -> revolute z (the tool, x axis along the
   heading phi into the cable), every joint driven by an implicit PD actuator towards the
-  commanded planar pose; tool 1 carries the clamped segment ``c_1 c_2``;
-- the chain: yaw joint at c_2, then per link a first half body, a pitch joint at its middle and a
-  second half body, a yaw joint at its end; the last yaw joint (at c_{N-1}) carries the clamped
-  segment ``c_{N-1} c_N``, which a weld constraint holds in tool 2;
+  commanded planar pose; tool 1 carries the cable's first link (clamped, from c_1 along phi_1);
+- the chain: a yaw joint at the clamped link's end, then per free link a first half body, a
+  pitch joint at its middle and a second half body, a yaw joint at its end; the last yaw joint
+  carries the cable's last link, which a weld constraint holds in tool 2 (ending at c_N);
 - every chain joint is a bending spring and damper, modelled as an implicit PD actuator with
   gains ``(k_b, tau k_b)`` and desired state zero (stable at any time step);
 - the half links' capsules touch the table (a half-space) with point contact and Coulomb
@@ -118,11 +118,13 @@ class CableModel:
     tool_joints: list  # [x1, y1, yaw1, x2, y2, yaw2] joints
     tool_bodies: list  # [tool 1, tool 2]
     first_halves: list  # the M links' first half bodies (origins at the link junctions)
+    half_links: list  # the 2 M half-link bodies from tool 1 to tool 2
     chain_joints: list  # yaw joints (M + 1) then pitch joints (M)
     last_clamp: object  # the body of the clamped segment c_{N-1} c_N
     params: DloParams
     config: MultibodyCable
     feature_indices: np.ndarray  # feature points among the chain's vertices
+    half_length: float  # h = l / 2, m
 
     def laid_positions(self, points: np.ndarray) -> np.ndarray:
         """The plant's generalized positions that lay the cable flat in a shape ((N, 2), m)."""
@@ -140,19 +142,24 @@ class CableModel:
         return self.plant.GetPositions(context)
 
     def vertices(self, plant_context) -> np.ndarray:
-        """``(M + 3, 3)`` the chain's vertices in world, m: c_1, c_2, the junctions, c_{N-1},
-        c_N (the clamp point of tool 2)."""
+        """``(k (N - 1) + 1, 3)`` the chain's link ends in world, m, from c_1 to c_N (the clamp
+        point of tool 2)."""
         pose = self.plant.EvalBodyPoseInWorld
-        tool1 = pose(plant_context, self.tool_bodies[0])
-        points = [tool1.translation(), tool1 @ np.array([self.params.segment_length, 0.0, 0.0])]
-        for body in self.first_halves[1:] + [self.last_clamp, self.tool_bodies[1]]:
-            points.append(pose(plant_context, body).translation())
+        bodies = [self.tool_bodies[0]] + self.first_halves + [self.last_clamp, self.tool_bodies[1]]
+        points = [pose(plant_context, body).translation() for body in bodies]
         return np.array(points)
+
+    def centreline(self, plant_context) -> np.ndarray:
+        """``(2 M + 3, 3)`` the chain's centreline in world, m: c_1, every half link's start
+        (link ends and middles), then c_N."""
+        pose = self.plant.EvalBodyPoseInWorld
+        bodies = [self.tool_bodies[0]] + self.half_links + [self.last_clamp, self.tool_bodies[1]]
+        return np.array([pose(plant_context, body).translation() for body in bodies])
 
     def clamp_gap(self, plant_context) -> float:
         """Distance (m) between the chain's end and tool 2's clamp point: the weld's stretch."""
         end = self.plant.EvalBodyPoseInWorld(plant_context, self.last_clamp) @ np.array(
-            [self.params.segment_length, 0.0, 0.0]
+            [2.0 * self.half_length, 0.0, 0.0]
         )
         tool = self.plant.EvalBodyPoseInWorld(plant_context, self.tool_bodies[1]).translation()
         return float(np.linalg.norm(end - tool))
@@ -208,7 +215,10 @@ def build_cable_model(
     plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
     tools = plant.AddModelInstance("tools")
     cable = plant.AddModelInstance("cable")
-    d, ls, rho = params.diameter, params.segment_length, config.density
+    # Tool 2's jaw (the cable's last, clamped link) has the tool's mass and, as the tools, no
+    # weight: the tools carry their own.
+    jaw = plant.AddModelInstance("jaw")
+    d, rho = params.diameter, config.density
     height = d / 2.0
     k = config.links_per_segment
     m_links = num_links(params, k)
@@ -253,9 +263,9 @@ def build_cable_model(
         tool_bodies.append(body)
 
     # The chain.
-    first_halves, yaw_joints, pitch_joints, collision = [], [], [], []
+    first_halves, half_links, yaw_joints, pitch_joints, collision = [], [], [], [], []
     parent_frame = plant.AddFrame(
-        _fixed_frame("clamp1_end", tool_bodies[0].body_frame(), RigidTransform([ls, 0, 0]))
+        _fixed_frame("clamp1_end", tool_bodies[0].body_frame(), RigidTransform([2.0 * half, 0, 0]))
     )
     for i in range(m_links + 1):
         if i < m_links:
@@ -263,13 +273,14 @@ def build_cable_model(
         else:
             # The clamped segment is a jaw of tool 2, of the tool's mass: the weld constraint
             # that holds it is then as stiff as the tool's own joints.
-            bodies = [plant.AddRigidBody("clamp2", cable, carriage)]
+            bodies = [plant.AddRigidBody("clamp2", jaw, carriage)]
         yaw = plant.AddJoint(
             RevoluteJoint(f"yaw{i}", parent_frame, bodies[0].body_frame(), [0.0, 0.0, 1.0])
         )
         yaw_joints.append(yaw)
         if i < m_links:
             first_halves.append(bodies[0])
+            half_links.extend(bodies)
             mid = plant.AddFrame(
                 _fixed_frame(f"link{i}_mid", bodies[0].body_frame(), RigidTransform([half, 0, 0]))
             )
@@ -288,7 +299,7 @@ def build_cable_model(
         plant.AddJointActuator(joint.name(), joint).set_controller_gains(cable_gains)
     plant.AddWeldConstraint(
         last_clamp,
-        RigidTransform(RotationMatrix.MakeZRotation(np.pi), [ls, 0.0, 0.0]),
+        RigidTransform(RotationMatrix.MakeZRotation(np.pi), [2.0 * half, 0.0, 0.0]),
         tool_bodies[1],
         RigidTransform(),
     )
@@ -303,6 +314,7 @@ def build_cable_model(
     plant.RegisterCollisionGeometry(
         plant.world_body(), RigidTransform(), HalfSpace(), "table", table
     )
+    plant.set_gravity_enabled(jaw, False)
     plant.Finalize()
     scene_graph.collision_filter_manager().Apply(
         CollisionFilterDeclaration().ExcludeWithin(GeometrySet(collision))
@@ -310,10 +322,9 @@ def build_cable_model(
 
     reference = builder.AddNamedSystem("reference", ToolReference(initial_poses))
     builder.Connect(reference.get_output_port(), plant.get_desired_state_input_port(tools))
-    rest = builder.AddNamedSystem(
-        "rest", ConstantVectorSource(np.zeros(2 * len(yaw_joints + pitch_joints)))
-    )
-    builder.Connect(rest.get_output_port(), plant.get_desired_state_input_port(cable))
+    for instance in (cable, jaw):
+        rest = builder.AddSystem(ConstantVectorSource(np.zeros(2 * plant.num_actuators(instance))))
+        builder.Connect(rest.get_output_port(), plant.get_desired_state_input_port(instance))
     diagram = builder.Build()
     return CableModel(
         diagram=diagram,
@@ -322,11 +333,13 @@ def build_cable_model(
         tool_joints=tool_joints,
         tool_bodies=tool_bodies,
         first_halves=first_halves,
+        half_links=half_links,
         chain_joints=yaw_joints + pitch_joints,
         last_clamp=last_clamp,
         params=params,
         config=config,
         feature_indices=feature_point_indices(params.num_points, k),
+        half_length=half,
     )
 
 
