@@ -32,7 +32,7 @@ class MultibodyCable:
 
     # Rigid links per feature-point segment l_s (>= 1); the inner N - 3 segments are chained.
     links_per_segment: int = 2
-    time_step: float = 0.005  # MultibodyPlant discrete (SAP) time step, s, <= 0.02.
+    time_step: float = 0.01  # MultibodyPlant discrete (SAP) time step, s, <= 0.02.
     # Coulomb friction coefficient cable-table (>= 0): PVC on a melamine laminate, ~0.3-0.5.
     friction: float = 0.4
     density: float = 1400.0  # Mass density of the cable, kg/m^3 (PVC: 1300-1450).
