@@ -33,12 +33,15 @@ class MultibodyCable:
     # Rigid links per feature-point segment l_s (>= 1); the inner N - 3 segments are chained.
     links_per_segment: int = 2
     time_step: float = 0.01  # MultibodyPlant discrete (SAP) time step, s, <= 0.02.
-    # Coulomb friction coefficient cable-table (>= 0): PVC on a melamine laminate, ~0.3-0.5.
-    friction: float = 0.4
+    # Coulomb friction coefficient cable-table (>= 0). Laminate tabletops give 0.2-0.4 to the
+    # plastics on them (docs/multibody_cable.md, Parameters); the middle of that range.
+    friction: float = 0.3
     density: float = 1400.0  # Mass density of the cable, kg/m^3 (PVC: 1300-1450).
     # Bending damping time tau, s: each joint's damping is tau times its stiffness E I / l.
     damping_time: float = 0.05
     contact_stiffness: float = 1.0e4  # Point-contact stiffness of the cable on the table, N/m.
+    # Contact capsules per link: 1 (its first half's) or 2 (both halves').
+    contacts_per_link: int = 1
     settle_time: float = 3.0  # Longest time the laid cable is let settle at start, s.
     # The run fails (plant_failed) when the chain's end is this fraction of L off its tool.
     max_stretch: float = 0.02
@@ -64,6 +67,9 @@ def validate(config: MultibodyCable, where: str = "scenario") -> None:
     links = config.links_per_segment
     if isinstance(links, bool) or not isinstance(links, int) or links < 1:
         fail("links_per_segment", "an integer >= 1", links)
+    contacts = config.contacts_per_link
+    if isinstance(contacts, bool) or contacts not in (1, 2):
+        fail("contacts_per_link", "1 or 2", contacts)
     step = config.time_step
     if not (number(step) and math.isfinite(step) and 0 < step <= MAX_TIME_STEP):
         fail("time_step", f"a time step in (0, {MAX_TIME_STEP}] s", step)

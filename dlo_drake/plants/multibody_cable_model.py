@@ -16,8 +16,9 @@ at z = d/2):
   carries the cable's last link, which a weld constraint holds in tool 2 (ending at c_N);
 - every chain joint is a bending spring and damper, modelled as an implicit PD actuator with
   gains ``(k_b, tau k_b)`` and desired state zero (stable at any time step);
-- the half links' capsules touch the table (a half-space) with point contact and Coulomb
-  friction; the cable's own capsules do not collide with each other.
+- the first half of each link (or both halves: ``contacts_per_link``) has a capsule that touches
+  the table (a half-space) with point contact and Coulomb friction; the cable's own capsules do
+  not collide with each other.
 """
 
 import dataclasses
@@ -209,7 +210,9 @@ def build_cable_model(
     """
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=config.time_step, discrete_contact_approximation="sap"),
+        MultibodyPlantConfig(
+            time_step=config.time_step, discrete_contact_approximation="sap", contact_model="point"
+        ),
         builder,
     )
     plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
@@ -289,7 +292,7 @@ def build_cable_model(
                     RevoluteJoint(f"pitch{i}", mid, bodies[1].body_frame(), [0.0, 1.0, 0.0])
                 )
             )
-            for body in bodies:
+            for body in bodies[: config.contacts_per_link]:
                 collision.append(_register_collision(plant, body, d, half, config))
             parent_frame = plant.AddFrame(
                 _fixed_frame(f"link{i}_end", bodies[1].body_frame(), RigidTransform([half, 0, 0]))

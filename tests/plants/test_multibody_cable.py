@@ -186,6 +186,7 @@ def test_an_absurd_time_step_fails_the_plant():
     [
         ("links_per_segment", 0),
         ("links_per_segment", 1.5),
+        ("contacts_per_link", 3),
         ("time_step", 0.0),
         ("time_step", 0.2),
         ("friction", -0.1),
