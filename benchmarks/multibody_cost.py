@@ -15,9 +15,14 @@ spread over the periods; the wall-time figures are in the JSON). Sections:
 3. contact variants at the defaults: no friction, a 10x stiffer contact;
 4. number of feature points N;
 5. physics: Young's modulus +-30 % with and without friction; the hysteresis of tool 2 moving
-   60 mm out and back, and its decay at rest (creep of the regularized friction).
+   60 mm out and back, and its decay at rest (creep of the regularized friction);
+6. closed loop: scenarios of diagrams/mass_spring.yaml run by `dlo_drake.simulation.run` on the
+   mass-spring plant and on the cable (swapped in where the diagram builder adds the plant,
+   until the scenario schema's plant registry knows `!MultibodyCable`): outcome, iterations,
+   final e_mean, simulated time over wall time.
 
-    .venv/bin/python benchmarks/multibody_cost.py [--periods 10] [--out-dir benchmarks]
+    .venv/bin/python benchmarks/multibody_cost.py [--periods 10] [--loop U1 U2 ...]
+        [--out-dir benchmarks]
 
 Writes multibody_cost.json (every figure and the environment) and multibody_cost.md (tables).
 """
@@ -197,6 +202,43 @@ def _physics():
     return {"youngs_modulus": rows, "hysteresis": hysteresis}
 
 
+def _loop(names):
+    """Closed-loop runs on the mass-spring plant and on the cable."""
+    from dlo_drake import diagram, simulation
+    from dlo_drake.plants.multibody_cable import add_multibody_cable
+    from dlo_drake.scenario import load_scenario
+
+    original = diagram._add_plant
+
+    def add_cable(builder, scenario, initial_points):
+        plant, settled = add_multibody_cable(
+            builder,
+            MultibodyCable(),
+            scenario.dlo_params(),
+            initial_points,
+            scenario.controller.period,
+        )
+        return plant, None, settled
+
+    rows = []
+    for name in names:
+        scenario = load_scenario(ROOT / "diagrams" / "mass_spring.yaml", name)
+        row = {"scenario": name}
+        for plant, add in (("mass_spring", original), ("multibody_cable", add_cable)):
+            diagram._add_plant = add
+            try:
+                summary = simulation.run(scenario, name=name).summary
+            finally:
+                diagram._add_plant = original
+            row[plant] = {
+                key: summary[key]
+                for key in ("outcome", "iterations", "e_mean_m", "realtime_factor")
+            }
+            log(f"{name} {plant}: {summary['outcome']} {summary['iterations']} iterations")
+        rows.append(row)
+    return rows
+
+
 def _environment():
     try:
         commit = subprocess.run(
@@ -315,12 +357,38 @@ def _markdown(results) -> str:
             f"| {row['friction']:g} | {row['time_step'] * 1e3:g} "
             f"| {row['after_motion_m'] * 1e3:.2f} | {row['after_1s_rest_m'] * 1e3:.2f} |"
         )
+    if results.get("loop"):
+        lines += [
+            "",
+            "## 6. Closed loop (diagrams/mass_spring.yaml, default controller and planner)",
+            "",
+            "Outcome, iterations and final e_mean (mm) on each plant; the cable's simulated time "
+            "over wall time (the whole loop, OCP solves included, on the shared machine).",
+            "",
+            "| scenario | mass-spring | cable | cable real-time factor |",
+            "|---|---|---|---|",
+        ]
+        for row in results["loop"]:
+            cells = [
+                f"{r['outcome']}, {r['iterations']} it, {r['e_mean_m'] * 1e3:.2f} mm"
+                for r in (row["mass_spring"], row["multibody_cable"])
+            ]
+            lines.append(
+                f"| {row['scenario']} | {cells[0]} | {cells[1]} "
+                f"| {row['multibody_cable']['realtime_factor']:.1f} |"
+            )
     return "\n".join(lines) + "\n"
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--periods", type=int, default=10, help="control periods per case")
+    parser.add_argument(
+        "--loop",
+        nargs="*",
+        default=["U1", "U2", "U3", "U4", "U5", "L1", "S1", "M1"],
+        help="closed-loop scenarios of diagrams/mass_spring.yaml (none: skip section 6)",
+    )
     parser.add_argument("--out-dir", type=Path, default=ROOT / "benchmarks")
     args = parser.parse_args()
     default = MultibodyCable()
@@ -363,6 +431,7 @@ def main() -> None:
     ]
     log("physics")
     results["physics"] = _physics()
+    results["loop"] = _loop(args.loop)
 
     args.out_dir.mkdir(parents=True, exist_ok=True)
     (args.out_dir / "multibody_cost.json").write_text(json.dumps(results, indent=1) + "\n")

@@ -203,3 +203,20 @@ def test_bad_fields_are_user_errors_naming_the_field(field, value):
     with pytest.raises(CableConfigError, match=f"plant.{field}: expected") as raised:
         add_multibody_cable(DiagramBuilder(), config, DLO1, _u_shape(), 1.0)
     assert isinstance(raised.value, UserError)
+
+
+def test_joint_gains_are_the_bending_stiffness_and_damping(u_plant):
+    """Every chain joint's PD gains are (E I / l, tau E I / l); the tools' are stiffer."""
+    model = u_plant.model
+    plant = model.plant
+    kb = DLO1.youngs_modulus * math.pi * DLO1.diameter**4 / 64 / (2 * model.half_length)
+    chain = {joint.name() for joint in model.chain_joints}
+    assert len(chain) == 2 * len(model.first_halves) + 1
+    for index in plant.GetJointActuatorIndices():
+        actuator = plant.get_joint_actuator(index)
+        gains = actuator.get_controller_gains()
+        if actuator.joint().name() in chain:
+            assert gains.p == pytest.approx(kb)
+            assert gains.d == pytest.approx(model.config.damping_time * kb)
+        else:
+            assert gains.p > 100 * kb
