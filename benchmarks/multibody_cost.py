@@ -12,7 +12,9 @@ spread over the periods; the wall-time figures are in the JSON). Sections:
    convergence study that picks the default), with the frictionless buckled arch's mid-span
    height against the closed-form elastica;
 2. time step: cost, and the shape against the 1 ms step;
-3. contact variants at the defaults: no friction, a 10x stiffer contact;
+3. variants of the defaults: two contacts per link, no friction, a 10x stiffer contact, the
+   bending as explicit springs (`RevoluteSpring`, with joint damping) instead of implicit PD
+   actuators, and both with less damping;
 4. number of feature points N;
 5. physics: Young's modulus +-30 % with and without friction; the hysteresis of tool 2 moving
    60 mm out and back, and its decay at rest (creep of the regularized friction);
@@ -59,9 +61,11 @@ def _motion(periods: int) -> list[np.ndarray]:
     return [_OUT] * half + [-_OUT] * (periods - half)
 
 
-def _plant(config, params, points):
+def _plant(config, params, points, explicit_springs=False):
     start = time.process_time()
-    plant = MultibodyCablePlant(config, params, points, period=1.0)
+    plant = MultibodyCablePlant(
+        config, params, points, period=1.0, explicit_springs=explicit_springs
+    )
     return plant, time.process_time() - start
 
 
@@ -84,10 +88,10 @@ def _drive(plant, velocities):
     return walls, points, error
 
 
-def _case(config, params, periods):
+def _case(config, params, periods, explicit_springs=False):
     points = family_shape("U", params.length, params.num_points)
     try:
-        plant, settle_cpu = _plant(config, params, points)
+        plant, settle_cpu = _plant(config, params, points, explicit_springs)
         times, final, tracking = _drive(plant, _motion(periods))
     except EquilibriumError as error:
         log(f"failed: {error}")
@@ -305,12 +309,15 @@ def _markdown(results) -> str:
         )
     lines += [
         "",
-        "## 3. Contact variants (defaults otherwise)",
+        "## 3. Variants (defaults otherwise)",
         "",
         "| variant | cost / iteration (ms) | real-time factor | shape vs default (mm) |",
         "|---|---|---|---|",
     ]
     for name, case in results["variants"].items():
+        if "failed" in case:
+            lines.append(f"| {name} | failed: {case['failed']} | | |")
+            continue
         lines.append(
             f"| {name} | {fmt(case['cost_per_iteration_s'], 1e3)} "
             f"| {fmt(case['realtime_factor'], 1, '.1f')} | {case['deviation_m'] * 1e3:.2f} |"
@@ -422,6 +429,14 @@ def main() -> None:
         DLO1,
         args.periods,
     )
+    variants["explicit springs"] = _case(default, DLO1, args.periods, explicit_springs=True)
+    for tau in (0.005, 0.001):
+        variants[f"damping time {tau * 1e3:g} ms, implicit PD"] = _case(
+            dataclasses.replace(default, damping_time=tau), DLO1, args.periods
+        )
+        variants[f"damping time {tau * 1e3:g} ms, explicit springs"] = _case(
+            dataclasses.replace(default, damping_time=tau), DLO1, args.periods, True
+        )
     for case in variants.values():
         case["deviation_m"] = _deviation(case, base)
     results["variants"] = variants

@@ -51,6 +51,7 @@ class MultibodyCablePlant(LeafSystem):
         initial_points: the shape to lay the cable in, (N, 2) in m, consecutive points l_s apart;
             the tools take its clamp poses.
         period: the control period in s.
+        explicit_springs: bending as explicit spring force elements (see `build_cable_model`).
 
     Raises:
         EquilibriumError: the physics failed while settling (see `step`).
@@ -62,11 +63,13 @@ class MultibodyCablePlant(LeafSystem):
         params: DloParams,
         initial_points: np.ndarray,
         period: float,
+        *,
+        explicit_springs: bool = False,
     ):
         super().__init__()
         points = np.asarray(initial_points, dtype=float)
         poses = gripper_poses_from_points(points)
-        self._model = build_cable_model(config, params, poses)
+        self._model = build_cable_model(config, params, poses, explicit_springs=explicit_springs)
         self._period = period
         self._simulator = Simulator(self._model.diagram)
         self._root = self._simulator.get_mutable_context()

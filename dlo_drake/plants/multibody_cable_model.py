@@ -44,6 +44,7 @@ from pydrake.multibody.tree import (
     PdControllerGains,
     PrismaticJoint,
     RevoluteJoint,
+    RevoluteSpring,
     SpatialInertia,
     UnitInertia,
 )
@@ -199,7 +200,11 @@ def _x_axis_capsule(length: float) -> RigidTransform:
 
 
 def build_cable_model(
-    config: MultibodyCable, params: DloParams, initial_poses: np.ndarray
+    config: MultibodyCable,
+    params: DloParams,
+    initial_poses: np.ndarray,
+    *,
+    explicit_springs: bool = False,
 ) -> CableModel:
     """Build the physics Diagram of the cable held by two tools.
 
@@ -207,6 +212,9 @@ def build_cable_model(
         config: a validated `MultibodyCable`.
         params: the DLO (L, d, E, N).
         initial_poses: (6,) the tools' planar poses the reference starts at, m and rad.
+        explicit_springs: model the bending stiffness as `RevoluteSpring` force elements and
+            the damping as joint damping instead of implicit PD actuators (the alternative
+            benchmarks/multibody_cost.py measures).
     """
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(
@@ -299,7 +307,11 @@ def build_cable_model(
             )
     last_clamp = bodies[0]
     for joint in yaw_joints + pitch_joints:
-        plant.AddJointActuator(joint.name(), joint).set_controller_gains(cable_gains)
+        if explicit_springs:
+            plant.AddForceElement(RevoluteSpring(joint, 0.0, kb))
+            joint.set_default_damping(config.damping_time * kb)
+        else:
+            plant.AddJointActuator(joint.name(), joint).set_controller_gains(cable_gains)
     plant.AddWeldConstraint(
         last_clamp,
         RigidTransform(RotationMatrix.MakeZRotation(np.pi), [2.0 * half, 0.0, 0.0]),
@@ -326,8 +338,11 @@ def build_cable_model(
     reference = builder.AddNamedSystem("reference", ToolReference(initial_poses))
     builder.Connect(reference.get_output_port(), plant.get_desired_state_input_port(tools))
     for instance in (cable, jaw):
-        rest = builder.AddSystem(ConstantVectorSource(np.zeros(2 * plant.num_actuators(instance))))
-        builder.Connect(rest.get_output_port(), plant.get_desired_state_input_port(instance))
+        if plant.num_actuators(instance):
+            rest = builder.AddSystem(
+                ConstantVectorSource(np.zeros(2 * plant.num_actuators(instance)))
+            )
+            builder.Connect(rest.get_output_port(), plant.get_desired_state_input_port(instance))
     diagram = builder.Build()
     return CableModel(
         diagram=diagram,
