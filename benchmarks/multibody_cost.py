@@ -73,7 +73,7 @@ def _drive(plant, velocities):
     """Step through the held velocities; returns ((CPU, wall) times per period, points after
     each period, largest tool tracking error)."""
     model = plant.model
-    context = model.plant.GetMyContextFromRoot(plant._root)
+    context = plant.physics_context
     state = model.plant.GetPositionsAndVelocities(context)
     desired = model.gripper_poses(context)
     walls, error, t, points = [], 0.0, 100.0, []
@@ -109,7 +109,7 @@ def _case(config, params, periods, explicit_springs=False):
         "bodies": plant.model.plant.num_bodies(),
         "dofs": plant.model.plant.num_velocities(),
         "settle_cpu_s": settle_cpu,
-        "settle_time_s": plant._root.get_time(),
+        "settle_time_s": plant.physics_context.get_time(),
         "cost_per_iteration_s": cpu,
         "realtime_factor": summarize([1.0 / c for c, _ in times]),
         "wall_per_iteration_s": summarize([w for _, w in times]),
@@ -141,7 +141,7 @@ def _elastica_errors(links):
     for k in links:
         config = MultibodyCable(links_per_segment=k, friction=0.0)
         plant, _ = _plant(config, DLO1, mass_spring)
-        xy = plant.model.centreline(plant.model.plant.GetMyContextFromRoot(plant._root))[:, :2]
+        xy = plant.model.centreline(plant.physics_context)[:, :2]
         arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))])
         height = float(np.interp(0.5 * arc[-1], arc, xy[:, 1]))
         rows.append(
@@ -232,6 +232,8 @@ def _loop(names):
             diagram._add_plant = add
             try:
                 summary = simulation.run(scenario, name=name).summary
+                # A dict, or (from issue 14's run contract on) a RunSummary.
+                summary = summary if isinstance(summary, dict) else summary.to_dict()
             finally:
                 diagram._add_plant = original
             row[plant] = {

@@ -96,6 +96,12 @@ class MultibodyCablePlant(LeafSystem):
         """The physics Diagram and its parts."""
         return self._model
 
+    @property
+    def physics_context(self):
+        """The MultibodyPlant's context in the plant's own Simulator: the state the last
+        settling or `step` reached (read it; the plant's discrete state is the record)."""
+        return self._plant_context
+
     def settled_initial_points(self) -> np.ndarray:
         """(N, 2) the shape the laid cable settled to, in m."""
         return self._settled.copy()

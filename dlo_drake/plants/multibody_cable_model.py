@@ -37,6 +37,7 @@ from pydrake.multibody.plant import (
     AddMultibodyPlant,
     CoulombFriction,
     DiscreteContactApproximation,
+    MultibodyPlant,
     MultibodyPlantConfig,
 )
 from pydrake.multibody.tree import (
@@ -45,13 +46,15 @@ from pydrake.multibody.tree import (
     PrismaticJoint,
     RevoluteJoint,
     RevoluteSpring,
+    RigidBody,
     SpatialInertia,
     UnitInertia,
 )
-from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
+from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
 from dlo_drake.dlo import DloParams
+from dlo_drake.plants.mass_spring import gripper_poses_from_points
 from dlo_drake.plants.multibody_cable_chain import (
     bending_stiffness,
     cylinder_inertia,
@@ -114,15 +117,15 @@ class ToolReference(LeafSystem):
 class CableModel:
     """The built physics Diagram and what the plant reads from it."""
 
-    diagram: object  # pydrake Diagram: plant, scene_graph, reference
-    plant: object  # MultibodyPlant
+    diagram: Diagram  # plant, scene_graph, reference
+    plant: MultibodyPlant
     reference: ToolReference
     tool_joints: list  # [x1, y1, yaw1, x2, y2, yaw2] joints
     tool_bodies: list  # [tool 1, tool 2]
-    first_halves: list  # the M links' first half bodies (origins at the link junctions)
+    first_halves: list  # the M free links' first halves (origins at the link junctions)
     half_links: list  # the 2 M half-link bodies from tool 1 to tool 2
     chain_joints: list  # yaw joints (M + 1) then pitch joints (M)
-    last_clamp: object  # the body of the clamped segment c_{N-1} c_N
+    last_clamp: RigidBody  # tool 2's jaw: the cable's last link, clamped, ending at c_N
     params: DloParams
     config: MultibodyCable
     feature_indices: np.ndarray  # feature points among the chain's vertices
@@ -130,14 +133,12 @@ class CableModel:
 
     def laid_positions(self, points: np.ndarray) -> np.ndarray:
         """The plant's generalized positions that lay the cable flat in a shape ((N, 2), m)."""
-        from dlo_drake.plants.mass_spring import gripper_poses_from_points
-
         context = self.plant.CreateDefaultContext()
-        poses = gripper_poses_from_points(points)
-        for joint, value in zip(self.tool_joints, poses, strict=True):
-            joint.set_translation(context, value) if isinstance(
-                joint, PrismaticJoint
-            ) else joint.set_angle(context, value)
+        for joint, value in zip(self.tool_joints, gripper_poses_from_points(points), strict=True):
+            if isinstance(joint, PrismaticJoint):
+                joint.set_translation(context, value)
+            else:
+                joint.set_angle(context, value)
         yaw = laid_joint_angles(points, self.config.links_per_segment)
         for joint, angle in zip(self.chain_joints, yaw, strict=False):
             joint.set_angle(context, angle)
@@ -237,75 +238,44 @@ def build_cable_model(
     kb = bending_stiffness(params, k)
     cable_gains = PdControllerGains(p=kb, d=config.damping_time * kb)
 
-    # The tools: two carriages and the tool body per side, each joint PD-driven.
-    carriage = SpatialInertia(
-        _TOOL_MASS, np.zeros(3), UnitInertia(*(np.full(3, _TOOL_INERTIA / _TOOL_MASS)))
-    )
-    lin_kp = _TOOL_MASS * _TOOL_FREQUENCY**2
-    rot_kp = _TOOL_INERTIA * _TOOL_FREQUENCY**2
     tool_joints, tool_bodies = [], []
     for side in (1, 2):
-        parent = plant.world_frame()
-        offset = RigidTransform([0.0, 0.0, height])
-        for axis, name in (((1.0, 0.0, 0.0), "x"), ((0.0, 1.0, 0.0), "y"), (None, "yaw")):
-            body = plant.AddRigidBody(f"tool{side}_{name}", tools, carriage)
-            if axis is None:
-                joint = plant.AddJoint(
-                    RevoluteJoint(f"tool{side}_{name}", parent, body.body_frame(), [0.0, 0.0, 1.0])
-                )
-                kp, mass = rot_kp, _TOOL_INERTIA
-            else:
-                frame = (
-                    plant.AddFrame(_fixed_frame(f"tool{side}_{name}_parent", parent, offset))
-                    if offset is not None
-                    else parent
-                )
-                joint = plant.AddJoint(
-                    PrismaticJoint(f"tool{side}_{name}", frame, body.body_frame(), axis)
-                )
-                kp, mass = lin_kp, _TOOL_MASS
-            offset = None
-            kd = 2.0 * _TOOL_DAMPING_RATIO * np.sqrt(kp * mass)
-            plant.AddJointActuator(f"tool{side}_{name}", joint).set_controller_gains(
-                PdControllerGains(p=kp, d=kd)
-            )
-            tool_joints.append(joint)
-            parent = body.body_frame()
+        joints, body = _add_tool(plant, tools, side, height)
+        tool_joints += joints
         tool_bodies.append(body)
 
-    # The chain.
+    # The chain: a yaw joint at every link end, a pitch joint at every free link's middle.
     first_halves, half_links, yaw_joints, pitch_joints, collision = [], [], [], [], []
-    parent_frame = plant.AddFrame(
-        _fixed_frame("clamp1_end", tool_bodies[0].body_frame(), RigidTransform([2.0 * half, 0, 0]))
-    )
-    for i in range(m_links + 1):
-        if i < m_links:
-            bodies = [_capsule_body(plant, f"link{i}_{part}", cable, d, half, rho) for part in "ab"]
-        else:
-            # The clamped segment is a jaw of tool 2, of the tool's mass: the weld constraint
-            # that holds it is then as stiff as the tool's own joints.
-            bodies = [plant.AddRigidBody("clamp2", jaw, carriage)]
-        yaw = plant.AddJoint(
-            RevoluteJoint(f"yaw{i}", parent_frame, bodies[0].body_frame(), [0.0, 0.0, 1.0])
+    z_axis, y_axis = [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]
+    parent = plant.AddFrame(
+        _fixed_frame(
+            "link_end_clamped", tool_bodies[0].body_frame(), RigidTransform([2 * half, 0, 0])
         )
-        yaw_joints.append(yaw)
-        if i < m_links:
-            first_halves.append(bodies[0])
-            half_links.extend(bodies)
-            mid = plant.AddFrame(
-                _fixed_frame(f"link{i}_mid", bodies[0].body_frame(), RigidTransform([half, 0, 0]))
-            )
-            pitch_joints.append(
-                plant.AddJoint(
-                    RevoluteJoint(f"pitch{i}", mid, bodies[1].body_frame(), [0.0, 1.0, 0.0])
-                )
-            )
-            for body in bodies[: config.contacts_per_link]:
-                collision.append(_register_collision(plant, body, d, half, config))
-            parent_frame = plant.AddFrame(
-                _fixed_frame(f"link{i}_end", bodies[1].body_frame(), RigidTransform([half, 0, 0]))
-            )
-    last_clamp = bodies[0]
+    )
+    for i in range(m_links):
+        first, second = (_capsule_body(plant, f"link{i}_{p}", cable, d, half, rho) for p in "ab")
+        yaw_joints.append(
+            plant.AddJoint(RevoluteJoint(f"yaw{i}", parent, first.body_frame(), z_axis))
+        )
+        middle = plant.AddFrame(
+            _fixed_frame(f"link{i}_middle", first.body_frame(), RigidTransform([half, 0, 0]))
+        )
+        pitch_joints.append(
+            plant.AddJoint(RevoluteJoint(f"pitch{i}", middle, second.body_frame(), y_axis))
+        )
+        for body in (first, second)[: config.contacts_per_link]:
+            collision.append(_register_collision(plant, body, d, half, config))
+        first_halves.append(first)
+        half_links += [first, second]
+        parent = plant.AddFrame(
+            _fixed_frame(f"link{i}_end", second.body_frame(), RigidTransform([half, 0, 0]))
+        )
+    # The cable's last link is tool 2's jaw, of the tool's mass: the weld constraint that holds
+    # it is then as stiff as the tool's own joints.
+    last_clamp = plant.AddRigidBody("jaw", jaw, _tool_inertia())
+    yaw_joints.append(
+        plant.AddJoint(RevoluteJoint(f"yaw{m_links}", parent, last_clamp.body_frame(), z_axis))
+    )
     for joint in yaw_joints + pitch_joints:
         if explicit_springs:
             plant.AddForceElement(RevoluteSpring(joint, 0.0, kb))
@@ -319,15 +289,8 @@ def build_cable_model(
         RigidTransform(),
     )
 
-    table = ProximityProperties()
-    AddContactMaterial(
-        point_stiffness=config.contact_stiffness,
-        friction=CoulombFriction(config.friction, config.friction),
-        properties=table,
-    )
-    table.AddProperty("material", "relaxation_time", _CONTACT_RELAXATION_TIME)
     plant.RegisterCollisionGeometry(
-        plant.world_body(), RigidTransform(), HalfSpace(), "table", table
+        plant.world_body(), RigidTransform(), HalfSpace(), "table", _contact_properties(config)
     )
     plant.set_gravity_enabled(jaw, False)
     plant.Finalize()
@@ -361,11 +324,44 @@ def build_cable_model(
     )
 
 
+def _tool_inertia() -> SpatialInertia:
+    """A tool body's (and tool 2's jaw's) spatial inertia about its origin."""
+    return SpatialInertia(
+        _TOOL_MASS, np.zeros(3), UnitInertia(*np.full(3, _TOOL_INERTIA / _TOOL_MASS))
+    )
+
+
+def _add_tool(plant, instance, side: int, height: float):
+    """A planar tool at the cable's height: world -> prismatic x -> prismatic y -> revolute z,
+    each joint PD-driven (`_TOOL_FREQUENCY`, `_TOOL_DAMPING_RATIO`). Returns the three joints
+    and the tool body (its x axis along the heading into the cable)."""
+    parent = plant.AddFrame(
+        _fixed_frame(f"tool{side}_base", plant.world_frame(), RigidTransform([0.0, 0.0, height]))
+    )
+    joints = []
+    for name, joint_type, axis, inertia in (
+        ("x", PrismaticJoint, [1.0, 0.0, 0.0], _TOOL_MASS),
+        ("y", PrismaticJoint, [0.0, 1.0, 0.0], _TOOL_MASS),
+        ("yaw", RevoluteJoint, [0.0, 0.0, 1.0], _TOOL_INERTIA),
+    ):
+        body = plant.AddRigidBody(f"tool{side}_{name}", instance, _tool_inertia())
+        joint = plant.AddJoint(joint_type(f"tool{side}_{name}", parent, body.body_frame(), axis))
+        kp = inertia * _TOOL_FREQUENCY**2
+        kd = 2.0 * _TOOL_DAMPING_RATIO * np.sqrt(kp * inertia)
+        plant.AddJointActuator(joint.name(), joint).set_controller_gains(
+            PdControllerGains(p=kp, d=kd)
+        )
+        joints.append(joint)
+        parent = body.body_frame()
+    return joints, body
+
+
 def _fixed_frame(name, parent, pose):
     return FixedOffsetFrame(name, parent, pose)
 
 
-def _register_collision(plant, body, diameter, length, config):
+def _contact_properties(config: MultibodyCable) -> ProximityProperties:
+    """Point-contact stiffness, SAP dissipation and Coulomb friction (static = dynamic)."""
     properties = ProximityProperties()
     AddContactMaterial(
         point_stiffness=config.contact_stiffness,
@@ -373,6 +369,15 @@ def _register_collision(plant, body, diameter, length, config):
         properties=properties,
     )
     properties.AddProperty("material", "relaxation_time", _CONTACT_RELAXATION_TIME)
+    return properties
+
+
+def _register_collision(plant, body, diameter: float, length: float, config: MultibodyCable):
+    """A half link's contact capsule (radius d / 2, length h); returns its GeometryId."""
     return plant.RegisterCollisionGeometry(
-        body, _x_axis_capsule(length), Capsule(diameter / 2.0, length), body.name(), properties
+        body,
+        _x_axis_capsule(length),
+        Capsule(diameter / 2.0, length),
+        body.name(),
+        _contact_properties(config),
     )

@@ -44,7 +44,7 @@ def _u_shape():
 
 def _mid_height(plant) -> float:
     """The settled chain's centreline height (y) at half its arc length, m."""
-    centreline = plant.model.centreline(plant.model.plant.GetMyContextFromRoot(plant._root))
+    centreline = plant.model.centreline(plant.physics_context)
     xy = centreline[:, :2]
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))])
     return float(np.interp(0.5 * arc[-1], arc, xy[:, 1]))
@@ -58,7 +58,7 @@ def _run(plant, velocities, state=None):
     """Step the physics through a list of held velocities (one per period) from the settled
     state; returns the last (state, points, poses)."""
     model = plant.model
-    context = model.plant.GetMyContextFromRoot(plant._root)
+    context = plant.physics_context
     if state is None:
         state = model.plant.GetPositionsAndVelocities(context)
     desired = model.gripper_poses(context)
@@ -123,7 +123,7 @@ def test_gravity_keeps_the_cable_on_the_table(u_plant):
     """The links rest on the table (centreline within 0.05 mm of z = d/2) and the table carries
     most of the free links' weight (the tools carry the rest through the end links)."""
     model = u_plant.model
-    context = model.plant.GetMyContextFromRoot(u_plant._root)
+    context = u_plant.physics_context
     z = model.centreline(context)[:, 2]
     np.testing.assert_allclose(z, DLO1.diameter / 2, atol=0.05e-3)
     contacts = model.plant.get_contact_results_output_port().Eval(context)

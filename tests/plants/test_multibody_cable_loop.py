@@ -38,8 +38,9 @@ def cable_plant(monkeypatch):
 def test_u_scenario_converges_on_the_multibody_cable(cable_plant):
     """U2 (a mirrored quarter sine wave to U) reaches e_mean < 0.01 L on the physical cable."""
     scenario = load_scenario(_SCENARIOS, "U2")
-    result = simulation.run(scenario, name="U2")
-    summary = result.summary
+    summary = simulation.run(scenario, name="U2").summary
+    # A dict, or (from issue 14's run contract on) a RunSummary.
+    summary = summary if isinstance(summary, dict) else summary.to_dict()
     print(
         f"U2 on MultibodyCable: {summary['outcome']}, {summary['iterations']} iterations, "
         f"e_mean {summary['e_mean_m'] * 1e3:.2f} mm"
