@@ -18,9 +18,8 @@ class CableConfigError(UserError, ValueError):
 
 
 # Largest MultibodyPlant time step the model accepts, s. The joints are implicit and stay stable
-# far beyond it, but a capsule falls through the table's contact layer and the tools' motion
-# over one step exceeds the cable's radius beyond it (benchmarks/multibody_cost.py measures the
-# time steps below it).
+# beyond it, but at larger steps the links fall through the table's contact layer and the shape
+# drifts from the small-step one (benchmarks/multibody_cost.py, section 2, measures both).
 MAX_TIME_STEP = 0.02
 
 
@@ -30,7 +29,7 @@ class MultibodyCable:
     MultibodyPlant, lying on the table under gravity with Coulomb friction; its end links are
     clamped in two tools that the planar command moves by stiff implicit PD joints."""
 
-    # Rigid links per feature-point segment l_s (>= 1); the inner N - 3 segments are chained.
+    # Rigid links per feature-point segment l_s (>= 1); the end links are clamped in the tools.
     links_per_segment: int = 2
     time_step: float = 0.01  # MultibodyPlant discrete (SAP) time step, s, <= 0.02.
     # Coulomb friction coefficient cable-table (>= 0). Laminate tabletops give 0.2-0.4 to the
