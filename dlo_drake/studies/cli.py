@@ -1,8 +1,11 @@
 """`dlo-drake reproduce`: run the paper's simulation studies and write their reports.
 
     dlo-drake reproduce --study STUDY [--out DIR] [--workers K] [--backend local|ray]
+                        [--count M] [--seed S]
 
-STUDY is one of table6, n, lambda, concavity, isg-vs-linear or all. For each study, DIR gets
+STUDY is one of table6, n, lambda, concavity, isg-vs-linear, random-targets or all (the first
+five: the paper's studies). random-targets draws M reachable targets with seed S on the plant
+of the scenario file's first scenario (dlo_drake.studies.random_targets). For each study, DIR gets
 STUDY.json (the run summaries with the study's parameters), STUDY_meta.json (the sweep's
 timing and the reachable limit of each desired shape), STUDY*.png figures and STUDY.md (the
 report beside the paper's numbers); `all` also writes DIR/README.md, an index, and
@@ -25,7 +28,7 @@ from pathlib import Path
 
 from dlo_drake.scenario import ScenarioError
 from dlo_drake.studies.pool import BACKENDS, BackendError, Runner
-from dlo_drake.studies.studies import DEFAULT_SCENARIO_FILE, STUDY_NAMES
+from dlo_drake.studies.studies import ALL_STUDIES, DEFAULT_SCENARIO_FILE, STUDY_NAMES
 
 
 def add_reproduce_parser(subparsers) -> argparse.ArgumentParser:
@@ -39,7 +42,7 @@ def add_reproduce_parser(subparsers) -> argparse.ArgumentParser:
         "--study",
         required=True,
         choices=(*STUDY_NAMES, "all"),
-        help="the study to run (all: every one, plus an index README.md)",
+        help="the study to run (all: the paper's studies, plus an index README.md)",
     )
     parser.add_argument("--out", type=Path, default=Path("runs/reproduce"), help="output directory")
     parser.add_argument(
@@ -71,6 +74,15 @@ def add_reproduce_parser(subparsers) -> argparse.ArgumentParser:
         help="rewrite the reports and figures from DIR/STUDY.json and DIR/STUDY_meta.json "
         "without running anything",
     )
+    parser.add_argument(
+        "--count",
+        type=int,
+        default=100,
+        help="random-targets: the number of targets (default 100)",
+    )
+    parser.add_argument(
+        "--seed", type=int, default=0, help="random-targets: the targets' seed (default 0)"
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     return parser
 
@@ -78,11 +90,17 @@ def add_reproduce_parser(subparsers) -> argparse.ArgumentParser:
 def reproduce_command(args) -> int:
     """Run `args.study` and write its reports; the exit status (see the module docstring)."""
     # Imported here so that the command line answers quickly (and errors early) without Drake.
-    from dlo_drake.studies.studies import build_study
+    from dlo_drake.studies.studies import build_study, study_module
 
     try:
-        names = STUDY_NAMES if args.study == "all" else (args.study,)
-        studies = [build_study(name, args.scenarios) for name in names]
+        names = ALL_STUDIES if args.study == "all" else (args.study,)
+        if args.count < 1:
+            raise ValueError(f"--count must be an integer >= 1, got {args.count}")
+        if args.report_only:
+            studies = []
+        else:
+            options = {"count": args.count, "seed": args.seed}
+            studies = [build_study(name, args.scenarios, **options) for name in names]
         runner = Runner(args.workers, args.backend, progress=not args.quiet)
         out = Path(args.out)
         try:
@@ -100,7 +118,9 @@ def reproduce_command(args) -> int:
 
     command = (
         f".venv/bin/dlo-drake reproduce --study {args.study} --out {args.out} "
-        f"--workers {args.workers}" + (" --backend ray" if args.backend == "ray" else "")
+        f"--workers {args.workers}"
+        + (" --backend ray" if args.backend == "ray" else "")
+        + (f" --count {args.count} --seed {args.seed}" if args.study == "random-targets" else "")
     )
     results = {}
     limits: dict[tuple, dict] = {}
@@ -121,7 +141,7 @@ def reproduce_command(args) -> int:
                 "load_after": _load(),
             }
             study_limits = []
-            if not args.no_limits:
+            if not args.no_limits and study_module(study.name).PAPER:
                 tasks = optimality.tasks_for(summaries)
                 todo = [task for key, task in tasks.items() if key not in limits]
                 solved = runner.map(

@@ -1,9 +1,9 @@
 import pytest
 
-from dlo_drake.studies.studies import STUDY_NAMES, build_study
+from dlo_drake.studies.studies import ALL_STUDIES, build_study
 
 
 @pytest.fixture(scope="session")
 def studies():
-    """Every study's run list, built once for the session."""
-    return {name: build_study(name) for name in STUDY_NAMES}
+    """Every study of `--study all`: its run list, built once for the session."""
+    return {name: build_study(name) for name in ALL_STUDIES}

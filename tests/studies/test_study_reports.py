@@ -7,7 +7,7 @@ import pytest
 from dlo_drake.dlo import DloParams
 from dlo_drake.plants.mass_spring import MassSpringModel, gripper_poses_from_points
 from dlo_drake.shapes import family_shape
-from dlo_drake.studies import optimality, report
+from dlo_drake.studies import optimality, report, reporting
 from dlo_drake.studies.cli import add_reproduce_parser, reproduce_command
 from dlo_drake.studies.pool import Runner
 
@@ -46,10 +46,10 @@ def test_table6_report_puts_the_papers_numbers_beside_ours(tiny_results, tmp_pat
 def test_isg_plans_never_compress_linear_ones_do(tiny_results):
     """ISG keeps every planned segment at l_s; linear interpolation of OC scenarios may not."""
     isg, last = tiny_results["isg-vs-linear"]  # U1 with isg, OC4 with none
-    assert report.min_segment_ratio(isg) == pytest.approx(1.0, abs=1e-9)
-    assert report.min_segment_ratio(last) == pytest.approx(1.0, abs=1e-9)
+    assert reporting.min_segment_ratio(isg) == pytest.approx(1.0, abs=1e-9)
+    assert reporting.min_segment_ratio(last) == pytest.approx(1.0, abs=1e-9)
     oc1 = dict(isg, method="linear", **_oc1_shapes())
-    assert report.min_segment_ratio(oc1) < 0.9
+    assert reporting.min_segment_ratio(oc1) < 0.9
 
 
 def _oc1_shapes():
