@@ -104,6 +104,7 @@ def build_diagram(
             iterations_per_intermediary=control.iterations_per_intermediary,
             threshold=scenario.threshold(),
             budget_per_shape=control.budget_per_shape,
+            stop=control.stop,
         ),
     )
     controller = builder.AddNamedSystem(

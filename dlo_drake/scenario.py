@@ -109,6 +109,9 @@ class ControllerConfig:
     iterations_per_intermediary: int = 20  # ...or after this many iterations on it.
     budget_per_shape: int = 20  # Iteration budget = this x K of the ISG plan.
     threshold: float = 0.0  # Convergence threshold on e_mean, m; 0 means 0.01 L.
+    # Stop rule on the final target: "threshold" (the paper's: the first iteration below the
+    # threshold) or "settle" (until e_mean stops improving; docs/method.md "Stop rules").
+    stop: str = "threshold"
 
 
 @dataclasses.dataclass
@@ -427,6 +430,7 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
         "isg.pivot": (scenario.isg.pivot, ("norm", "y")),
         "controller.cost": (scenario.controller.cost, ("sum_of_norms", "squared")),
         "controller.solver": (scenario.controller.solver, ("clarabel", "osqp", "scs")),
+        "controller.stop": (scenario.controller.stop, ("threshold", "settle")),
     }
     for field, (value, allowed) in choices.items():
         if value not in allowed:

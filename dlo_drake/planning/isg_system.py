@@ -14,6 +14,7 @@ from dlo_drake.planning.iteration_scheme import (
     advance,
     count_iteration,
     is_done,
+    track_error,
 )
 
 
@@ -72,6 +73,7 @@ class IntermediaryShapePlanner(LeafSystem):
         iterations_per_intermediary: see SchemeSettings.
         threshold: convergence threshold on e_mean, m.
         budget_per_shape: the iteration budget is this times K of the ISG plan (20 in the paper).
+        stop: the stop rule on the final target, "threshold" or "settle" (SchemeSettings).
     """
 
     def __init__(
@@ -86,6 +88,7 @@ class IntermediaryShapePlanner(LeafSystem):
         iterations_per_intermediary: int,
         threshold: float,
         budget_per_shape: int,
+        stop: str = "threshold",
     ):
         super().__init__()
         self._desired = np.array(desired, dtype=float)
@@ -96,6 +99,7 @@ class IntermediaryShapePlanner(LeafSystem):
         self._iterations_per_intermediary = iterations_per_intermediary
         self._threshold = threshold
         self._budget_per_shape = budget_per_shape
+        self._stop = stop
         num_coordinates = self._desired.size
         self._points_port = self.DeclareVectorInputPort("dlo_points", num_coordinates)
         self._plan_index = self.DeclareAbstractState(
@@ -171,6 +175,7 @@ class IntermediaryShapePlanner(LeafSystem):
             iterations_per_intermediary=self._iterations_per_intermediary,
             threshold=self._threshold,
             iteration_budget=iteration_budget,
+            stop=self._stop,
         )
 
     def _evaluate_current(self, context) -> tuple[Progress, bool]:
@@ -200,7 +205,7 @@ class IntermediaryShapePlanner(LeafSystem):
     def _count_iteration(self, context, state):
         plan, progress, done = self._current(context)
         if not done:
-            progress = count_iteration(progress)
+            progress = count_iteration(track_error(progress, plan.shapes, self._points(context)))
         state.get_mutable_abstract_state(self._plan_index).set_value(
             dataclasses.replace(plan, progress=progress)
         )

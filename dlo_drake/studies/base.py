@@ -68,9 +68,12 @@ class RunMaker:
             self._families[scenario] = desired.family or "points"
         return self._families[scenario]
 
-    def spec(self, scenario: str, sections: dict, run_id: str, **params) -> RunSpec:
-        """The run of `scenario` with the override `sections`; `params` go into its summary
-        with `run_id` ("STUDY/run_id") and `desired_shape` (unless given)."""
+    def spec(
+        self, scenario: str, sections: dict, run_id: str, label: str | None = None, **params
+    ) -> RunSpec:
+        """The run of `scenario` with the override `sections`, named `label` in its summary
+        (default: the scenario's name); `params` go into its summary with `run_id`
+        ("STUDY/run_id") and `desired_shape` (unless given)."""
         fields = {"run_id": f"{self.study}/{run_id}"}
         if "desired_shape" not in params:
             fields["desired_shape"] = self.desired_family(scenario)
@@ -81,4 +84,5 @@ class RunMaker:
             study=self.study,
             params=fields | params,
             scenario_text=self.text,
+            label=label,
         )

@@ -68,6 +68,8 @@ class RunSpec:
             {"run_id": "lambda/U1/12", "step_mm": 12}; JSON-serializable values.
         scenario_text: the scenario file's text, used only by a worker on which
             `scenario_file` does not exist (a remote Ray node).
+        label: the run's `scenario` in its summary when not `name` (a study that runs one
+            scenario with many overrides names each, e.g. "T007").
     """
 
     scenario_file: str
@@ -76,6 +78,7 @@ class RunSpec:
     study: str = ""
     params: dict = dataclasses.field(default_factory=dict)
     scenario_text: str | None = None
+    label: str | None = None
 
 
 def execute(spec: RunSpec) -> dict:
@@ -91,9 +94,10 @@ def execute(spec: RunSpec) -> dict:
         from dlo_drake.simulation import run
 
         scenario = load_scenario(_scenario_path(spec), spec.name, spec.override)
-        summary = run(scenario, name=spec.name).summary
+        summary = run(scenario, name=spec.label or spec.name).summary
         settings = {
             "broyden_rate": scenario.controller.broyden_rate,
+            "stop": scenario.controller.stop,
             "controller_period_s": scenario.controller.period,
             "dlo_diameter_m": scenario.dlo.diameter,
             "dlo_youngs_modulus_pa": scenario.dlo.youngs_modulus,
@@ -111,7 +115,7 @@ def execute(spec: RunSpec) -> dict:
 def error_summary(spec: RunSpec, message: str, trace: str = "") -> dict:
     """The summary of a run that failed with `message`: outcome "error", no measurements."""
     return {
-        "scenario": spec.name,
+        "scenario": spec.label or spec.name,
         "method": None,
         "outcome": "error",
         "reason": message,
