@@ -44,8 +44,7 @@ def run(
 ) -> RunResult:
     """Run `scenario` until converged, out of iterations, failed or interrupted.
 
-    The summary's `outcome` says which: "converged", "budget_exhausted", "settled" (with
-    `controller.stop: settle`, e_mean stopped improving above the threshold), "measured_converged"
+    The summary's `outcome` says which: "converged", "budget_exhausted", "measured_converged"
     (the camera's estimate reached the threshold, the true shape did not), "plant_failed" (no
     equilibrium found; `reason` has the message), "fault" (a robot or the shape went silent:
     the arms hold position; `reason` names the link) or "interrupted" (Ctrl-C or SIGTERM raised
@@ -195,11 +194,6 @@ def _result(
             f"{e_mean * 1e3:.2f} mm off (the estimate is "
             f"{mean_error(measured, final) * 1e3:.2f} mm from it)"
         )
-    elif (
-        scenario.controller.stop == "settle"
-        and plan.progress.total_iterations < plan.settings.iteration_budget
-    ):
-        outcome, reason = "settled", "e_mean stopped improving above the threshold"
     else:
         outcome, reason = "budget_exhausted", "the iteration budget ran out above the threshold"
     if outcome != "converged" and status[3] > 0:

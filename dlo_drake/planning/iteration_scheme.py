@@ -1,4 +1,4 @@
-"""How the controller works through the planned shapes (REFERENCE.md section 3).
+"""How the controller works through the planned shapes (docs/method.md, "Iteration scheme").
 
 Targets kappa = 1..K are taken in order. On an intermediary target the scheme advances when the
 mean point distance to it is below `intermediary_tolerance` (m) or after
@@ -10,10 +10,11 @@ Stop rules (`SchemeSettings.stop`, docs/method.md "Stop rules"):
 
 - "threshold" (the paper's, the default): stop at the first iteration on the final target with
   `e_mean < threshold`.
-- "settle": go on while e_mean keeps improving; stop once `SETTLE_WINDOW` iterations on the
-  final target have passed without e_mean falling below the best so far by at least
-  `SETTLE_RELATIVE_IMPROVEMENT` of it (or `SETTLE_ABSOLUTE_IMPROVEMENT`, whichever is larger).
-  The threshold then only decides whether the run converged.
+- "settle": go on below the threshold while e_mean keeps improving; stop once e_mean is below
+  the threshold and `SETTLE_WINDOW` iterations on the final target have passed without e_mean
+  falling below the best so far by at least `SETTLE_RELATIVE_IMPROVEMENT` of it (or
+  `SETTLE_ABSOLUTE_IMPROVEMENT`, whichever is larger). Above the threshold it goes on, as
+  "threshold" does, until the budget: a run ends converged or at the budget, never earlier.
 """
 
 import dataclasses
@@ -112,15 +113,16 @@ def is_done(
     progress: Progress, shapes: np.ndarray, points: np.ndarray, settings: SchemeSettings
 ) -> bool:
     """Done: out of iterations, or on the final target and stopped by the stop rule
-    ("threshold": converged; "settle": e_mean no longer improving, counting the current
-    points)."""
+    ("threshold": converged; "settle": converged and e_mean no longer improving, counting the
+    current points)."""
     if progress.total_iterations >= settings.iteration_budget:
         return True
     if progress.kappa != len(shapes) - 1:
         return False
+    converged = is_converged(points, shapes[-1], settings)
     if settings.stop == "settle":
-        return is_settled(track_error(progress, shapes, points))
-    return is_converged(points, shapes[-1], settings)
+        return converged and is_settled(track_error(progress, shapes, points))
+    return converged
 
 
 def count_iteration(progress: Progress) -> Progress:

@@ -10,6 +10,7 @@ A study module (`table6`, `num_points`, ...) defines:
 - `make_runs(maker, **options) -> list[RunSpec]` (options: the command's `count` and `seed`);
 - `report(summaries, limits, out, meta) -> (markdown, figure paths)`;
 - `headlines(summaries) -> list[str]`: the markdown bullets of the `all` index.
+- optionally `DROPPED_FIELDS`: summary fields left out of its JSON file.
 """
 
 import dataclasses

@@ -60,6 +60,9 @@ TARGET_MEDIAN_M = 0.002  # ...and a median final e_mean at most this, m.
 # the mass-spring model following the measured clamp poses.
 EQUILIBRIA = {"MassSpring": mass_spring_equilibria, "IiwaSim": mass_spring_equilibria}
 DISTRIBUTION = TargetDistribution()
+# Left out of random-targets.json: the override repeats the generated shapes at full precision
+# (the command regenerates them from the seed).
+DROPPED_FIELDS = ("override",)
 _FAILURES_DRAWN = 12
 
 
@@ -304,9 +307,9 @@ def _distribution_lines(summaries: list[dict]) -> list[str]:
         "Reachability: every generated desired shape is an equilibrium of the plant. The "
         "scenario loader rescales an explicit point list's segments to exactly l_s, while the "
         "plant's equilibria are stretched slightly, so the desired shape the loop is given lies "
-        "a little off the equilibrium: e_mean between the two (the floor below which no "
-        f"controller can go) median {_percentile(floors, 50) * 1e6:.0f} um, max "
-        f"{max(floors) * 1e6:.0f} um.",
+        "a little off the generated equilibrium: e_mean between the two median "
+        f"{_percentile(floors, 50) * 1e6:.0f} um, max {max(floors) * 1e6:.0f} um. The best "
+        "reachable e_mean is at most that (other gripper poses can come closer still).",
         "",
     ]
 
@@ -345,9 +348,10 @@ def report(summaries: list[dict], limits: dict, out: Path, meta: dict) -> tuple[
         "- `threshold` (the paper's): stop at the first iteration on the final target with "
         "e_mean < 0.01 L; the reported error is that iteration's, often just under the "
         "threshold.",
-        "- `settle`: go on until 10 iterations on the final target have not lowered e_mean "
-        "below the best so far by 1 % of it (at least 0.01 mm), or the budget (20 K) ends; "
-        "the reported error is the last iteration's, not the best one's. "
+        "- `settle`: go on below the threshold until 10 iterations on the final target have "
+        "not lowered e_mean below the best so far by 1 % of it (at least 0.01 mm); above the "
+        "threshold go on until the budget (20 K), as `threshold` does. The reported error is "
+        "the last iteration's, not the best one's. "
         "(`dlo_drake/planning/iteration_scheme.py`)",
         "",
         "## Results",
@@ -388,8 +392,8 @@ def report(summaries: list[dict], limits: dict, out: Path, meta: dict) -> tuple[
         "",
         "## Failures",
         "",
-        f"The runs with the settle rule, our controller and ISG that did not converge (up to "
-        f"{_FAILURES_DRAWN}, largest final e_mean first; when every run converged, the "
+        f"The runs with the settle rule that did not converge, any controller and planner (up "
+        f"to {_FAILURES_DRAWN}, largest final e_mean first; when every run converged, the "
         "largest errors): initial, desired and final shapes.",
         "",
         "![failures](random-targets_failures.png)",
@@ -399,11 +403,7 @@ def report(summaries: list[dict], limits: dict, out: Path, meta: dict) -> tuple[
 
 
 def _failures_figure(summaries: list[dict], path: Path) -> Path:
-    runs = [
-        s
-        for s in matching(summaries, stop="settle", controller="ours", planner="isg")
-        if has_result(s)
-    ]
+    runs = [s for s in matching(summaries, stop="settle") if has_result(s)]
     failed = [s for s in runs if not s["converged"]] or runs
     shown = sorted(failed, key=lambda s: -s["e_mean_m"])[:_FAILURES_DRAWN]
     columns = 4
@@ -418,7 +418,8 @@ def _failures_figure(summaries: list[dict], path: Path) -> Path:
         axes.set_aspect("equal")
         axes.grid(alpha=0.3)
         axes.set_title(
-            f"{s['scenario']}: {mm(s['e_mean_m'])} mm, {s['outcome']}, {s['iterations']} it",
+            f"{s['scenario']} {s['controller']}/{s['planner']}: {mm(s['e_mean_m'])} mm, "
+            f"{s['outcome']}, {s['iterations']} it",
             fontsize=8,
         )
     if shown:

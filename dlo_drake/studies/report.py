@@ -1,6 +1,7 @@
 """The studies' reports: `write_study` writes one study's JSON, figures and markdown (through
 its module's `report`), `write_index` the `all` index beside the paper's numbers."""
 
+import json
 from pathlib import Path
 
 from dlo_drake.studies.reporting import (
@@ -11,7 +12,7 @@ from dlo_drake.studies.reporting import (
     markdown_table,
     write_json,
 )
-from dlo_drake.studies.studies import study_module
+from dlo_drake.studies.studies import ALL_STUDIES, STUDY_NAMES, study_module
 
 
 def write_study(
@@ -33,7 +34,9 @@ def write_study(
     text, figures = module.report(summaries, limits, out, meta or {})
     if module.PAPER:
         text += "\n" + limits_section(summaries, limits) + "\n" + DIFFERENCES
-    json_path = write_json(summaries, out / f"{name}.json")
+    dropped = getattr(module, "DROPPED_FIELDS", ())
+    rows = [{k: v for k, v in s.items() if k not in dropped} for s in summaries]
+    json_path = write_json(rows, out / f"{name}.json")
     markdown = out / f"{name}.md"
     markdown.write_text(text.rstrip() + "\n")
     return [json_path, *figures, markdown]
@@ -53,7 +56,7 @@ def write_index(results: dict[str, list[dict]], out: Path, meta: dict) -> Path:
     lines = [
         "# Reproduced simulation studies",
         "",
-        "The paper's simulation studies (Almaghout & Klimchik, section 6; REFERENCE.md section 8) "
+        "The paper's simulation studies (Almaghout & Klimchik, section 6) "
         "on this project's quasi-static mass-spring plant. Regenerate everything with",
         "",
         "```sh",
@@ -79,6 +82,25 @@ def write_index(results: dict[str, list[dict]], out: Path, meta: dict) -> Path:
         "period, the stop rule, the plant's solver and the machine.",
         "",
     ]
+    lines += _other_studies(results, Path(out))
     path = Path(out) / "README.md"
     path.write_text("\n".join(lines))
     return path
+
+
+def _other_studies(results: dict[str, list[dict]], out: Path) -> list[str]:
+    """Headlines of the studies outside `--study all` whose results are in `out`."""
+    lines = []
+    for name in STUDY_NAMES:
+        path = out / f"{name}.json"
+        if name in results or name in ALL_STUDIES or not path.is_file():
+            continue
+        meta = out / f"{name}_meta.json"
+        command = (
+            json.loads(meta.read_text()).get("sweep", {}).get("command") if meta.is_file() else None
+        )
+        lines += [f"### [{name}]({name}.md)", ""]
+        if command:
+            lines += [f"Made by `{command}`.", ""]
+        lines += [*study_module(name).headlines(json.loads(path.read_text())), ""]
+    return ["## Other studies (not part of `--study all`)", "", *lines] if lines else []

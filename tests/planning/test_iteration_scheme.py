@@ -90,15 +90,25 @@ def test_settle_goes_on_below_the_threshold_while_improving():
         progress = count_iteration(track_error(progress, SHAPES, SHAPES[2] + offset))
 
 
-def test_settle_stops_after_the_window_without_improvement_even_above_the_threshold():
-    """SETTLE_WINDOW iterations without improvement end a settle run, converged or not."""
-    for offset in (0.002, 0.02):  # 2.8 mm (below the threshold) and 28 mm (above)
-        progress = track_error(Progress(2, 0, 10), SHAPES, SHAPES[2] + offset)
-        for _ in range(SETTLE_WINDOW - 1):
-            assert not is_done(progress, SHAPES, SHAPES[2] + offset, SETTLE)
-            progress = count_iteration(track_error(progress, SHAPES, SHAPES[2] + offset))
-        assert is_done(progress, SHAPES, SHAPES[2] + offset, SETTLE)
-        assert not is_settled(progress)  # the window counts the current points too
+def test_settle_stops_after_the_window_without_improvement_below_the_threshold():
+    """Below the threshold, SETTLE_WINDOW iterations without improvement end a settle run."""
+    progress = track_error(Progress(2, 0, 10), SHAPES, SHAPES[2] + 0.002)  # 2.8 mm
+    for _ in range(SETTLE_WINDOW - 1):
+        assert not is_done(progress, SHAPES, SHAPES[2] + 0.002, SETTLE)
+        progress = count_iteration(track_error(progress, SHAPES, SHAPES[2] + 0.002))
+    assert is_done(progress, SHAPES, SHAPES[2] + 0.002, SETTLE)
+    assert not is_settled(progress)  # the window counts the current points too
+
+
+def test_settle_goes_on_above_the_threshold_until_the_budget():
+    """Above the threshold a settle run is not done however long its error has not improved,
+    even after it was below the threshold once; at the budget it is."""
+    progress = track_error(Progress(2, 0, 10), SHAPES, SHAPES[2] + 0.001)  # 1.4 mm, the best
+    for _ in range(3 * SETTLE_WINDOW):
+        assert not is_done(progress, SHAPES, SHAPES[2] + 0.02, SETTLE)  # 28 mm
+        progress = count_iteration(track_error(progress, SHAPES, SHAPES[2] + 0.02))
+    assert is_settled(progress)
+    assert is_done(dataclasses.replace(progress, total_iterations=60), SHAPES, SHAPES[2], SETTLE)
 
 
 def test_settle_respects_the_budget_and_the_intermediary_targets():

@@ -87,7 +87,7 @@ def _fake(stop, controller, planner, target, e_mean, converged, hard=False, outc
         "e_mean_m": e_mean,
         "converged": converged,
         "iterations": 10 * (target + 1),
-        "outcome": outcome or ("converged" if converged else "settled"),
+        "outcome": outcome or ("converged" if converged else "budget_exhausted"),
         "hard": hard,
     }
 
@@ -100,7 +100,7 @@ def test_group_stats_and_benchmark_verdict():
     assert stats["success_threshold"] == pytest.approx(0.95)
     assert stats["success_5mm"] == pytest.approx(0.95)
     assert stats["median_e_mean_m"] == pytest.approx(0.001)
-    assert stats["outcomes"] == {"converged": 19, "settled": 1}
+    assert stats["outcomes"] == {"budget_exhausted": 1, "converged": 19}
     assert random_targets.benchmark(runs)[0]["met"]
     runs[0] = _fake("settle", "ours", "isg", 0, None, False, outcome="error")
     assert random_targets.group_stats(runs)["success_threshold"] == pytest.approx(0.9)
