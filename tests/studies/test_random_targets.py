@@ -125,6 +125,11 @@ def test_report_is_written_with_failures_and_errors(study, tmp_path):
     assert "1 failed with an error" in text and "Hard subset" in text and "Benchmark" in text
     stats = json.loads(paths[3].read_text())
     assert "all/settle/ours/isg" in stats["groups"]
+    rows = json.loads(paths[0].read_text())
+    assert len(rows) == len(summaries) and all("override" not in row for row in rows)
+    # The `all` index of that directory lists the study under "Other studies".
+    index = report.write_index({}, tmp_path, {}).read_text()
+    assert "Other studies" in index and "(random-targets.md)" in index
 
 
 def test_a_plant_without_a_generator_is_a_scenario_error(monkeypatch):
