@@ -408,7 +408,7 @@ def _failures_figure(summaries: list[dict], path: Path) -> Path:
     shown = sorted(failed, key=lambda s: -s["e_mean_m"])[:_FAILURES_DRAWN]
     columns = 4
     rows = max(1, -(-len(shown) // columns))
-    figure, grid = plt.subplots(rows, columns, figsize=(13, 3.2 * rows), squeeze=False)
+    figure, grid = plt.subplots(rows, columns, figsize=(15, 3.4 * rows), squeeze=False)
     for axes in grid.reshape(-1)[len(shown) :]:
         axes.axis("off")
     for axes, s in zip(grid.reshape(-1), shown, strict=False):
@@ -420,7 +420,7 @@ def _failures_figure(summaries: list[dict], path: Path) -> Path:
         axes.set_title(
             f"{s['scenario']} {s['controller']}/{s['planner']}: {mm(s['e_mean_m'])} mm, "
             f"{s['outcome']}, {s['iterations']} it",
-            fontsize=8,
+            fontsize=7,
         )
     if shown:
         grid[0, 0].legend(fontsize=7)
