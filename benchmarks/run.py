@@ -283,7 +283,7 @@ def profiles_for_misses(targets: dict) -> dict:
         with tempfile.TemporaryDirectory() as directory:
             out["closed_loop_N10_with_log"] = profile(
                 _closed_loop(10, log_path=Path(directory) / "run.mcap"),
-                focus=("io/mcap_log", "mcap/", "metrics.py", "json/"),
+                focus=("io/mcap_", "mcap/", "metrics.py", "json/"),
             )
     if "ocp_p99" in missed:
         import ocp_latency

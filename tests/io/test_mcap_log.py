@@ -479,3 +479,60 @@ def test_non_finite_numbers_are_json_null(tmp_path):
     record = read_run(tmp_path / "nan.mcap")
     assert record.metrics[0]["ocp_solve_time_s"] is None
     assert record.commands.shape == (1, 6)
+
+
+# Run in a fresh interpreter in which pydrake cannot be imported: prints the log read back by the
+# reader as JSON, after checking that pydrake is really out of reach.
+_READ_WITHOUT_PYDRAKE = """
+import importlib.abc, json, sys
+
+class NoPydrake(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name == "pydrake" or name.startswith("pydrake."):
+            raise ImportError(f"pydrake is blocked in this test: {name}")
+        return None
+
+sys.meta_path.insert(0, NoPydrake())
+try:
+    import dlo_drake.io.mcap_log  # Imports McapLogger, a Drake system: must fail here.
+    raise SystemExit("the blocker let pydrake through")
+except ImportError:
+    pass
+from dlo_drake.io.mcap_reader import read_run, schema_names
+
+record = read_run(sys.argv[1])
+assert not [name for name in sys.modules if name.startswith("pydrake")]
+print(json.dumps({
+    "times": record.times.tolist(),
+    "points": record.points.tolist(),
+    "commands": record.commands.tolist(),
+    "planned_shapes": record.planned_shapes.tolist(),
+    "metrics": record.metrics,
+    "summary": record.summary,
+    "scenario_yaml": record.scenario_yaml,
+    "schemas": schema_names(sys.argv[1]),
+}))
+"""
+
+
+def test_the_reader_needs_no_pydrake(finished_run):
+    """In an interpreter where importing pydrake raises, dlo_drake.io.mcap_reader reads the log
+    to the same samples, shapes, metrics, summary and schemas as read_run here."""
+    result = subprocess.run(
+        [sys.executable, "-c", _READ_WITHOUT_PYDRAKE, str(finished_run.path)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 0, result.stderr
+    read = json.loads(result.stdout)
+    record = read_run(finished_run.path)
+    np.testing.assert_array_equal(read["times"], record.times)
+    np.testing.assert_array_equal(read["points"], record.points)
+    np.testing.assert_array_equal(read["commands"], record.commands)
+    np.testing.assert_array_equal(read["planned_shapes"], record.planned_shapes)
+    assert read["metrics"] == record.metrics
+    assert read["summary"] == record.summary
+    assert read["scenario_yaml"] == record.scenario_yaml
+    assert read["schemas"] == schema_names(finished_run.path)

@@ -1,0 +1,117 @@
+"""The run log format: one MCAP file per closed-loop run, for Foxglove, reports and replays.
+
+This module names the topics and holds the schemas; `dlo_drake.io.mcap_writer` writes a log,
+`dlo_drake.io.mcap_logger` drives the writer from a Diagram and `dlo_drake.io.mcap_reader`
+reads a log back (without pydrake).
+
+`McapLogger` samples the loop at every control tick and writes, stamped
+with simulation time (log_time = publish_time = sim time in ns, and the same in the messages'
+own timestamps), one message per sample on each topic but ``/dlo/plan``:
+
+- ``/dlo/scene``, ``foxglove.SceneUpdate`` (protobuf), in frame ``world`` (points at z = 0):
+  entity ``dlo`` (a thick line strip through the current points and a small sphere at each),
+  ``target`` (line) and ``grippers`` (one arrow per gripper: tail at the clamp point, pointing
+  along the heading phi).
+- ``/dlo/plan``, ``foxglove.SceneUpdate``: entities ``desired`` (line) and ``intermediary`` (one
+  thin line per planned shape, the last being the desired one), written with the first sample
+  and again only when the shapes change. They are on a topic of their own because Foxglove
+  draws, after a seek, the last message of each topic: sent only on change within
+  ``/dlo/scene`` they would vanish on seeking, and sent with every tick they would cost
+  K N points of encoding and compression per sample.
+  All entities have lifetime 0 (they stay until replaced by the entity of the same id).
+- ``/dlo/grippers``, ``foxglove.FrameTransforms`` (protobuf): ``world`` -> ``gripper_1`` and
+  ``world`` -> ``gripper_2``, translation (x, y, 0), rotation about z by phi.
+- ``/dlo/metrics``, JSON (schema ``dlo_drake.IterationMetrics``, jsonschema):
+  `dlo_drake.metrics.iteration_metrics` of the tick: {time_s, iteration, kappa, K, e_mean_m,
+  e_std_m (both w.r.t. the desired shape), e_target_m (mean distance to the current target),
+  ocp_solve_time_s, solver_success, failed_solves}.
+- ``/dlo/command``, JSON (schema ``dlo_drake.GripperCommand``): {time_s,
+  gripper_velocity_command (6, m/s and rad/s), gripper_poses (6, m and rad: phi as the plant
+  holds it, unwrapped, where the transforms' quaternions only know it modulo 2 pi)}.
+
+The file also holds the resolved scenario (attachment ``scenario.yaml``, media type
+application/yaml, and metadata ``scenario`` {"yaml": text}), metadata ``dlo_drake``
+{format, num_points, frame_id, period_s} and, when the run's code calls `write_summary` before
+`close`, metadata ``summary`` {"json": the summary as JSON text} (MCAP metadata values are
+strings).
+"""
+
+from google.protobuf.descriptor import FileDescriptor
+from google.protobuf.descriptor_pb2 import FileDescriptorSet
+
+__all__ = [
+    "ANNOTATIONS_TOPIC",
+    "CAMERA_TOPIC",
+    "COMMAND_SCHEMA",
+    "COMMAND_TOPIC",
+    "FORMAT",
+    "GRIPPERS_TOPIC",
+    "MCAP_MAGIC",
+    "METRICS_SCHEMA",
+    "METRICS_TOPIC",
+    "PLAN_TOPIC",
+    "SAMPLE_TOPICS",
+    "SCENE_TOPIC",
+    "file_descriptor_set",
+]
+
+SCENE_TOPIC = "/dlo/scene"
+PLAN_TOPIC = "/dlo/plan"
+CAMERA_TOPIC = "/camera/color"  # foxglove.CompressedImage (JPEG), when a camera feeds the loop
+# foxglove.ImageAnnotations on the camera frames: the VFP's points and the true shape, px.
+ANNOTATIONS_TOPIC = "/camera/annotations"
+GRIPPERS_TOPIC = "/dlo/grippers"
+METRICS_TOPIC = "/dlo/metrics"
+COMMAND_TOPIC = "/dlo/command"
+FORMAT = "dlo_drake.mcap_log/1"
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"  # The first and last bytes of an MCAP file.
+# The topics with one message per sample.
+SAMPLE_TOPICS = (SCENE_TOPIC, GRIPPERS_TOPIC, METRICS_TOPIC, COMMAND_TOPIC)
+_NUMBER = {"type": "number"}
+METRICS_SCHEMA = {
+    "title": "dlo_drake.IterationMetrics",
+    "description": "The metrics of one control tick (SI units), see dlo_drake.metrics.",
+    "type": "object",
+    "properties": {
+        "time_s": _NUMBER,
+        "iteration": {"type": "integer"},
+        "kappa": {"type": "integer"},
+        "K": {"type": "integer"},
+        "e_mean_m": _NUMBER,
+        "e_std_m": _NUMBER,
+        "e_target_m": _NUMBER,
+        "ocp_solve_time_s": _NUMBER,
+        "solver_success": {"type": "boolean"},
+        "failed_solves": {"type": "integer"},
+    },
+}
+_SIX = {"type": "array", "items": _NUMBER, "minItems": 6, "maxItems": 6}
+COMMAND_SCHEMA = {
+    "title": "dlo_drake.GripperCommand",
+    "description": "The gripper velocity command in force at a tick [vx1, vy1, wphi1, vx2, vy2, "
+    "wphi2] (m/s, rad/s) and the gripper poses [x1, y1, phi1, x2, y2, phi2] (m, rad).",
+    "type": "object",
+    "properties": {
+        "time_s": _NUMBER,
+        "gripper_velocity_command": _SIX,
+        "gripper_poses": _SIX,
+    },
+}
+
+
+def file_descriptor_set(file: FileDescriptor) -> bytes:
+    """The FileDescriptorSet of `file` and its transitive imports, imports first (the schema
+    data of a protobuf channel in MCAP)."""
+    result = FileDescriptorSet()
+    seen: set[str] = set()
+
+    def add(descriptor: FileDescriptor) -> None:
+        seen.add(descriptor.name)
+        for dependency in descriptor.dependencies:
+            if dependency.name not in seen:
+                add(dependency)
+        descriptor.CopyToProto(result.file.add())
+
+    add(file)
+    return result.SerializeToString()
