@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 from golden import arc
+from pydrake.solvers import ClarabelSolver, OsqpSolver
 
 from dlo_drake.control.jacobian import diminishing_rigidity_jacobian
 from dlo_drake.control.ocp import ShapeControlProblem
@@ -75,6 +76,39 @@ def test_updating_in_place_matches_a_fresh_program():
     np.testing.assert_allclose(
         problem.solve(*second).step, ShapeControlProblem(N, BOUNDS).solve(*second).step, atol=1e-8
     )
+
+
+@pytest.mark.parametrize("cost, solver", CONFIGS)
+def test_a_nan_coefficient_fails_the_solve_and_gives_the_zero_step(cost, solver):
+    """A NaN in the target (a coefficient of the cone or quadratic) makes the solver itself
+    report failure, and the step is then exactly zero: the fail-safe, never a guess."""
+    points, target, J = problem_data()
+    target[3, 0] = np.nan
+    solution = ShapeControlProblem(N, BOUNDS, cost, solver).solve(points, target, J)
+    assert not solution.success, solution.status
+    np.testing.assert_array_equal(solution.step, np.zeros(6))
+
+
+# Drake reports SCS's "solved inaccurate" (what an iteration limit gives) as a solution found.
+ITERATION_LIMITS = {
+    "clarabel": (ClarabelSolver.id(), "max_iter"),
+    "osqp": (OsqpSolver.id(), "max_iter"),
+}
+
+
+@pytest.mark.parametrize("cost, solver", [c for c in CONFIGS if c[1] in ITERATION_LIMITS])
+def test_an_iteration_limit_of_one_fails_the_solve_and_gives_the_zero_step(cost, solver):
+    """Stopped after one iteration, the solver reports kIterationLimit (not success) and the
+    step is exactly zero; the same problem then solves again once the limit is lifted."""
+    points, target, J = problem_data()
+    problem = ShapeControlProblem(N, BOUNDS, cost, solver)
+    solver_id, option = ITERATION_LIMITS[solver]
+    problem.prog.SetSolverOption(solver_id, option, 1)
+    solution = problem.solve(points, target, J)
+    assert (solution.success, solution.status) == (False, "SolutionResult.kIterationLimit")
+    np.testing.assert_array_equal(solution.step, np.zeros(6))
+    problem.prog.SetSolverOption(solver_id, option, 1000)
+    assert problem.solve(points, target, J).success
 
 
 def test_invalid_settings_are_rejected():

@@ -1,6 +1,7 @@
-"""A forced OCP failure: the solves at ticks 5-7 of U1 report failure. Expected: zero commands
-on those ticks (the grippers hold), the failures counted, and the run recovering to converge.
-Shared by tests/reliability/test_solver_failure.py and make_table.py."""
+"""A real OCP failure: the solves at ticks 5-7 of U1 get a NaN coefficient (one target
+coordinate), which the solver itself reports as a failure. Expected: the controller's fail-safe
+commands zero on those ticks (the grippers hold), the failures are counted, and the run recovers
+to converge. Shared by tests/reliability/test_solver_failure.py and make_table.py."""
 
 from pathlib import Path
 
@@ -16,14 +17,20 @@ FAILING_SOLVES = (6, 7, 8)  # the solves of ticks 5, 6, 7 (the first solve is at
 
 
 def run_with_failing_solves(log_path: Path):
-    """U1 with the solves FAILING_SOLVES forced to fail; its RunResult."""
+    """U1 with the solves FAILING_SOLVES handed a NaN target coordinate (the real solver runs
+    and fails; the controller's own fail-safe decides the command); its RunResult."""
     original = ocp.ShapeControlProblem.solve
     calls = {"n": 0}
 
     def failing_solve(self, points, target, jacobian):
         calls["n"] += 1
         if calls["n"] in FAILING_SOLVES:
-            return ocp.OcpSolution(np.zeros(6), False, "forced failure", 0.0)
+            target = np.array(target, dtype=float)
+            target[0, 0] = np.nan
+            solution = original(self, points, target, jacobian)
+            if solution.success:
+                raise AssertionError(f"the solver accepted a NaN target: {solution.status}")
+            return solution
         return original(self, points, target, jacobian)
 
     ocp.ShapeControlProblem.solve = failing_solve
@@ -48,7 +55,7 @@ def solver_failure_row(directory: Path) -> dict:
     )
     return {
         "case": "forced OCP failure (U1)",
-        "fault": "the solves of ticks 5-7 fail",
+        "fault": "the solves of ticks 5-7 get a NaN coefficient",
         "expected": "zero command on those ticks, failures counted, then converged",
         "observed": f"{summary['outcome']}: {summary['reason']}; "
         f"{'held' if held else 'MOVED'} on the failed ticks",

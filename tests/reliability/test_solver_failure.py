@@ -3,8 +3,9 @@ from reliability.solver_failure_case import run_with_failing_solves, solver_fail
 
 
 def test_a_failed_solve_holds_for_that_cycle_and_the_run_recovers(tmp_path):
-    """Forced OCP failures on ticks 5-7 command zero motion on those ticks (the grippers hold),
-    are counted, and U1 still converges afterwards."""
+    """Real OCP failures on ticks 5-7 (a NaN coefficient the solver rejects) make the controller
+    command exactly zero on those ticks (the grippers hold), are counted, and U1 still
+    converges afterwards."""
     result = run_with_failing_solves(tmp_path / "run.mcap")
     summary, record = result.summary, result.record
     assert summary["converged"] and summary["failed_solves"] == 3
@@ -17,5 +18,6 @@ def test_a_failed_solve_holds_for_that_cycle_and_the_run_recovers(tmp_path):
 
 
 def test_the_table_row_says_it_passed(tmp_path):
+    """The reliability table's row for the case reports it passed."""
     row = solver_failure_row(tmp_path)
     assert row["passed"], row
