@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from mcap.exceptions import McapError
 
 from dlo_drake.io.mcap_log import read_run
 
@@ -102,6 +103,14 @@ def test_list_names_the_scenarios():
     assert result.returncode == 0 and result.stdout.split()[:2] == ["U1", "U2"]
 
 
+def _logged_samples(log: Path) -> int:
+    """The number of samples a (growing) run log holds so far, 0 before it has any."""
+    try:
+        return len(read_run(log).times)
+    except (OSError, McapError):
+        return 0  # Not created yet, or not yet past the MCAP magic.
+
+
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_interrupted_run_exits_130_and_leaves_its_summary(tmp_path, signum):
     """A run stopped by SIGINT or SIGTERM mid-way writes a summary saying so and exits 130."""
@@ -124,12 +133,14 @@ def test_interrupted_run_exits_130_and_leaves_its_summary(tmp_path, signum):
         stderr=subprocess.PIPE,
         text=True,
     )
-    # The log exists once the loop runs; let it run a second more.
+    # Interrupt it mid-way: once its log holds a sample after the first (a growing log reads
+    # up to its last flushed chunk).
     log = tmp_path / "run.mcap"
     deadline = time.monotonic() + 60
-    while not (log.exists() and log.stat().st_size > 0) and time.monotonic() < deadline:
+    while not _logged_samples(log) >= 2 and time.monotonic() < deadline:
+        assert process.poll() is None, process.communicate()[1]
         time.sleep(0.05)
-    time.sleep(1.0)
+    assert _logged_samples(log) >= 2
     process.send_signal(signum)
     stdout, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr

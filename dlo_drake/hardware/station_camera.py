@@ -84,8 +84,9 @@ class CameraFeed:
 
 @dataclasses.dataclass(frozen=True)
 class CameraStats:
-    """What the camera process did: `frames` published out of `snapshots` taken, and the time
-    of a frame's render + JPEG encoding + publishing, s (mean and max; nan before any)."""
+    """What the camera process did: `frames` rendered and sent (each counted just before it is
+    published, so never fewer than any listener has received) out of `snapshots` taken, and the
+    time of a frame's render + JPEG encoding, s (mean and max; nan before any)."""
 
     frames: int
     snapshots: int
@@ -259,6 +260,7 @@ class StationCamera:
         return self._process.exitcode
 
     def stats(self) -> CameraStats:
+        """What the camera process did so far."""
         with self._stats.get_lock():
             frames, total, longest = self._stats[:]
         sequence = self._snapshot.read()[0]
@@ -301,9 +303,10 @@ def _camera_main(snapshot, stats, stop, feed, lcm_url, directives, params, clamp
         started = time.perf_counter()
         rgba = scene.render(positions, points)
         data = encode_image_array(rgba, round(time_s * 1e6), order="rgba", quality=feed.quality)
-        lcm.Publish(feed.channel, data)
         elapsed = time.perf_counter() - started
+        # Counted before it is sent: whoever has received n frames reads stats of at least n.
         with stats.get_lock():
             stats[0] += 1
             stats[1] += elapsed
             stats[2] = max(stats[2], elapsed)
+        lcm.Publish(feed.channel, data)

@@ -73,11 +73,12 @@ def test_start_up_commands_the_measured_positions_and_a_dead_station_stops_the_r
     url = lcm_url(2)
     station = station_factory(url)
     listener = DrakeLcm(url)
-    first_command, last_status = {}, {}
+    first_command, last_command, last_status = {}, {}, {}
 
     def on_command(channel):
         def handle(data):
-            first_command.setdefault(channel, lcmt_iiwa_command.decode(data))
+            last_command[channel] = lcmt_iiwa_command.decode(data)
+            first_command.setdefault(channel, last_command[channel])
 
         return handle
 
@@ -102,7 +103,20 @@ def test_start_up_commands_the_measured_positions_and_a_dead_station_stops_the_r
             last_status[side].joint_position_measured,
             atol=1e-3,
         )
-    time.sleep(2.0)
+
+    def moving() -> bool:
+        """Whether the controller has commanded an arm away from its first command."""
+        return any(
+            np.abs(np.subtract(last_command[side].joint_position, first.joint_position)).max()
+            > 1e-4
+            for side, first in first_command.items()
+        )
+
+    # Kill the station mid-run: once the loop runs and moves the arms.
+    deadline = time.monotonic() + 60
+    while not moving() and time.monotonic() < deadline:
+        listener.HandleSubscriptions(10)
+    assert moving(), run.stderr.read() if run.poll() else "the arms never moved"
     station.kill()
     killed_at = time.monotonic()
     stdout, stderr = run.communicate(timeout=30)
