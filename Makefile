@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test soak bench clean
+.PHONY: setup demo test stress-test soak bench clean
 
 setup: $(STAMP)
 
@@ -22,6 +22,11 @@ test: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	MPLBACKEND=Agg $(BIN)/python -m pytest -q
+
+# `make test` three times in a row beside two CPU-bound processes (always stopped after), with
+# each run's wall time: tests that pass only on an idle machine fail here.
+stress-test: setup
+	.ci/stress_test.sh --runs 3 --loads 2 -- $(MAKE) --no-print-directory test
 
 # The long reliability runs: the 100,000-iteration soak (a few minutes), progress shown.
 soak: setup
