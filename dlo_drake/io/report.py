@@ -106,7 +106,7 @@ def write_camera_overlay(log: Path, path: Path) -> bool:
     camera frames."""
     import cv2
 
-    from dlo_drake.io.mcap_log import last_camera_frame
+    from dlo_drake.io.mcap_reader import last_camera_frame
 
     frame = last_camera_frame(log)
     if frame is None:
