@@ -1,8 +1,7 @@
 """The LCM loop across processes on one machine: the fake station and the controller talk over
-udpm with ttl=0 (every packet stays on this host), a distinct port per test."""
+udpm with ttl=0 (every packet stays on this host), a free port per test."""
 
 import json
-import os
 import subprocess
 import sys
 import time
@@ -11,14 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from drake import lcmt_iiwa_command, lcmt_iiwa_status
+from lcm_ports import free_udpm_url
 from pydrake.lcm import DrakeLcm
 
 ROOT = Path(__file__).parents[2]
 LCM_FILE = ROOT / "diagrams" / "iiwa_lcm.yaml"
-
-
-def lcm_url(offset: int) -> str:
-    return f"udpm://239.255.76.67:{7800 + (os.getpid() * 7 + offset) % 150}?ttl=0"
 
 
 def dlo_drake(*args) -> subprocess.Popen:
@@ -50,7 +46,7 @@ def station_factory():
 @pytest.mark.slow
 def test_u1_converges_over_lcm(tmp_path, station_factory):
     """The fake station and the controller, two processes, converge U1 over LCM."""
-    url = lcm_url(1)
+    url = free_udpm_url()
     station_factory(url)
     run = dlo_drake("run", LCM_FILE, "--scenario", "U1", "--lcm-url", url, "--out", tmp_path)
     stdout, stderr = run.communicate(timeout=180)
@@ -70,7 +66,7 @@ def test_start_up_commands_the_measured_positions_and_a_dead_station_stops_the_r
 ):
     """The first command of each arm is its measured position (no jump); killing the station
     makes the controller hold and exit 3, naming the silent status channel, within 1 s."""
-    url = lcm_url(2)
+    url = free_udpm_url()
     station = station_factory(url)
     listener = DrakeLcm(url)
     first_command, last_command, last_status = {}, {}, {}
@@ -136,7 +132,7 @@ def test_a_silent_arm_at_start_up_is_named(tmp_path):
         "--scenario",
         "U1",
         "--lcm-url",
-        lcm_url(3),
+        free_udpm_url(),
         "--out",
         tmp_path,
         "--override",

@@ -1,6 +1,5 @@
 """The fake station's camera: the scene it renders and its process, over udpm with ttl=0."""
 
-import os
 import signal
 import subprocess
 import sys
@@ -10,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from drake import lcmt_image, lcmt_image_array, lcmt_scope
+from lcm_ports import free_udpm_url
 from pydrake.lcm import DrakeLcm
 
 from dlo_drake.cli import main
@@ -23,10 +23,6 @@ from dlo_drake.task import task_shapes
 
 ROOT = Path(__file__).parents[2]
 FIRST_FRAME_TIMEOUT_S = 60.0  # The camera process imports pydrake and builds its scene first.
-
-
-def lcm_url(offset: int) -> str:
-    return f"udpm://239.255.76.67:{7900 + (os.getpid() * 7 + offset) % 41}?ttl=0"
 
 
 def u1():
@@ -74,7 +70,7 @@ def test_station_publishes_frames_of_its_scene_and_the_truth_elsewhere():
     nothing to the shape channel. Closing it ends the camera process with exit code 0."""
     frame, _, points = station_frame_and_state()
     params, initial = u1()
-    config = IiwaLcm(lcm_url=lcm_url(20))
+    config = IiwaLcm(lcm_url=free_udpm_url())
     listener = DrakeLcm(config.lcm_url)
     received = {"DLO_CAMERA": [], "DLO_TRUTH": [], config.shape_channel: []}
     for channel, messages in received.items():
@@ -110,7 +106,7 @@ def test_the_camera_process_ends_with_a_killed_station():
         "from dlo_drake.scenario import IiwaLcm, load_scenario\n"
         "from dlo_drake.task import task_shapes\n"
         "scenario = load_scenario('diagrams/iiwa_lcm.yaml', 'U1')\n"
-        f"station = FakeStation(IiwaLcm(lcm_url={lcm_url(21)!r}), scenario.dlo_params(),\n"
+        f"station = FakeStation(IiwaLcm(lcm_url={free_udpm_url()!r}), scenario.dlo_params(),\n"
         "    task_shapes(scenario)[0], CameraFeed())\n"
         "print(station.camera.pid, flush=True)\n"
         "station.run()\n"
@@ -166,7 +162,7 @@ def test_the_calibration_written_is_the_station_camera_s(tmp_path, capsys):
     pixels on the DLO plane), and the stop line reports the camera process."""
     path = tmp_path / "camera.yaml"
     args = ["fake-station", ROOT / "diagrams" / "iiwa_lcm.yaml", "--scenario", "U1", "--camera"]
-    args += ["--camera-calibration", path, "--duration", "0", "--lcm-url", lcm_url(22)]
+    args += ["--camera-calibration", path, "--duration", "0", "--lcm-url", free_udpm_url()]
     assert main([str(arg) for arg in args]) == 0
     params, initial = u1()
     station = IiwaStation(IiwaSim(), params, initial, camera=FRONT_CAMERA)
