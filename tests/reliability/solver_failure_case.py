@@ -55,7 +55,7 @@ def solver_failure_row(directory: Path) -> dict:
     )
     return {
         "case": "forced OCP failure (U1)",
-        "fault": "the solves of ticks 5-7 get a NaN coefficient",
+        "fault": "the solves of ticks 5-7 fail",
         "expected": "zero command on those ticks, failures counted, then converged",
         "observed": f"{summary['outcome']}: {summary['reason']}; "
         f"{'held' if held else 'MOVED'} on the failed ticks",
