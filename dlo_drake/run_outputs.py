@@ -42,15 +42,15 @@ def write_run_outputs(
         logger.write_summary(summary.to_dict())
     if out_dir is None:
         return []
-    from dlo_drake.io.report import write_camera_overlay, write_report
+    from dlo_drake.io.report import draw_camera_overlay, write_report
 
     summary.save(out_dir / SUMMARY_NAME)
     written = [out_dir / SUMMARY_NAME]
     if summary.outcome in _NO_FIGURES:
         return written
     written += write_report(result.record, out_dir)
-    if logger is not None:
-        logger.flush()
-        if write_camera_overlay(logger.path, out_dir / "camera.png"):
-            written.append(out_dir / "camera.png")
+    frame = logger.last_camera_frame if logger is not None else None
+    if frame is not None:
+        draw_camera_overlay(frame, out_dir / "camera.png")
+        written.append(out_dir / "camera.png")
     return written

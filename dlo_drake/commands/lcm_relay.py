@@ -4,8 +4,6 @@ between the arms' bus and the controller's, injecting link faults
 
 from pathlib import Path
 
-from dlo_drake.errors import UserError
-
 
 def add_parser(commands) -> None:
     parser = commands.add_parser("lcm-relay", help="relay LCM to the controller with faults")
@@ -39,20 +37,17 @@ def add_parser(commands) -> None:
 
 
 def run(args) -> int:
-    from dlo_drake.hardware.link_faults import LinkFaultError, relay_command
+    from dlo_drake.hardware.link_faults import relay_command
 
-    try:
-        relay_command(
-            station_url=args.station_url,
-            controller_url=args.controller_url,
-            faults=args.fault,
-            forward_channels=args.forward_channel,
-            back_channels=args.back_channel,
-            seed=args.seed,
-            start_on=args.start_on,
-            duration=args.duration,
-            stats_path=args.stats,
-        )
-    except LinkFaultError as error:
-        raise UserError(str(error)) from None
+    relay_command(
+        station_url=args.station_url,
+        controller_url=args.controller_url,
+        faults=args.fault,
+        forward_channels=args.forward_channel,
+        back_channels=args.back_channel,
+        seed=args.seed,
+        start_on=args.start_on,
+        duration=args.duration,
+        stats_path=args.stats,
+    )
     return 0

@@ -39,13 +39,14 @@ from drake import lcmt_iiwa_status
 from pydrake.lcm import DrakeLcm, DrakeLcmInterface
 
 from dlo_drake import stop
+from dlo_drake.errors import UserError
 
 KINDS = ("drop", "delay", "duplicate", "reorder", "corrupt", "truncate", "num_joints")
 FORWARD_CHANNELS = ("IIWA_STATUS_LEFT", "IIWA_STATUS_RIGHT", "DLO_POINTS")
 BACK_CHANNELS = ("IIWA_COMMAND_LEFT", "IIWA_COMMAND_RIGHT")
 
 
-class LinkFaultError(ValueError):
+class LinkFaultError(UserError):
     """A fault specification or relay setting that cannot be used; the message names it."""
 
 

@@ -8,6 +8,7 @@ matplotlib.use("Agg")  # Headless: reports are written to files, never shown.
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from dlo_drake.io.mcap_schemas import AnnotatedFrame
 from dlo_drake.io.run_record import RunRecord  # noqa: E402
 
 
@@ -101,16 +102,22 @@ def write_report(record: RunRecord, out: Path) -> list[Path]:
 
 
 def write_camera_overlay(log: Path, path: Path) -> bool:
-    """Draw the log's last camera frame with its annotations (the VFP's points, the true
-    shape) into `path` (PNG), as Foxglove's image panel shows them. False if the log has no
-    camera frames."""
-    import cv2
-
-    from dlo_drake.io.mcap_log import last_camera_frame
+    """Draw the log's last camera frame with its annotations into `path` (PNG); False if the
+    log has no camera frames."""
+    from dlo_drake.io.mcap_reader import last_camera_frame
 
     frame = last_camera_frame(log)
     if frame is None:
         return False
+    draw_camera_overlay(frame, path)
+    return True
+
+
+def draw_camera_overlay(frame: AnnotatedFrame, path: Path) -> None:
+    """Draw a camera frame with its annotations (the VFP's points, the true shape) into
+    `path` (PNG), as Foxglove's image panel shows them."""
+    import cv2
+
     image = frame.image_bgr.copy()
     for kind, rgba, points in frame.annotations:
         bgr = tuple(int(255 * c) for c in rgba[2::-1])
@@ -121,7 +128,6 @@ def write_camera_overlay(log: Path, path: Path) -> bool:
         else:
             cv2.polylines(image, [pixels], False, bgr, 1, cv2.LINE_AA, shift=2)
     cv2.imwrite(str(path), image)
-    return True
 
 
 def _title(record: RunRecord) -> str:

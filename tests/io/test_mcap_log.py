@@ -31,6 +31,7 @@ from dlo_drake.io.mcap_log import (
     read_run,
     schema_names,
 )
+from dlo_drake.io.run_summary import RunSummary
 from dlo_drake.metrics import iteration_metrics
 from dlo_drake.scenario import load_scenario
 from dlo_drake.task import task_shapes
@@ -112,6 +113,38 @@ def logged_loop(path, name="U1", **logger_options) -> LoggedLoop:
     return LoggedLoop(scenario, loop, logger, simulator, sinks)
 
 
+def summary_fields(**fields) -> dict:
+    """A complete run summary's fields (`RunSummary.to_dict()`), with `fields` changed."""
+    points = [[0.0, 0.0]] * 10
+    return {
+        "scenario": "U1",
+        "method": "isg",
+        "outcome": "converged",
+        "reason": "e_mean below the threshold",
+        "interrupted": False,
+        "converged": True,
+        "iterations": 0,
+        "iteration_budget": 540,
+        "num_shapes": 27,
+        "e_mean_m": 0.0,
+        "e_std_m": 0.0,
+        "threshold_m": 0.007,
+        "wall_time_s": 0.1,
+        "simulated_time_s": 26.0,
+        "failed_solves": 0,
+        "held_ticks": 0,
+        "num_points": 10,
+        "dlo_length_m": 0.7,
+        "plant_dlo": {"length": 0.7, "diameter": 0.007, "youngs_modulus": 126e6, "num_points": 10},
+        "step_m": 0.01,
+        "initial_points": points,
+        "settled_initial_points": points,
+        "desired_points": points,
+        "final_points": points,
+        "realtime_factor": 260.0,
+    } | fields
+
+
 @pytest.fixture(scope="module")
 def finished_run(tmp_path_factory):
     """U1 run to done, its final sample, summary and close written."""
@@ -119,7 +152,7 @@ def finished_run(tmp_path_factory):
     run = logged_loop(path, chunk_bytes=4096)
     run.run_until_done()
     run.final_written = run.logger.write_final(run.context)
-    run.summary = {"scenario": "U1", "iterations": run.iterations(), "e_mean_m": np.float64(1.5)}
+    run.summary = summary_fields(iterations=run.iterations(), e_mean_m=np.float64(1.5))
     run.logger.write_summary(run.summary)
     run.logger.close()
     run.path = path
@@ -325,11 +358,11 @@ def test_read_run_round_trips_the_in_memory_history(finished_run):
 
 def test_scenario_and_summary_round_trip(finished_run):
     """The scenario is both the attachment scenario.yaml (application/yaml) and the metadata
-    scenario {"yaml": ...}, and the summary metadata reads back as the dict written."""
+    scenario {"yaml": ...}, and the summary metadata reads back as the summary written."""
     scenario_yaml = yaml_dump_typed(finished_run.scenario)
     record = read_run(finished_run.path)
     assert record.scenario_yaml == scenario_yaml
-    assert record.summary == {**finished_run.summary, "e_mean_m": 1.5}
+    assert record.summary == RunSummary.from_dict({**finished_run.summary, "e_mean_m": 1.5})
     with open(finished_run.path, "rb") as stream:
         reader = make_reader(stream)
         (attachment,) = reader.iter_attachments()
@@ -479,3 +512,60 @@ def test_non_finite_numbers_are_json_null(tmp_path):
     record = read_run(tmp_path / "nan.mcap")
     assert record.metrics[0]["ocp_solve_time_s"] is None
     assert record.commands.shape == (1, 6)
+
+
+# Run in a fresh interpreter in which pydrake cannot be imported: prints the log read back by the
+# reader as JSON, after checking that pydrake is really out of reach.
+_READ_WITHOUT_PYDRAKE = """
+import importlib.abc, json, sys
+
+class NoPydrake(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name == "pydrake" or name.startswith("pydrake."):
+            raise ImportError(f"pydrake is blocked in this test: {name}")
+        return None
+
+sys.meta_path.insert(0, NoPydrake())
+try:
+    import dlo_drake.io.mcap_log  # Imports McapLogger, a Drake system: must fail here.
+    raise SystemExit("the blocker let pydrake through")
+except ImportError:
+    pass
+from dlo_drake.io.mcap_reader import read_run, schema_names
+
+record = read_run(sys.argv[1])
+assert not [name for name in sys.modules if name.startswith("pydrake")]
+print(json.dumps({
+    "times": record.times.tolist(),
+    "points": record.points.tolist(),
+    "commands": record.commands.tolist(),
+    "planned_shapes": record.planned_shapes.tolist(),
+    "metrics": record.metrics,
+    "summary": record.summary.to_dict(),
+    "scenario_yaml": record.scenario_yaml,
+    "schemas": schema_names(sys.argv[1]),
+}))
+"""
+
+
+def test_the_reader_needs_no_pydrake(finished_run):
+    """In an interpreter where importing pydrake raises, dlo_drake.io.mcap_reader reads the log
+    to the same samples, shapes, metrics, summary and schemas as read_run here."""
+    result = subprocess.run(
+        [sys.executable, "-c", _READ_WITHOUT_PYDRAKE, str(finished_run.path)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 0, result.stderr
+    read = json.loads(result.stdout)
+    record = read_run(finished_run.path)
+    np.testing.assert_array_equal(read["times"], record.times)
+    np.testing.assert_array_equal(read["points"], record.points)
+    np.testing.assert_array_equal(read["commands"], record.commands)
+    np.testing.assert_array_equal(read["planned_shapes"], record.planned_shapes)
+    assert read["metrics"] == record.metrics
+    assert read["summary"] == record.summary.to_dict()
+    assert read["scenario_yaml"] == record.scenario_yaml
+    assert read["schemas"] == schema_names(finished_run.path)

@@ -152,9 +152,13 @@ def test_no_shape_from_the_first_frame_is_a_shape_source_error():
 
 def test_u1_converges_through_pixels(tmp_path):
     """U1 with the controller reading the VFP of rendered frames converges on the true shape,
-    the summary says how far the estimate was, and the log holds one JPEG frame per sample."""
-    log = tmp_path / "run.mcap"
-    summary = run(load_scenario(CAMERA_LOOP, "U1"), name="U1", log_path=log).summary
+    the summary says how far the estimate was, the log holds one JPEG frame per sample, and
+    the run's camera.png (drawn from memory) and `dlo-drake report`'s (from the log) show the
+    last frame's annotations."""
+    out = tmp_path / "out"
+    out.mkdir()
+    log = out / "run.mcap"
+    summary = run(load_scenario(CAMERA_LOOP, "U1"), name="U1", out_dir=out).summary
     assert summary.converged, summary.e_mean_m
     assert summary.vfp_error_mean_m < 0.004 and summary.vfp_failed_frames == 0
     assert schema_names(log)["/camera/color"] == "foxglove.CompressedImage"
@@ -173,17 +177,18 @@ def test_u1_converges_through_pixels(tmp_path):
     assert [kind for kind, _, _ in frame.annotations] == ["LINE_STRIP", "LINE_STRIP", "POINTS"]
     calibration = CAMERA.calibration(centreline_height(DLO1))
     true_px, estimate_px = (
-        calibration.to_pixels(np.array(summary[key]))
+        calibration.to_pixels(np.array(getattr(summary, key)))
         for key in ("final_points", "vfp_final_points")
     )
     np.testing.assert_allclose(frame.annotations[0][2], true_px, atol=1e-6)
     np.testing.assert_allclose(frame.annotations[2][2], estimate_px, atol=1e-6)
-    # The overlay PNG shows it: orange points where the annotations put them.
+    # The overlay PNGs show it: orange points where the annotations put them.
     assert write_camera_overlay(log, tmp_path / "camera.png")
-    overlay = cv2.imread(str(tmp_path / "camera.png"))
     u, v = np.round(estimate_px[4]).astype(int)
-    patch = overlay[v - 4 : v + 5, u - 4 : u + 5].reshape(-1, 3).astype(int)
-    assert np.any((patch[:, 2] > 200) & (patch[:, 0] < 80)), patch  # orange: red, no blue
+    for png in (tmp_path / "camera.png", out / "camera.png"):
+        overlay = cv2.imread(str(png))
+        patch = overlay[v - 4 : v + 5, u - 4 : u + 5].reshape(-1, 3).astype(int)
+        assert np.any((patch[:, 2] > 200) & (patch[:, 0] < 80)), patch  # orange: red, no blue
 
 
 def test_a_rendered_camera_with_the_real_arms_is_refused():

@@ -36,12 +36,15 @@ from pydrake.systems.framework import EventStatus
 
 from dlo_drake.diagram import ClosedLoop, build_diagram
 from dlo_drake.io.mcap_log import read_run
+from dlo_drake.io.mcap_reader import read_json_metadata
 from dlo_drake.planning.iteration_scheme import is_converged
 from dlo_drake.scenario import Scenario, load_scenario
 from dlo_drake.task import make_shape, task_shapes
 
 MASS_SPRING = Path(__file__).parents[2] / "diagrams" / "mass_spring.yaml"
 SCENARIO = "U1"
+# The soak is not one closed-loop run: its results are the log's metadata "soak", not a summary.
+SOAK_METADATA = "soak"
 # (family, mirrored) of the desired shapes, in the order the soak cycles through them.
 DESIRED_CYCLE = (("U", False), ("U", True), ("S", False), ("S", True), ("M", False), ("M", True))
 
@@ -67,7 +70,7 @@ class LogCheck:
     iterations_logged: int  # The iterations the metrics count, over all targets.
     targets_logged: int  # The targets the metrics count (the last one unfinished).
     mean_ocp_solve_time_s: float
-    summary: dict | None  # The summary the soak wrote, as read back.
+    summary: dict | None  # The results the soak wrote (metadata "soak"), as read back.
     read_time_s: float
 
 
@@ -216,6 +219,7 @@ def check_log(path: Path, iterations: int, period: float) -> LogCheck:
     """Read the soak's log back and check it holds every tick 0..`iterations` and the summary."""
     start = time.perf_counter()
     record = read_run(path)
+    soak_summary = read_json_metadata(path, SOAK_METADATA)
     with open(path, "rb") as stream:
         complete = make_reader(stream).get_summary() is not None
     read_time = time.perf_counter() - start
@@ -242,7 +246,7 @@ def check_log(path: Path, iterations: int, period: float) -> LogCheck:
         iterations_logged=int(counted[restarts - 1].sum() + counted[-1]) if samples else 0,
         targets_logged=len(restarts) + 1 if samples else 0,
         mean_ocp_solve_time_s=float(np.mean(solve_times)) if solve_times else float("nan"),
-        summary=record.summary,
+        summary=soak_summary,
         read_time_s=read_time,
     )
 
@@ -325,7 +329,7 @@ def run_soak(
             "targets_reached": soak.reached,
         }
         loop.logger.write_final(soak.root)
-        loop.logger.write_summary(summary)
+        loop.logger.write_json_metadata(SOAK_METADATA, summary)
         loop.logger.close()
     return SoakResult(
         iterations=iterations,
