@@ -7,6 +7,8 @@ deviation (the paper's eq. 21 lost its square). A run converges when `e_mean < t
 
 import numpy as np
 
+from dlo_drake.status import PlanStatus, SolverStatus, is_set
+
 
 def point_errors(points: np.ndarray, desired: np.ndarray) -> np.ndarray:
     """e_n = ||desired_n - points_n||, shape (N,), in m."""
@@ -42,22 +44,22 @@ def iteration_metrics(
     Args:
         time: simulation time of the tick, s.
         points, target, desired: (N, 2) shapes in m.
-        plan_status: the planner's [kappa (1-based), K, iterations so far].
-        solver_status: the controller's [last solve time s, success 1/0, failed solves, ticks
-            held without a valid shape].
+        plan_status: the planner's `PlanStatus` vector (dlo_drake.status).
+        solver_status: the controller's `SolverStatus` vector.
     """
+    plan, solver = PlanStatus(plan_status), SolverStatus(solver_status)
     errors = point_errors(points, desired)
     e_mean = errors.sum() / len(errors)
     return {
         "time_s": float(time),
-        "iteration": int(plan_status[2]),
-        "kappa": int(plan_status[0]),
-        "K": int(plan_status[1]),
+        "iteration": int(plan.iterations),
+        "kappa": int(plan.kappa),
+        "K": int(plan.num_shapes),
         "e_mean_m": float(e_mean),
         "e_std_m": float(np.sqrt(np.sum((errors - e_mean) ** 2) / (len(errors) - 1))),
         "e_target_m": float(point_errors(points, target).sum() / len(errors)),
-        "ocp_solve_time_s": float(solver_status[0]),
-        "solver_success": bool(solver_status[1] > 0.5),
-        "failed_solves": int(solver_status[2]),
-        "held_ticks": int(solver_status[3]),
+        "ocp_solve_time_s": float(solver.solve_time_s),
+        "solver_success": is_set([solver.success]),
+        "failed_solves": int(solver.failed_solves),
+        "held_ticks": int(solver.held_ticks),
     }

@@ -9,6 +9,7 @@ from pydrake.systems.framework import LeafSystem
 from dlo_drake.control.jacobian import diminishing_rigidity_jacobian
 from dlo_drake.control.jacobian_correction import broyden_update
 from dlo_drake.control.ocp import ShapeControlProblem
+from dlo_drake.status import SolverStatus, is_set
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,10 +51,10 @@ class ShapeController(LeafSystem):
         - solver_status
 
     Ports: points are [x1, y1, ...] in m (2N); ``gripper_poses`` [x1, y1, phi1, x2, y2, phi2] in m
-    and rad; ``done`` 1.0 to stop; ``shape_valid`` 1.0 when ``dlo_points`` is a fresh measurement
-    (unconnected: always); ``gripper_velocity_command`` (6) in m/s and rad/s; ``solver_status``
-    [solve time in s, 1.0 if the last solve succeeded else 0.0, number of failed solves, number
-    of ticks held without a valid shape].
+    and rad; ``done`` a flag (dlo_drake.status), set to stop; ``shape_valid`` a flag, set when
+    ``dlo_points`` is a fresh measurement (unconnected: always); ``gripper_velocity_command`` (6)
+    in m/s and rad/s; ``solver_status`` a `SolverStatus` [solve time in s, 1.0 if the last solve
+    succeeded else 0.0, number of failed solves, number of ticks held without a valid shape].
 
     Args:
         num_points: N.
@@ -94,7 +95,7 @@ class ShapeController(LeafSystem):
         self._done_port = self.DeclareVectorInputPort("done", 1)
         self._shape_valid_port = self.DeclareVectorInputPort("shape_valid", 1)
         self._command_index = self.DeclareDiscreteState(6)
-        self._status_index = self.DeclareDiscreteState(4)
+        self._status_index = self.DeclareDiscreteState(len(SolverStatus.get_fields()))
         self._memory_index = self.DeclareAbstractState(AbstractValue.Make(None))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._solve)
         self.DeclareStateOutputPort("gripper_velocity_command", self._command_index)
@@ -115,14 +116,16 @@ class ShapeController(LeafSystem):
 
     def _solve(self, context, state):
         command = state.get_mutable_discrete_state(self._command_index)
-        status = state.get_mutable_discrete_state(self._status_index)
-        if self._done_port.Eval(context)[0] > 0.5:
+        status_vector = state.get_mutable_discrete_state(self._status_index)
+        status = SolverStatus(status_vector.get_value().copy())
+        if is_set(self._done_port.Eval(context)):
             command.SetZero()
             return
         port = self._shape_valid_port
-        if port.HasValue(context) and port.Eval(context)[0] < 0.5:
+        if port.HasValue(context) and not is_set(port.Eval(context)):
             command.SetZero()  # The Jacobian memory stays: the next fresh shape updates it.
-            status.SetAtIndex(3, status.GetAtIndex(3) + 1.0)
+            status.held_ticks += 1.0
+            status_vector.SetFromVector(status[:])
             return
         points = self._points_port.Eval(context)
         poses = self._poses_port.Eval(context)
@@ -134,10 +137,10 @@ class ShapeController(LeafSystem):
         )
         solution = self._problem.solve(points.reshape(-1, 2), target.reshape(-1, 2), jacobian)
         command.SetFromVector(solution.step / self._period)
-        failures = status.GetAtIndex(2) + (0.0 if solution.success else 1.0)
-        status.SetFromVector(
-            [solution.solve_time_s, float(solution.success), failures, status.GetAtIndex(3)]
-        )
+        status.solve_time_s = solution.solve_time_s
+        status.success = float(solution.success)
+        status.failed_solves += 0.0 if solution.success else 1.0
+        status_vector.SetFromVector(status[:])
         state.get_mutable_abstract_state(self._memory_index).set_value(
             JacobianMemory(points.copy(), poses.copy(), target.copy(), jacobian, correction)
         )

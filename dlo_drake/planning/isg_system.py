@@ -15,6 +15,7 @@ from dlo_drake.planning.iteration_scheme import (
     count_iteration,
     is_done,
 )
+from dlo_drake.status import PlanStatus, flag
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,8 +58,9 @@ class IntermediaryShapePlanner(LeafSystem):
         - planned_shapes
 
     Ports: ``dlo_points`` and ``target_points``/``desired_points`` are [x1, y1, ...] in m (2N),
-    ``desired_points`` the current plan's desired shape; ``done`` is 1.0 once converged or out of
-    iterations, else 0.0; ``plan_status`` is [kappa (1-based), K, total iterations];
+    ``desired_points`` the current plan's desired shape; ``done`` is a flag (dlo_drake.status),
+    set once converged or out of iterations; ``plan_status`` is a `PlanStatus` [kappa (1-based),
+    K, total iterations];
     ``planned_shapes`` (abstract) is the (K, N, 2) array of planned shapes in m, the last being
     the desired shape.
 
@@ -129,7 +131,10 @@ class IntermediaryShapePlanner(LeafSystem):
             "done", 1, self._calc_done, prerequisites_of_calc=state_tickets
         )
         self.DeclareVectorOutputPort(
-            "plan_status", 3, self._calc_status, prerequisites_of_calc=state_tickets
+            "plan_status",
+            len(PlanStatus.get_fields()),
+            self._calc_status,
+            prerequisites_of_calc=state_tickets,
         )
         self.DeclareAbstractOutputPort(
             "planned_shapes",
@@ -210,8 +215,12 @@ class IntermediaryShapePlanner(LeafSystem):
         output.SetFromVector(plan.shapes[progress.kappa].reshape(-1))
 
     def _calc_done(self, context, output: BasicVector):
-        output.SetFromVector([float(self._current(context)[2])])
+        output.SetFromVector(flag(self._current(context)[2]))
 
     def _calc_status(self, context, output: BasicVector):
         plan, progress, _ = self._current(context)
-        output.SetFromVector([progress.kappa + 1, len(plan.shapes), progress.total_iterations])
+        status = PlanStatus(np.zeros(len(PlanStatus.get_fields())))
+        status.kappa = progress.kappa + 1
+        status.num_shapes = len(plan.shapes)
+        status.iterations = progress.total_iterations
+        output.SetFromVector(status[:])
