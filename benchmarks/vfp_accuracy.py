@@ -96,7 +96,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--json", help="also write the figures to this file")
     args = parser.parse_args()
-    default = TopCamera.from_config(Camera())
+    default = Camera()
     mm_per_px = 1000 * default.distance() / default.focal_px
     figures = {}
     print(f"{len(shapes())} frames, {mm_per_px:.2f} mm per px at the table")

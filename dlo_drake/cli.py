@@ -350,8 +350,6 @@ def _fake_station(args) -> int:
     scenario = _lcm_scenario(args)
     if not isinstance(scenario.plant, IiwaLcm):
         raise _UsageError(f"{args.file}: fake-station needs a scenario with plant: !IiwaLcm")
-    if args.realtime_rate is not None:
-        scenario.plant.realtime_rate = args.realtime_rate
     camera_options = {
         "--camera-channel": args.camera_channel,
         "--camera-rate": args.camera_rate,
@@ -382,7 +380,12 @@ def _fake_station(args) -> int:
     initial, _ = task_shapes(scenario)
     try:
         station = FakeStation(
-            scenario.plant, scenario.dlo_params(), initial, camera, args.truth_channel
+            scenario.plant,
+            scenario.dlo_params(),
+            initial,
+            camera,
+            args.truth_channel,
+            realtime_rate=1.0 if args.realtime_rate is None else args.realtime_rate,
         )
     except StationError as error:
         raise ScenarioError(f"{args.file}: {error}") from None

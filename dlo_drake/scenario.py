@@ -19,10 +19,35 @@ from pathlib import Path
 import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_typed
+from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from dlo_drake.dlo import DloParams
-from dlo_drake.perception.frame_faults import FrameFaults, frame_faults_problem
+from dlo_drake.perception.source_configs import Camera, GroundTruth
+from dlo_drake.plants.configs import ArmsConfig, IiwaLcm, IiwaSim, MassSpring
+from dlo_drake.registry import (
+    PLANT_TYPES,
+    SHAPE_SOURCE_TYPES,
+    PlantConfig,
+    ShapeSourceConfig,
+    plant_type,
+    shape_source_type,
+)
 from dlo_drake.shapes import FAMILIES
+
+# The plant and shape-source configs are the registry's (dlo_drake.registry); named here too.
+__all__ = [
+    "ArmsConfig",
+    "Camera",
+    "GroundTruth",
+    "IiwaLcm",
+    "IiwaSim",
+    "MassSpring",
+    "Scenario",
+    "ScenarioError",
+    "load_scenario",
+    "scenario_names",
+    "validate",
+]
 
 
 class ScenarioError(ValueError):
@@ -112,84 +137,6 @@ class ControllerConfig:
 
 
 @dataclasses.dataclass
-class MassSpring:
-    """`plant: !MassSpring {}`, the quasi-static mass-spring plant: the grippers follow the
-    commands exactly (dlo_drake.plants.mass_spring)."""
-
-
-@dataclasses.dataclass
-class IiwaSim:
-    """`plant: !IiwaSim {...}`, two simulated KUKA iiwa 14 arms carry the DLO
-    (dlo_drake.plants.iiwa_station); the mass-spring DLO follows the measured clamp poses."""
-
-    # Model directives with iiwa_left / iiwa_right, tool_left / tool_right (clamp frames) and
-    # the table; package://dlo_drake_models/ is the project's models/ folder.
-    directives: str = "package://dlo_drake_models/dual_iiwa_table.dmd.yaml"
-    time_step: float = 0.001  # MultibodyPlant discrete time step, s.
-    ik_period: float = 0.005  # Differential IK and driver command period, s (iiwa status rate).
-    dlo_period: float = 0.05  # Period of the DLO equilibrium following the clamps, s.
-    clamp_height: float = 0.05  # Height of the DLO plane above the table top, m.
-    realtime_rate: float = 0.0  # Pace the simulation at this multiple of real time; 0 = free.
-
-
-@dataclasses.dataclass
-class IiwaLcm:
-    """`plant: !IiwaLcm {...}`, two real iiwa arms over LCM, drake-iiwa-driver protocol
-    (dlo_drake.hardware.lcm_iiwa), or the fake station (`dlo-drake fake-station`)."""
-
-    # The LCM URL; ttl=0 keeps every packet on this host (use ttl=1 to reach the robots' PC).
-    lcm_url: str = "udpm://239.255.76.67:7667?ttl=0"
-    left_channel_suffix: str = "_LEFT"  # IIWA_STATUS_LEFT / IIWA_COMMAND_LEFT: gripper 1.
-    right_channel_suffix: str = "_RIGHT"  # IIWA_STATUS_RIGHT / IIWA_COMMAND_RIGHT: gripper 2.
-    shape_channel: str = "DLO_POINTS"  # drake.lcmt_scope: [x1, y1, ..., xN, yN] in m.
-    directives: str = "package://dlo_drake_models/dual_iiwa_table.dmd.yaml"
-    ik_period: float = 0.005  # Command and differential-IK period, s (200 Hz, the status rate).
-    clamp_height: float = 0.05  # Height of the DLO plane above the table top, m.
-    startup_timeout: float = 5.0  # Wait this long for every link's first message, s.
-    status_timeout: float = 0.1  # Stop (hold position) after this long without a status, s.
-    shape_timeout: float = 0.5  # Stop (hold position) after this long without a shape, s.
-    joint_limit_margin: float = 0.05  # Commands stay this far inside the joint limits, rad.
-    # The clamp points stay in [x_min, x_max, y_min, y_max], m.
-    workspace: list[float] = dataclasses.field(default_factory=lambda: [-0.3, 1.0, -0.8, 0.8])
-    # The grippers stay closer than this fraction of the DLO length (never stretch it).
-    max_gripper_distance_fraction: float = 0.98
-    # The fake station's simulation (ignored with real arms):
-    time_step: float = 0.001  # MultibodyPlant time step, s.
-    dlo_period: float = 0.05  # Period of the DLO following the clamps and of its messages, s.
-    realtime_rate: float = 1.0  # The fake station's pace (0: as fast as possible).
-
-
-@dataclasses.dataclass
-class GroundTruth:
-    """`shape_source: !GroundTruth {}`: the controller reads the plant's true DLO points."""
-
-
-@dataclasses.dataclass
-class Camera:
-    """`shape_source: !Camera {...}`: the controller reads the DLO points found by the VFP in a
-    rendered frame (dlo_drake.perception). With the mass-spring plant the scene is the table,
-    the cable and a red marker disk under gripper 1; with the simulated arms it is the whole
-    station (arms, tools, gantry), so the camera must see the cable past the arms: a tilted
-    camera in front of the table (see diagrams/iiwa_camera.yaml)."""
-
-    center: list[float] = dataclasses.field(default_factory=lambda: [0.35, 0.02])  # Look-at, m.
-    height: float = 1.3  # Camera height above the table, m (sees x -0.15..0.85, y -0.66..0.7).
-    yaw_deg: float = 90.0  # Heading of the image x axis on the table, deg.
-    width: int = 640  # Image width, px.
-    height_px: int = 480  # Image height, px.
-    focal_px: float = 615.0  # fx = fy, px (a D435 colour stream at 640x480).
-    # The optical axis's angle from straight down, deg in [0, 90): the camera stands back
-    # height * tan(tilt) from `center`, towards the image's bottom edge.
-    tilt_deg: float = 0.0
-    marker_radius: float = 0.012  # The mass-spring scene's red marker disk, m.
-    # Rendered samples per pixel along each axis, averaged as a sensor integrates light over
-    # a pixel (1: pixel centres only, aliased edges; cost grows as its square).
-    pixel_samples: int = 2
-    # Faults injected into the rendered frames before the VFP (reliability studies).
-    faults: FrameFaults = dataclasses.field(default_factory=FrameFaults)
-
-
-@dataclasses.dataclass
 class Scenario:
     """One closed-loop run."""
 
@@ -197,8 +144,14 @@ class Scenario:
     task: TaskConfig = dataclasses.field(default_factory=TaskConfig)
     isg: IsgConfig = dataclasses.field(default_factory=IsgConfig)
     controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
-    plant: MassSpring | IiwaSim | IiwaLcm = dataclasses.field(default_factory=MassSpring)
-    shape_source: GroundTruth | Camera = dataclasses.field(default_factory=GroundTruth)
+    plant: PlantConfig = dataclasses.field(default_factory=PLANT_TYPES[0].config)
+    shape_source: ShapeSourceConfig = dataclasses.field(
+        default_factory=SHAPE_SOURCE_TYPES[0].config
+    )
+    # Drake's simulator settings (pydrake.systems.analysis.SimulatorConfig, its defaults are
+    # the Simulator's): target_realtime_rate paces the run at that multiple of real time (0:
+    # as fast as possible; real arms always run at 1).
+    simulator_config: SimulatorConfig = dataclasses.field(default_factory=SimulatorConfig)
     # Faults and model errors of a simulated plant (never with real arms):
     plant_dlo: PlantDloConfig = dataclasses.field(default_factory=PlantDloConfig)
     gripper_slips: list[GripperSlip] = dataclasses.field(default_factory=list)
@@ -330,15 +283,38 @@ def _load_typed(where: str, raw: dict, load: typing.Callable[[], Scenario]) -> S
         raise ScenarioError(f"{where}: {error}") from None
 
 
+# Fields that moved, by the schema class that had them: the new place, for the error message.
+_MOVED_FIELDS = {
+    (IiwaSim, "realtime_rate"): "moved to simulator_config.target_realtime_rate",
+    (IiwaLcm, "realtime_rate"): (
+        "moved: the fake station's pace is `dlo-drake fake-station --realtime-rate`; a run with "
+        "the arms is paced at real time"
+    ),
+}
+
+
+def _field_types(schema) -> dict | None:
+    """{name: type} of a dataclass or of a pydrake config struct (Drake's `__fields__`), else
+    None."""
+    if dataclasses.is_dataclass(schema):
+        return typing.get_type_hints(schema)
+    fields = getattr(schema, "__fields__", None)
+    if isinstance(schema, type) and isinstance(fields, tuple):
+        return {item.name: item.type for item in fields}
+    return None
+
+
 def _find_type_problem(schema, value, field: str) -> str | None:
     """Walk raw YAML data against the schema; describe the first mismatch, or None."""
     name = field or "the scenario"
-    if dataclasses.is_dataclass(schema):
+    field_types = _field_types(schema)
+    if field_types is not None:
         if not isinstance(value, dict):
             return f"{name}: expected a mapping of fields, got {value!r}"
-        field_types = typing.get_type_hints(schema)
         for key, item in value.items():
             path = f"{field}.{key}" if field else key
+            if (schema, key) in _MOVED_FIELDS:
+                return f"{path}: {_MOVED_FIELDS[schema, key]}"
             if key not in field_types:
                 known = ", ".join(field_types) or "none"
                 return f"{path}: unknown field (known: {known})"
@@ -434,46 +410,19 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
     if scenario.controller.solver == "osqp" and scenario.controller.cost != "squared":
         fail("controller.solver", "clarabel or scs for cost sum_of_norms (osqp solves QPs)", "osqp")
     positive("isg.step", scenario.isg.step)
-    if isinstance(scenario.shape_source, Camera):
-        camera = scenario.shape_source
-        for key in ("height", "width", "height_px", "focal_px", "marker_radius"):
-            positive(f"shape_source.{key}", getattr(camera, key))
-        if len(camera.center) != 2 or not np.all(np.isfinite(camera.center)):
-            fail("shape_source.center", "[x, y] in m, finite", camera.center)
-        if not (math.isfinite(camera.tilt_deg) and 0 <= camera.tilt_deg < 90):
-            fail("shape_source.tilt_deg", "an angle in [0, 90) deg", camera.tilt_deg)
-        if not 1 <= camera.pixel_samples <= 8:
-            fail("shape_source.pixel_samples", "an integer in 1..8", camera.pixel_samples)
-        problem = frame_faults_problem(camera.faults, "shape_source.faults")
+    plant = plant_type(scenario.plant)
+    for config, field in ((scenario.plant, "plant"), (scenario.shape_source, "shape_source")):
+        problem = config.problem(field)
         if problem:
             raise ScenarioError(f"{where}: {problem}")
-        if isinstance(scenario.plant, IiwaLcm):
-            fail(
-                "shape_source", "!GroundTruth with real arms (the shape comes over LCM)", "!Camera"
-            )
-    if isinstance(scenario.plant, IiwaLcm):
-        for key in (
-            "ik_period",
-            "clamp_height",
-            "startup_timeout",
-            "status_timeout",
-            "shape_timeout",
-            "time_step",
-            "dlo_period",
-            "max_gripper_distance_fraction",
-        ):
-            positive(f"plant.{key}", getattr(scenario.plant, key))
-        box = scenario.plant.workspace
-        if len(box) != 4 or not (box[0] < box[1] and box[2] < box[3]):
-            fail("plant.workspace", "[x_min, x_max, y_min, y_max] with min < max, m", box)
-        if not scenario.plant.lcm_url.startswith(("udpm://", "memq://")):
-            fail("plant.lcm_url", "an LCM URL (udpm://... or memq://...)", scenario.plant.lcm_url)
-    if isinstance(scenario.plant, IiwaSim | IiwaLcm):
-        for key in ("time_step", "ik_period", "dlo_period", "clamp_height"):
-            positive(f"plant.{key}", getattr(scenario.plant, key))
-        rate = scenario.plant.realtime_rate
-        if not (math.isfinite(rate) and rate >= 0):
-            fail("plant.realtime_rate", "a number >= 0 (0: as fast as possible)", rate)
+    source_tag = "!" + type(scenario.shape_source).__name__
+    if plant.measures_shape and shape_source_type(scenario.shape_source).renders:
+        fail(
+            "shape_source",
+            f"!GroundTruth with plant !{plant.config.__name__} (it measures the shape itself)",
+            source_tag,
+        )
+    _validate_simulator(scenario.simulator_config, plant, fail)
     for role in ("initial", "desired"):
         _validate_shape(getattr(scenario.task, role), f"task.{role}", fail)
     _validate_plant_faults(scenario, fail, positive)
@@ -482,16 +431,17 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
 def _validate_plant_faults(scenario: Scenario, fail, positive) -> None:
     true = scenario.plant_dlo
     given = [key for key, value in dataclasses.asdict(true).items() if value is not None]
-    simulated = isinstance(scenario.plant, MassSpring | IiwaSim)
-    if given and not simulated:
+    plant = plant_type(scenario.plant)
+    if given and not plant.simulated_dlo:
         fail("plant_dlo", "no plant_dlo with real arms (the cable is what it is)", given)
     for key in ("length", "diameter", "youngs_modulus"):
         if getattr(true, key) is not None:
             positive(f"plant_dlo.{key}", getattr(true, key))
     if true.num_points is not None and true.num_points < 5:
         fail("plant_dlo.num_points", "an integer >= 5", true.num_points)
-    if scenario.gripper_slips and not isinstance(scenario.plant, MassSpring):
-        fail("gripper_slips", "slips only on the !MassSpring plant", "a slip")
+    if scenario.gripper_slips and not plant.gripper_slips:
+        slipping = ", ".join("!" + t.config.__name__ for t in PLANT_TYPES if t.gripper_slips)
+        fail("gripper_slips", f"slips only on a plant that simulates them ({slipping})", "a slip")
     for index, slip in enumerate(scenario.gripper_slips):
         field = f"gripper_slips[{index}]"
         if not (math.isfinite(slip.time) and slip.time >= 0):
@@ -500,6 +450,33 @@ def _validate_plant_faults(scenario: Scenario, fail, positive) -> None:
             fail(f"{field}.gripper", "1 or 2", slip.gripper)
         if not (math.isfinite(slip.angle_deg) and abs(slip.angle_deg) < 90):
             fail(f"{field}.angle_deg", "a finite angle in (-90, 90) deg", slip.angle_deg)
+
+
+def _validate_simulator(config: SimulatorConfig, plant, fail) -> None:
+    """The simulator settings Drake's Simulator would reject or that the plant cannot run at."""
+    if config.integration_scheme not in GetIntegrationSchemes():
+        fail(
+            "simulator_config.integration_scheme",
+            "one of " + ", ".join(GetIntegrationSchemes()),
+            config.integration_scheme,
+        )
+    rate = config.target_realtime_rate
+    if not (math.isfinite(rate) and rate >= 0):
+        fail(
+            "simulator_config.target_realtime_rate", "a number >= 0 (0: as fast as possible)", rate
+        )
+    if plant.wall_clock and rate not in (0.0, 1.0):
+        fail(
+            "simulator_config.target_realtime_rate",
+            f"1 (or 0) with plant !{plant.config.__name__}: real arms run at real time",
+            rate,
+        )
+    if not (math.isfinite(config.max_step_size) and config.max_step_size > 0):
+        fail("simulator_config.max_step_size", "a finite number > 0 in s", config.max_step_size)
+    if not (math.isfinite(config.accuracy) and config.accuracy > 0):
+        fail("simulator_config.accuracy", "a finite number > 0", config.accuracy)
+    if not (math.isfinite(config.start_time) and config.start_time == 0):
+        fail("simulator_config.start_time", "0 (a run starts at t = 0 s)", config.start_time)
 
 
 def _validate_shape(shape: ShapeConfig, field: str, fail) -> None:

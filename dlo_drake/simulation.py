@@ -8,18 +8,18 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 from pydrake.geometry import Meshcat
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
 from dlo_drake import stop
 from dlo_drake.diagram import ClosedLoop, build_diagram
-from dlo_drake.hardware.lcm_iiwa import IiwaLcmInterface
 from dlo_drake.io.run_record import RunRecord
 from dlo_drake.metrics import iteration_metrics, mean_error, std_error
 from dlo_drake.perception.vfp_system import ShapeSourceError
 from dlo_drake.plants.mass_spring import EquilibriumError
-from dlo_drake.scenario import IiwaLcm, IiwaSim, Scenario
-from dlo_drake.task import task_shapes
+from dlo_drake.scenario import Scenario
+from dlo_drake.status import SolverStatus, is_set
+from dlo_drake.task import plant_initial_shape, task_shapes
 
 # After a watchdog fault, the held measured positions are commanded this long before the run
 # stops, s.
@@ -59,7 +59,14 @@ def run(
         meshcat: draw the run live in this Meshcat.
     """
     initial, desired = task_shapes(scenario, name)
-    loop = build_diagram(scenario, initial, desired, log_path=log_path, meshcat=meshcat)
+    loop = build_diagram(
+        scenario,
+        initial,
+        desired,
+        plant_initial_points=plant_initial_shape(scenario, name),
+        log_path=log_path,
+        meshcat=meshcat,
+    )
     try:
         result = _simulate(scenario, name, loop, progress)
         if loop.logger is not None:
@@ -86,16 +93,13 @@ def _simulate(scenario: Scenario, name: str, loop: ClosedLoop, progress) -> _Sim
     done_port = loop.planner.GetOutputPort("done")
     last_report = [time.perf_counter()]
 
-    fault_port = (
-        loop.diagram.GetOutputPort("fault") if loop.diagram.HasOutputPort("fault") else None
-    )
     fault_since = [None]
     period = scenario.controller.period
 
     def monitor(root_context):
         if stop.requested():
             return EventStatus.ReachedTermination(loop.diagram, "stop requested")
-        if fault_port is not None and fault_port.Eval(root_context)[0] > 0.5:
+        if loop.fault(root_context):
             # The safety layer holds the measured positions; keep sending that for a few
             # command periods, then stop.
             fault_since[0] = fault_since[0] or root_context.get_time()
@@ -105,7 +109,7 @@ def _simulate(scenario: Scenario, name: str, loop: ClosedLoop, progress) -> _Sim
         ticks = root_context.get_time() / period
         if abs(ticks - round(ticks)) > 1e-9:
             return EventStatus.Succeeded()  # Done can only change at a control tick.
-        if done_port.Eval(planner_context)[0] > 0.5:
+        if is_set(done_port.Eval(planner_context)):
             return EventStatus.ReachedTermination(loop.planner, "done")
         if progress is not None and time.perf_counter() - last_report[0] > 1.0:
             last_report[0] = time.perf_counter()
@@ -123,11 +127,9 @@ def _simulate(scenario: Scenario, name: str, loop: ClosedLoop, progress) -> _Sim
         return EventStatus.Succeeded()
 
     simulator.set_monitor(monitor)
+    loop.connect()
     loop.set_initial_state(diagram_context)
-    if isinstance(scenario.plant, IiwaLcm):
-        simulator.set_target_realtime_rate(1.0)  # Real robots: the diagram's clock is the wall's.
-    elif isinstance(scenario.plant, IiwaSim) and scenario.plant.realtime_rate > 0:
-        simulator.set_target_realtime_rate(scenario.plant.realtime_rate)
+    ApplySimulatorConfig(loop.simulator_config, simulator)
     start = time.perf_counter()
     failure = None
     try:
@@ -148,8 +150,7 @@ def _simulate(scenario: Scenario, name: str, loop: ClosedLoop, progress) -> _Sim
     if fault_since[0] is not None:
         failure = (
             "fault",
-            loop.station.fault_message(loop.plant.GetMyContextFromRoot(simulator.get_context()))
-            + "; the arms hold their last commands",
+            loop.fault_message(simulator.get_context()) + "; the arms hold their last commands",
         )
     wall_time = time.perf_counter() - start
     return _Simulated(
@@ -167,14 +168,12 @@ def _result(
 ) -> RunResult:
     context = simulator.get_context()
     plan = loop.planner.plan(loop.planner.GetMyContextFromRoot(context))
-    final = (
-        loop.truth.GetOutputPort("dlo_points")
-        .Eval(loop.truth.GetMyContextFromRoot(context))
-        .reshape(-1, 2)
-    )
+    final = loop.true_dlo_points(context)
     settled = loop.settled_initial_points
-    status = loop.controller.GetOutputPort("solver_status").Eval(
-        loop.controller.GetMyContextFromRoot(context)
+    status = SolverStatus(
+        loop.controller.GetOutputPort("solver_status").Eval(
+            loop.controller.GetMyContextFromRoot(context)
+        )
     )
     e_mean = mean_error(final, loop.desired_points)
     converged = bool(e_mean < scenario.threshold())
@@ -196,8 +195,8 @@ def _result(
         )
     else:
         outcome, reason = "budget_exhausted", "the iteration budget ran out above the threshold"
-    if outcome != "converged" and status[3] > 0:
-        reason += f"; held {int(status[3])} ticks without a valid shape"
+    if outcome != "converged" and status.held_ticks > 0:
+        reason += f"; held {int(status.held_ticks)} ticks without a valid shape"
     summary = {
         "scenario": name,
         "method": scenario.isg.method,
@@ -213,8 +212,8 @@ def _result(
         "threshold_m": scenario.threshold(),
         "wall_time_s": wall_time,
         "simulated_time_s": context.get_time(),
-        "failed_solves": int(status[2]),
-        "held_ticks": int(status[3]),
+        "failed_solves": int(status.failed_solves),
+        "held_ticks": int(status.held_ticks),
         "num_points": scenario.dlo.num_points,
         "dlo_length_m": scenario.dlo.length,
         "plant_dlo": dataclasses.asdict(scenario.plant_dlo_params()),
@@ -225,24 +224,23 @@ def _result(
         "final_points": final.tolist(),
         "realtime_factor": context.get_time() / wall_time if wall_time > 0 else float("inf"),
     }
-    if loop.diagram.HasOutputPort("true_dlo_points"):  # The loop saw the camera's estimate.
+    vfp = loop.shape_source.vfp
+    if vfp is not None:  # The loop saw the camera's estimate.
         if measured is not None:
             summary["vfp_final_points"] = measured.tolist()
             summary["vfp_error_mean_m"] = mean_error(measured, final)
             summary["vfp_error_max_m"] = float(np.max(np.linalg.norm(measured - final, axis=1)))
-        vfp = loop.diagram.GetSubsystemByName("vfp")
         vfp_context = vfp.GetMyContextFromRoot(context)
         summary["vfp_failed_frames"] = vfp.failed_frames(vfp_context)
         summary["vfp_last_error"] = vfp.last_error(vfp_context)
-    if isinstance(loop.station, IiwaLcmInterface):
-        summary["lcm_links"] = loop.station.link_counts(loop.plant.GetMyContextFromRoot(context))
-    if loop.diagram.HasOutputPort("joint_limit_status"):
-        violations, fastest, samples = loop.diagram.GetOutputPort("joint_limit_status").Eval(
-            context
-        )
-        summary["joint_limit_violations"] = int(violations)
-        summary["max_joint_speed_fraction"] = float(fastest)
-        summary["joint_samples"] = int(samples)
+    links = loop.lcm_link_counts(context)
+    if links is not None:
+        summary["lcm_links"] = links
+    joints = loop.joint_limit_status(context)
+    if joints is not None:
+        summary["joint_limit_violations"] = int(joints.violations)
+        summary["max_joint_speed_fraction"] = float(joints.max_speed_fraction)
+        summary["joint_samples"] = int(joints.samples)
     record = _record(scenario, loop, context, plan, summary, measured is not None)
     return RunResult(summary=summary, record=record)
 

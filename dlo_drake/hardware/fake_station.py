@@ -41,6 +41,7 @@ class FakeStation:
             channel).
         truth_channel: with a camera, also publish the true points on this channel (None: not
             at all).
+        realtime_rate: the station's pace, x real time (0: as fast as possible).
 
     Raises:
         ValueError: a truth channel without a camera, or the shape channel as truth channel.
@@ -53,6 +54,7 @@ class FakeStation:
         initial_points: np.ndarray,
         camera: CameraFeed | None = None,
         truth_channel: str | None = None,
+        realtime_rate: float = 1.0,
     ):
         if truth_channel is not None and camera is None:
             raise ValueError("a truth channel needs a camera (without one the truth is the shape)")
@@ -110,7 +112,7 @@ class FakeStation:
             builder.Connect(arms_and_dlo.dlo_points, writer.GetInputPort("dlo_points"))
         self.diagram = builder.Build()
         self.simulator = Simulator(self.diagram)
-        self.simulator.set_target_realtime_rate(config.realtime_rate)
+        self.simulator.set_target_realtime_rate(realtime_rate)
         self.simulator.set_monitor(
             lambda context: (
                 EventStatus.ReachedTermination(self.diagram, "stop requested")

@@ -55,58 +55,61 @@ _MARKER_RGBA = (0.9, 0.05, 0.05, 1.0)
 RENDERED_PIXEL_OFFSET = 0.5
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass
 class TopCamera:
-    """Args:
-    center: the table point (x, y) on the optical axis, m.
-    height: the camera's height above the table, m.
-    yaw: the image x axis's heading in the table plane, rad.
-    width, height_px: image size, px.
-    focal_px: focal length fx = fy, px.
-    marker_radius: the mass-spring scene's marker disk (add_top_camera), m; a scene of arms
-        has the marked tool instead.
-    tilt: the optical axis's angle from straight down, rad, in [0, pi/2): the camera stands
-        back height * tan(tilt) from `center`, towards the image's bottom edge.
-    pixel_samples: s, the rendered samples per pixel along each axis: the scene is rendered at
-        s times the resolution and each s x s block averaged (`PixelAreaImage`), as a sensor
-        integrates light over a pixel's area; 1 renders pixel centres only (aliased edges).
+    """A camera looking down at the table: its pose, intrinsics and rendering (the one camera
+    config: the scenario's `shape_source: !Camera {...}` is one, plus its frame faults).
+
+    A config (mutable, loaded from YAML); copy a shared one with `dataclasses.replace`.
+    `problem` says what is wrong with its values; construction raises ValueError with it.
     """
 
-    center: tuple[float, float]
-    height: float
-    yaw: float
-    width: int
-    height_px: int
-    focal_px: float
-    marker_radius: float = 0.012
-    tilt: float = 0.0
-    pixel_samples: int = 1
+    center: list[float] = dataclasses.field(default_factory=lambda: [0.35, 0.02])  # Look-at, m.
+    height: float = 1.3  # Camera height above the table, m (sees x -0.15..0.85, y -0.66..0.7).
+    yaw_deg: float = 90.0  # Heading of the image x axis on the table, deg.
+    width: int = 640  # Image width, px.
+    height_px: int = 480  # Image height, px.
+    focal_px: float = 615.0  # fx = fy, px (a D435 colour stream at 640x480).
+    # The optical axis's angle from straight down, deg in [0, 90): the camera stands back
+    # height * tan(tilt) from `center`, towards the image's bottom edge.
+    tilt_deg: float = 0.0
+    marker_radius: float = 0.012  # The mass-spring scene's red marker disk (add_top_camera), m.
+    # Rendered samples per pixel along each axis: the scene is rendered at s times the
+    # resolution and each s x s block averaged (`PixelAreaImage`), as a sensor integrates light
+    # over a pixel's area; 1 renders pixel centres only (aliased edges; cost grows as s^2).
+    pixel_samples: int = 2
 
     def __post_init__(self):
-        if not 0.0 <= self.tilt < 0.5 * np.pi:
-            raise ValueError(f"TopCamera.tilt must be in [0, pi/2) rad, got {self.tilt!r}")
-        if isinstance(self.pixel_samples, bool) or int(self.pixel_samples) != self.pixel_samples:
-            raise ValueError(
-                f"TopCamera.pixel_samples must be an integer, got {self.pixel_samples!r}"
-            )
-        if self.pixel_samples < 1:
-            raise ValueError(f"TopCamera.pixel_samples must be >= 1, got {self.pixel_samples}")
+        problem = self.problem(type(self).__name__)
+        if problem:
+            raise ValueError(problem)
 
-    @classmethod
-    def from_config(cls, config) -> "TopCamera":
-        """The camera a scenario's `shape_source: !Camera {...}` (dlo_drake.scenario.Camera)
-        describes: its angles in degrees, the rest as here."""
-        return cls(
-            center=tuple(config.center),
-            height=config.height,
-            yaw=np.deg2rad(config.yaw_deg),
-            width=config.width,
-            height_px=config.height_px,
-            focal_px=config.focal_px,
-            marker_radius=config.marker_radius,
-            tilt=np.deg2rad(config.tilt_deg),
-            pixel_samples=config.pixel_samples,
-        )
+    def problem(self, field: str) -> str | None:
+        """What is wrong with the values, naming `field`.<name>; None when they are usable."""
+        for key in ("height", "width", "height_px", "focal_px", "marker_radius"):
+            value = getattr(self, key)
+            if not (np.isfinite(value) and value > 0):
+                return f"{field}.{key}: expected a finite number > 0, got {value!r}"
+        if len(self.center) != 2 or not np.all(np.isfinite(self.center)):
+            return f"{field}.center: expected [x, y] in m, finite, got {self.center!r}"
+        if not (np.isfinite(self.yaw_deg)):
+            return f"{field}.yaw_deg: expected a finite angle in deg, got {self.yaw_deg!r}"
+        if not (np.isfinite(self.tilt_deg) and 0 <= self.tilt_deg < 90):
+            return f"{field}.tilt_deg: expected an angle in [0, 90) deg, got {self.tilt_deg!r}"
+        samples = self.pixel_samples
+        if isinstance(samples, bool) or int(samples) != samples or not 1 <= samples <= 8:
+            return f"{field}.pixel_samples: expected an integer in 1..8, got {samples!r}"
+        return None
+
+    @property
+    def yaw(self) -> float:
+        """The image x axis's heading in the table plane, rad."""
+        return float(np.deg2rad(self.yaw_deg))
+
+    @property
+    def tilt(self) -> float:
+        """The optical axis's angle from straight down, rad."""
+        return float(np.deg2rad(self.tilt_deg))
 
     def pose(self) -> RigidTransform:
         """X_WC: camera z along the optical axis, x along the heading `yaw` (horizontal)."""

@@ -54,14 +54,17 @@ CLAMP_HIDDEN_LENGTH = 0.02
 # A camera for the layout of models/dual_iiwa_table.dmd.yaml: the arms hang from a beam, so it
 # stands in front of the table (y = -0.78 m, 0.95 m up), below the beam, and looks across the
 # workspace at 42 deg from straight down; the arms come down behind and beside the cable.
+# Rendered at pixel centres only (pixel_samples 1): the fake station renders it live. A shared
+# config: copy it with dataclasses.replace, never change it.
 FRONT_CAMERA = TopCamera(
-    center=(0.33, 0.08),
+    center=[0.33, 0.08],
     height=0.95,
-    yaw=0.0,
+    yaw_deg=0.0,
     width=640,
     height_px=480,
     focal_px=615.0,
-    tilt=np.deg2rad(42.0),
+    tilt_deg=42.0,
+    pixel_samples=1,
 )
 
 
@@ -69,7 +72,7 @@ class IiwaStation:
     """Builds the two-arm station Diagram; see the module docstring for its ports.
 
     Args:
-        config: the scenario's IiwaSim settings.
+        config: the arms' settings (dlo_drake.plants.configs.ArmsConfig, e.g. IiwaSim).
         params: the DLO.
         initial_points: the initial shape (N, 2) in m; the arms start clamping its ends.
         camera: a camera rendering the station's scene to the output `color_image`, or None.
@@ -158,8 +161,7 @@ def add_arms_and_dlo(builder: DiagramBuilder, config, params: DloParams, initial
     to the caller (a simulated driver, or the LCM driver of the fake station).
 
     Args:
-        config: IiwaSim-like settings (directives, time_step, dlo_period, clamp_height,
-            ik_period).
+        config: the arms' settings (dlo_drake.plants.configs.ArmsConfig).
         params: the DLO.
         initial_points: (N, 2) in m.
     """

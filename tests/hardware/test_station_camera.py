@@ -145,7 +145,7 @@ def _alive(pid: int) -> bool:
         (["--camera-rate", "5"], "--camera-rate needs --camera"),
         (["--truth-channel", "DLO_TRUTH"], "--truth-channel needs --camera"),
         (["--camera", "--camera-rate", "0"], "rate must be a number of frames per second > 0"),
-        (["--camera", "--camera-pixel-samples", "0"], "pixel_samples must be >= 1"),
+        (["--camera", "--camera-pixel-samples", "0"], "pixel_samples: expected an integer in 1..8"),
         (["--camera-pixel-samples", "2"], "--camera-pixel-samples needs --camera"),
         (["--camera", "--truth-channel", "DLO_POINTS"], "must differ from the shape channel"),
         (["--camera", "--camera-calibration", "/no/such/dir/cal.yaml"], "--camera-calibration"),

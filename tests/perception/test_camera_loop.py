@@ -27,7 +27,7 @@ from dlo_drake.shapes import FAMILIES, family_shape, mirror_across_chord
 from dlo_drake.simulation import run
 
 CAMERA_LOOP = Path(__file__).parents[2] / "diagrams" / "camera_loop.yaml"
-CAMERA = TopCamera.from_config(Camera())  # shape_source: !Camera {}
+CAMERA = Camera()  # shape_source: !Camera {}
 
 
 def test_points_from_a_straight_centreline():

@@ -73,7 +73,7 @@ def rendered(request):
 def test_tilted_camera_looks_at_its_centre():
     """A tilted camera stands height * tan(tilt) back from `center`, towards the image bottom,
     at `height`, its optical axis through `center` and its image x axis horizontal at `yaw`."""
-    camera = TopCamera((0.3, 0.1), 0.9, np.deg2rad(30.0), 640, 480, 615.0, tilt=np.deg2rad(40.0))
+    camera = TopCamera(center=[0.3, 0.1], height=0.9, yaw_deg=30.0, tilt_deg=40.0, pixel_samples=1)
     X_WC = camera.pose()
     R = X_WC.rotation().matrix()
     back = 0.9 * np.tan(np.deg2rad(40.0))
@@ -94,7 +94,7 @@ def test_tilted_camera_looks_at_its_centre():
 
 def test_untilted_camera_keeps_the_straight_down_pose():
     """tilt 0 is the straight-down camera: z down at `height` above `center`."""
-    X_WC = TopCamera((0.35, 0.02), 1.3, np.pi / 2, 640, 480, 615.0).pose()
+    X_WC = TopCamera(center=[0.35, 0.02], height=1.3, yaw_deg=90.0).pose()
     np.testing.assert_allclose(X_WC.translation(), [0.35, 0.02, 1.3])
     np.testing.assert_allclose(X_WC.rotation().matrix()[:, 2], [0, 0, -1], atol=1e-15)
 
@@ -102,7 +102,7 @@ def test_untilted_camera_keeps_the_straight_down_pose():
 def test_bad_tilt_is_refused():
     """A camera tilted to the horizon or beyond is a ValueError naming tilt."""
     with pytest.raises(ValueError, match="tilt"):
-        TopCamera((0.0, 0.0), 1.0, 0.0, 640, 480, 615.0, tilt=np.pi / 2)
+        TopCamera(center=[0.0, 0.0], height=1.0, yaw_deg=0.0, tilt_deg=90.0)
 
 
 def test_even_lighting_lights_every_orientation_alike():

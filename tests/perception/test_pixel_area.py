@@ -34,7 +34,7 @@ def test_a_frame_of_the_wrong_size_is_refused():
 def test_rendered_intrinsics_are_the_frame_intrinsics_at_s_times_the_resolution():
     """A block of s x s rendered pixels is one frame pixel: the rendered principal point
     (s W - 1) / 2 is the centre of the frame's (W - 1) / 2 block, s f the focal length."""
-    camera = TopCamera((0.0, 0.0), 1.0, 0.0, 640, 480, 615.0, pixel_samples=3)
+    camera = TopCamera(center=[0.0, 0.0], height=1.0, yaw_deg=0.0, pixel_samples=3)
     frame, rendered = camera.info(), camera.rendered_info()
     assert (rendered.width(), rendered.height()) == (1920, 1440)
     assert rendered.focal_x() == pytest.approx(3 * frame.focal_x())
@@ -44,4 +44,4 @@ def test_rendered_intrinsics_are_the_frame_intrinsics_at_s_times_the_resolution(
     ):
         assert rendered_centre == pytest.approx(3 * centre + 1)  # block (c) spans 3c .. 3c + 2
     with pytest.raises(ValueError, match="pixel_samples"):
-        TopCamera((0.0, 0.0), 1.0, 0.0, 640, 480, 615.0, pixel_samples=0)
+        TopCamera(center=[0.0, 0.0], height=1.0, yaw_deg=0.0, pixel_samples=0)

@@ -10,7 +10,7 @@ from dlo_drake.perception.camera import TopCamera, add_scene_camera, centreline_
 from dlo_drake.plants.dlo_geometry import PIECE_LENGTH, add_dlo_geometry, subdivisions
 from dlo_drake.shapes import family_shape
 
-CAMERA = TopCamera((0.35, 0.02), 1.3, np.pi / 2, 640, 480, 615.0)  # pixel centres only
+CAMERA = TopCamera(center=[0.35, 0.02], height=1.3, yaw_deg=90.0, pixel_samples=1)  # pixel centres
 
 
 def test_subdivisions_keep_pieces_at_most_the_piece_length():

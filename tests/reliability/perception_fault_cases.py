@@ -19,14 +19,14 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from dlo_drake.dlo import DLO1
 from dlo_drake.perception import vfp
-from dlo_drake.perception.camera import TopCamera, add_top_camera, centreline_height
+from dlo_drake.perception.camera import add_top_camera, centreline_height
 from dlo_drake.perception.frame_faults import FrameFaults, apply_frame_faults, frame_outcome
 from dlo_drake.perception.vfp_system import far_end_extension, points_from_centreline
 from dlo_drake.plants.mass_spring import gripper_poses_from_points
 from dlo_drake.scenario import Camera
 from dlo_drake.shapes import ShapeError, family_shape
 
-CAMERA = TopCamera.from_config(Camera())  # shape_source: !Camera {}
+CAMERA = Camera()  # shape_source: !Camera {}
 SHAPES = (("U", (0.1, 0.0)), ("I", (0.0, 0.0)), ("S", (0.1, -0.25)), ("L", (0.1, 0.1)))
 FRAME_PERIOD = 1.0  # s, the controller's period: one frame per control tick.
 CALIBRATION = CAMERA.calibration(centreline_height(DLO1))

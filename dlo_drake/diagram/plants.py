@@ -1,0 +1,88 @@
+"""The registered plants' adders (dlo_drake.registry): each adds its plant to the builder and
+returns its `Plant` handles."""
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder
+
+from dlo_drake.diagram.parts import Plant, PlantCamera, PlantRequest
+from dlo_drake.hardware.lcm_iiwa import IiwaLcmInterface
+from dlo_drake.plants.gripper_slip import Slip
+from dlo_drake.plants.iiwa_station import CLAMP_HIDDEN_LENGTH, IiwaStation
+from dlo_drake.plants.mass_spring import gripper_poses_from_points
+from dlo_drake.plants.mass_spring_system import MassSpringPlant
+
+
+def add_mass_spring(builder: DiagramBuilder, request: PlantRequest) -> Plant:
+    """`!MassSpring`: the quasi-static mass-spring plant, with the scenario's gripper slips."""
+    scenario = request.scenario
+    slips = tuple(
+        Slip(slip.time, slip.gripper, np.deg2rad(slip.angle_deg)) for slip in scenario.gripper_slips
+    )
+    plant = builder.AddNamedSystem(
+        "plant",
+        MassSpringPlant(
+            scenario.plant_dlo_params(),
+            request.initial_points,
+            gripper_poses_from_points(request.initial_points),
+            period=scenario.controller.period,
+            slips=slips,
+        ),
+    )
+    return Plant(
+        command=plant.GetInputPort("gripper_velocity_command"),
+        dlo_points=plant.GetOutputPort("dlo_points"),
+        gripper_poses=plant.GetOutputPort("gripper_poses"),
+        settled_initial_points=plant.settled_initial_points,
+    )
+
+
+def add_iiwa_sim(builder: DiagramBuilder, request: PlantRequest) -> Plant:
+    """`!IiwaSim`: the two simulated iiwa arms' station, rendering the camera if there is one."""
+    config = request.scenario.plant
+    station = IiwaStation(
+        config, request.scenario.plant_dlo_params(), request.initial_points, request.camera
+    )
+    system = builder.AddNamedSystem("plant", station.diagram)
+    camera = None
+    if request.camera is not None:
+        camera = PlantCamera(
+            color_image=system.GetOutputPort("color_image"),
+            calibration=station.camera_calibration(),
+            spacing_px=station.camera_spacing_px(),
+            start_offset=-CLAMP_HIDDEN_LENGTH,  # c_1 lies inside the red jaw.
+        )
+    return Plant(
+        command=system.GetInputPort("gripper_velocity_command"),
+        dlo_points=system.GetOutputPort("dlo_points"),
+        gripper_poses=system.GetOutputPort("gripper_poses"),
+        settled_initial_points=lambda: station.settled_initial_points,
+        dlo_height=config.clamp_height,
+        scene=system.GetOutputPort("query_object"),
+        camera=camera,
+        joint_limit_status=system.GetOutputPort("joint_limit_status"),
+        set_initial_state=station.set_initial_state,
+    )
+
+
+def add_iiwa_lcm(builder: DiagramBuilder, request: PlantRequest) -> Plant:
+    """`!IiwaLcm`: the LCM interface to the two real arms (or the fake station). Waits for both
+    arms and the shape."""
+    scenario = request.scenario
+    interface = IiwaLcmInterface(
+        scenario.plant,
+        scenario.dlo_params(),
+        scenario.controller.max_linear_speed,
+        scenario.controller.max_angular_speed,
+    )
+    system = builder.AddNamedSystem("plant", interface.diagram)
+    return Plant(
+        command=system.GetInputPort("gripper_velocity_command"),
+        dlo_points=system.GetOutputPort("dlo_points"),
+        gripper_poses=system.GetOutputPort("gripper_poses"),
+        settled_initial_points=lambda: interface.settled_initial_points,
+        dlo_height=scenario.plant.clamp_height,
+        fault=system.GetOutputPort("fault"),
+        set_initial_state=interface.set_initial_state,
+        fault_message=interface.fault_message,
+        lcm_link_counts=interface.link_counts,
+    )

@@ -1,0 +1,92 @@
+"""The scenario's plants (`plant: !MassSpring {}`, `!IiwaSim {...}`, `!IiwaLcm {...}`): plain
+config dataclasses, loadable with Drake's yaml, each with a `problem` check of its values. Built
+by dlo_drake.diagram.plants; registered in dlo_drake.registry."""
+
+import dataclasses
+import math
+
+
+def _positive_problem(config, field: str, keys: tuple[str, ...]) -> str | None:
+    for key in keys:
+        value = getattr(config, key)
+        if not (math.isfinite(value) and value > 0):
+            return f"{field}.{key}: expected a finite number > 0, got {value!r}"
+    return None
+
+
+@dataclasses.dataclass
+class MassSpring:
+    """`plant: !MassSpring {}`, the quasi-static mass-spring plant: the grippers follow the
+    commands exactly (dlo_drake.plants.mass_spring)."""
+
+    def problem(self, field: str) -> str | None:
+        """Nothing to check: no fields."""
+        return None
+
+
+@dataclasses.dataclass
+class ArmsConfig:
+    """The two iiwa arms' model and clocks, shared by `!IiwaSim` and `!IiwaLcm` (with real arms
+    `time_step` and `dlo_period` set the fake station's simulation)."""
+
+    # Model directives with iiwa_left / iiwa_right, tool_left / tool_right (clamp frames) and
+    # the table; package://dlo_drake_models/ is the project's models/ folder.
+    directives: str = "package://dlo_drake_models/dual_iiwa_table.dmd.yaml"
+    time_step: float = 0.001  # MultibodyPlant discrete time step, s.
+    ik_period: float = 0.005  # Differential IK and driver command period, s (iiwa status rate).
+    dlo_period: float = 0.05  # Period of the DLO equilibrium following the clamps, s.
+    clamp_height: float = 0.05  # Height of the DLO plane above the table top, m.
+
+    def problem(self, field: str) -> str | None:
+        """The first value out of range, naming `field`.<name>, or None."""
+        return _positive_problem(
+            self, field, ("time_step", "ik_period", "dlo_period", "clamp_height")
+        )
+
+
+@dataclasses.dataclass
+class IiwaSim(ArmsConfig):
+    """`plant: !IiwaSim {...}`, two simulated KUKA iiwa 14 arms carry the DLO
+    (dlo_drake.plants.iiwa_station); the mass-spring DLO follows the measured clamp poses."""
+
+
+@dataclasses.dataclass
+class IiwaLcm(ArmsConfig):
+    """`plant: !IiwaLcm {...}`, two real iiwa arms over LCM, drake-iiwa-driver protocol
+    (dlo_drake.hardware.lcm_iiwa), or the fake station (`dlo-drake fake-station`)."""
+
+    # The LCM URL; ttl=0 keeps every packet on this host (use ttl=1 to reach the robots' PC).
+    lcm_url: str = "udpm://239.255.76.67:7667?ttl=0"
+    left_channel_suffix: str = "_LEFT"  # IIWA_STATUS_LEFT / IIWA_COMMAND_LEFT: gripper 1.
+    right_channel_suffix: str = "_RIGHT"  # IIWA_STATUS_RIGHT / IIWA_COMMAND_RIGHT: gripper 2.
+    shape_channel: str = "DLO_POINTS"  # drake.lcmt_scope: [x1, y1, ..., xN, yN] in m.
+    startup_timeout: float = 5.0  # Wait this long for every link's first message, s.
+    status_timeout: float = 0.1  # Stop (hold position) after this long without a status, s.
+    shape_timeout: float = 0.5  # Stop (hold position) after this long without a shape, s.
+    joint_limit_margin: float = 0.05  # Commands stay this far inside the joint limits, rad.
+    # The clamp points stay in [x_min, x_max, y_min, y_max], m.
+    workspace: list[float] = dataclasses.field(default_factory=lambda: [-0.3, 1.0, -0.8, 0.8])
+    # The grippers stay closer than this fraction of the DLO length (never stretch it).
+    max_gripper_distance_fraction: float = 0.98
+
+    def problem(self, field: str) -> str | None:
+        """The first value out of range, naming `field`.<name>, or None."""
+        problem = super().problem(field) or _positive_problem(
+            self,
+            field,
+            ("startup_timeout", "status_timeout", "shape_timeout", "max_gripper_distance_fraction"),
+        )
+        if problem:
+            return problem
+        box = self.workspace
+        if len(box) != 4 or not (box[0] < box[1] and box[2] < box[3]):
+            return (
+                f"{field}.workspace: expected [x_min, x_max, y_min, y_max] with min < max, m, "
+                f"got {box!r}"
+            )
+        if not self.lcm_url.startswith(("udpm://", "memq://")):
+            return (
+                f"{field}.lcm_url: expected an LCM URL (udpm://... or memq://...), "
+                f"got {self.lcm_url!r}"
+            )
+        return None
