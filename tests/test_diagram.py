@@ -76,3 +76,35 @@ def test_u1_converges_on_the_simulated_arms():
     assert summary["converged"], summary["e_mean_m"]
     assert summary["joint_limit_violations"] == 0
     assert 0 < summary["max_joint_speed_fraction"] <= 1
+
+
+def test_closed_loop_handles_of_the_mass_spring_loop():
+    """The mass-spring loop has no VFP, fault, joint-limit status or LCM links, its true
+    points are the loop's, and its simulator settings are the scenario's."""
+    from pydrake.systems.analysis import SimulatorConfig
+
+    scenario = load_scenario(MASS_SPRING, "U1")
+    loop = build_diagram(scenario, *task_shapes(scenario))
+    context = loop.diagram.CreateDefaultContext()
+    assert loop.shape_source.vfp is None and not loop.measures_from_frames
+    assert not loop.fault(context) and loop.fault_message(context) is None
+    assert loop.joint_limit_status(context) is None and loop.lcm_link_counts(context) is None
+    np.testing.assert_array_equal(
+        loop.true_dlo_points(context).reshape(-1),
+        loop.diagram.GetOutputPort("dlo_points").Eval(context),
+    )
+    assert repr(loop.simulator_config) == repr(SimulatorConfig())
+
+
+def test_the_builder_does_not_make_the_plant_shape():
+    """With a plant_dlo of another N the plant's initial shape is an input, not recomputed."""
+    from dlo_drake.task import plant_initial_shape
+
+    scenario = load_scenario(MASS_SPRING, "U1", "{plant_dlo: {num_points: 15}}")
+    with pytest.raises(ValueError, match="plant_initial_points"):
+        build_diagram(scenario, *task_shapes(scenario))
+    loop = build_diagram(
+        scenario, *task_shapes(scenario), plant_initial_points=plant_initial_shape(scenario)
+    )
+    assert loop.settled_initial_points.shape == (10, 2)  # sampled at the controller's N
+    assert loop.plant.settled_initial_points().shape == (15, 2)

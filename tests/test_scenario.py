@@ -171,3 +171,49 @@ def test_plant_is_a_tagged_union(tmp_path):
         load_scenario(path, "A", "{plant: !Robot {}}")
     with pytest.raises(ScenarioError, match="plant.time_stp"):
         load_scenario(path, "A", "{plant: !IiwaSim {time_stp: 0.002}}")
+
+
+def test_a_moved_field_names_its_new_place(tmp_path):
+    """An old field gets an error saying where it moved, not just that it is unknown."""
+    path = write(tmp_path, BASE)
+    with pytest.raises(
+        ScenarioError, match="plant.realtime_rate: moved to simulator_config.target_realtime_rate"
+    ):
+        load_scenario(path, "A", "{plant: !IiwaSim {realtime_rate: 1.0}}")
+    with pytest.raises(ScenarioError, match="plant.realtime_rate: moved.*--realtime-rate"):
+        load_scenario(path, "A", "{plant: !IiwaLcm {realtime_rate: 1.0}}")
+
+
+def test_simulator_config_is_drakes(tmp_path):
+    """simulator_config is Drake's SimulatorConfig with its defaults; its fields are checked
+    by name, and real arms accept only real time."""
+    from pydrake.systems.analysis import SimulatorConfig
+
+    path = write(tmp_path, BASE)
+    default = load_scenario(path, "A").simulator_config
+    assert repr(default) == repr(SimulatorConfig())
+    paced = load_scenario(path, "A", "{simulator_config: {target_realtime_rate: 2.0}}")
+    assert paced.simulator_config.target_realtime_rate == 2.0
+    with pytest.raises(ScenarioError, match="simulator_config.target_realtime_rat: unknown"):
+        load_scenario(path, "A", "{simulator_config: {target_realtime_rat: 2.0}}")
+    with pytest.raises(ScenarioError, match="simulator_config.target_realtime_rate: expected"):
+        load_scenario(path, "A", "{simulator_config: {target_realtime_rate: -1.0}}")
+    with pytest.raises(ScenarioError, match="simulator_config.integration_scheme"):
+        load_scenario(path, "A", "{simulator_config: {integration_scheme: euler}}")
+    with pytest.raises(ScenarioError, match="real arms run at real time"):
+        load_scenario(
+            path, "A", "{plant: !IiwaLcm {}, simulator_config: {target_realtime_rate: 2.0}}"
+        )
+
+
+def test_arms_share_one_config():
+    """IiwaSim and IiwaLcm share the arms' fields, defaults and checks (ArmsConfig)."""
+    import dataclasses
+
+    from dlo_drake.scenario import ArmsConfig, IiwaLcm, IiwaSim
+
+    shared = {f.name: f.default for f in dataclasses.fields(ArmsConfig)}
+    for kind in (IiwaSim, IiwaLcm):
+        fields = {f.name: f.default for f in dataclasses.fields(kind)}
+        assert {name: fields[name] for name in shared} == shared
+        assert kind(clamp_height=-1.0).problem("plant").startswith("plant.clamp_height")
