@@ -284,20 +284,23 @@ def _camera_shapes(args) -> int:
     try:
         calibration = PlaneCalibration.load(args.calibration)
         source = open_frame_source(
-            args.source, period=period, max_age=args.max_age, lcm_url=scenario.plant.lcm_url
+            args.source,
+            period=period,
+            max_age=args.max_age,
+            lcm_url=scenario.plant_lcm_bus().lcm_url,
         )
         process = build_camera_shape_process(
             source,
             calibration,
             scenario.dlo_params(),
-            lcm=DrakeLcm(scenario.plant.lcm_url),
+            lcm=DrakeLcm(scenario.plant_lcm_bus().lcm_url),
             channel=scenario.plant.shape_channel,
             period=period,
             clamp_offset=args.clamp_offset,
         )
     except ValueError as error:  # CalibrationError, FrameSourceError
         raise _UsageError(str(error)) from None
-    channel, url = scenario.plant.shape_channel, scenario.plant.lcm_url
+    channel, url = scenario.plant.shape_channel, scenario.plant_lcm_bus().lcm_url
     print(f"dlo-drake: shapes from {args.source} on {channel} ({url})", file=sys.stderr)
     with source:
         simulator = run_camera_shape_process(process, args.duration)
@@ -332,7 +335,7 @@ def _lcm_scenario(args):
     if args.lcm_url is not None:
         if not isinstance(scenario.plant, IiwaLcm):
             raise _UsageError("--lcm-url needs a scenario with plant: !IiwaLcm {...}")
-        scenario.plant.lcm_url = args.lcm_url
+        scenario.plant_lcm_bus().lcm_url = args.lcm_url
     return scenario
 
 
@@ -386,13 +389,14 @@ def _fake_station(args) -> int:
             camera,
             args.truth_channel,
             realtime_rate=1.0 if args.realtime_rate is None else args.realtime_rate,
+            lcm_url=scenario.plant_lcm_bus().lcm_url,
         )
     except StationError as error:
         raise ScenarioError(f"{args.file}: {error}") from None
     except ValueError as error:  # The truth channel is the shape channel.
         raise _UsageError(f"--truth-channel: {error}") from None
     with station:
-        url = scenario.plant.lcm_url
+        url = scenario.plant_lcm_bus().lcm_url
         print(f"dlo-drake: fake station on {url}; stop with Ctrl-C", file=sys.stderr)
         if camera is not None:
             truth = args.truth_channel or "no channel"

@@ -49,6 +49,8 @@ class PlantType:
             the shape source must be `!GroundTruth`.
         wall_clock: real hardware: the run is paced at real time whatever the scenario's
             `simulator_config.target_realtime_rate` (which must then be 0 or 1).
+        lcm: the plant talks over the LCM bus its config's `lcm_bus` field names (one of the
+            scenario's `lcm_buses`); the adder gets it as `PlantRequest.lcm`.
     """
 
     config: type
@@ -57,6 +59,7 @@ class PlantType:
     gripper_slips: bool = False
     measures_shape: bool = False
     wall_clock: bool = False
+    lcm: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,6 +89,7 @@ PLANT_TYPES: tuple[PlantType, ...] = (
         simulated_dlo=False,
         measures_shape=True,
         wall_clock=True,
+        lcm=True,
     ),
 )
 SHAPE_SOURCE_TYPES: tuple[ShapeSourceType, ...] = (

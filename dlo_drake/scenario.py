@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_typed
+from pydrake.lcm import DrakeLcmParams
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from dlo_drake.dlo import DloParams
@@ -33,6 +34,8 @@ from dlo_drake.registry import (
     shape_source_type,
 )
 from dlo_drake.shapes import FAMILIES
+
+DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"  # LCM's multicast group, this host only.
 
 # The plant and shape-source configs are the registry's (dlo_drake.registry); named here too.
 __all__ = [
@@ -152,9 +155,30 @@ class Scenario:
     # the Simulator's): target_realtime_rate paces the run at that multiple of real time (0:
     # as fast as possible; real arms always run at 1).
     simulator_config: SimulatorConfig = dataclasses.field(default_factory=SimulatorConfig)
+    # LCM buses by name, Drake's DrakeLcmParams (lcm_url, channel_suffix); a plant over LCM
+    # names its bus (`plant: !IiwaLcm {lcm_bus: default}`). The default URL's ttl=0 keeps every
+    # packet on this host (use ttl=1 to reach the robots' PC).
+    lcm_buses: dict[str, DrakeLcmParams] = dataclasses.field(
+        default_factory=lambda: {"default": DrakeLcmParams(lcm_url=DEFAULT_LCM_URL)}
+    )
     # Faults and model errors of a simulated plant (never with real arms):
     plant_dlo: PlantDloConfig = dataclasses.field(default_factory=PlantDloConfig)
     gripper_slips: list[GripperSlip] = dataclasses.field(default_factory=list)
+
+    def plant_lcm_bus(self) -> DrakeLcmParams:
+        """The LCM bus of a plant over LCM (its `lcm_bus` in `lcm_buses`).
+
+        Raises:
+            ScenarioError: the plant does not talk over LCM, or names no bus of lcm_buses.
+        """
+        if not plant_type(self.plant).lcm:
+            raise ScenarioError(f"plant !{type(self.plant).__name__} has no LCM bus")
+        if self.plant.lcm_bus not in self.lcm_buses:
+            raise ScenarioError(
+                f"plant.lcm_bus: expected one of lcm_buses ({', '.join(self.lcm_buses)}), "
+                f"got {self.plant.lcm_bus!r}"
+            )
+        return self.lcm_buses[self.plant.lcm_bus]
 
     def dlo_params(self) -> DloParams:
         """The DLO's parameters, as the controller assumes them."""
@@ -286,6 +310,9 @@ def _load_typed(where: str, raw: dict, load: typing.Callable[[], Scenario]) -> S
 # Fields that moved, by the schema class that had them: the new place, for the error message.
 _MOVED_FIELDS = {
     (IiwaSim, "realtime_rate"): "moved to simulator_config.target_realtime_rate",
+    (IiwaLcm, "lcm_url"): (
+        "moved to lcm_buses.<bus>.lcm_url (the bus plant.lcm_bus names, default 'default')"
+    ),
     (IiwaLcm, "realtime_rate"): (
         "moved: the fake station's pace is `dlo-drake fake-station --realtime-rate`; a run with "
         "the arms is paced at real time"
@@ -333,6 +360,15 @@ def _find_type_problem(schema, value, field: str) -> str | None:
             names = ", ".join("!" + o.__name__ for o in options)
             return f"{name}: unknown type tag !{tag} (known: {names})"
         return _find_type_problem(chosen, value, field)
+    if origin is dict:
+        if not isinstance(value, dict):
+            return f"{name}: expected a mapping, got {value!r}"
+        _, item_type = typing.get_args(schema)
+        for key, item in value.items():
+            problem = _find_type_problem(item_type, item, f"{name}.{key}")
+            if problem:
+                return problem
+        return None
     if origin is list:
         if not isinstance(value, list):
             return f"{name}: expected a list, got {value!r}"
@@ -423,6 +459,21 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
             source_tag,
         )
     _validate_simulator(scenario.simulator_config, plant, fail)
+    for bus, params in scenario.lcm_buses.items():
+        if not params.lcm_url.startswith(("udpm://", "memq://")):
+            fail(
+                f"lcm_buses.{bus}.lcm_url", "an LCM URL (udpm://... or memq://...)", params.lcm_url
+            )
+    if plant.lcm:
+        bus = scenario.plant.lcm_bus
+        if bus not in scenario.lcm_buses:
+            fail("plant.lcm_bus", f"one of lcm_buses ({', '.join(scenario.lcm_buses)})", bus)
+        if scenario.lcm_buses[bus].channel_suffix:
+            fail(
+                f"lcm_buses.{bus}.channel_suffix",
+                "'' for the arms' bus (plant.left/right_channel_suffix name their channels)",
+                scenario.lcm_buses[bus].channel_suffix,
+            )
     for role in ("initial", "desired"):
         _validate_shape(getattr(scenario.task, role), f"task.{role}", fail)
     _validate_plant_faults(scenario, fail, positive)

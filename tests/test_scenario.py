@@ -217,3 +217,23 @@ def test_arms_share_one_config():
         fields = {f.name: f.default for f in dataclasses.fields(kind)}
         assert {name: fields[name] for name in shared} == shared
         assert kind(clamp_height=-1.0).problem("plant").startswith("plant.clamp_height")
+
+
+def test_lcm_buses_are_drakes_and_the_arms_name_theirs(tmp_path):
+    """lcm_buses maps names to Drake's DrakeLcmParams; !IiwaLcm names its bus (default
+    "default"), an unknown bus or a bad URL is named, and the old plant.lcm_url says where it
+    moved."""
+    path = write(tmp_path, BASE)
+    scenario = load_scenario(path, "A", "{plant: !IiwaLcm {}}")
+    assert scenario.plant_lcm_bus().lcm_url == "udpm://239.255.76.67:7667?ttl=0"
+    robots = load_scenario(
+        path, "A", "{lcm_buses: {robots: {lcm_url: 'memq://'}}, plant: !IiwaLcm {lcm_bus: robots}}"
+    )
+    assert robots.plant_lcm_bus().lcm_url == "memq://"
+    assert set(robots.lcm_buses) == {"default", "robots"}
+    with pytest.raises(ScenarioError, match="plant.lcm_bus: expected one of lcm_buses"):
+        load_scenario(path, "A", "{plant: !IiwaLcm {lcm_bus: robots}}")
+    with pytest.raises(ScenarioError, match="lcm_buses.default.lcm_url: expected an LCM URL"):
+        load_scenario(path, "A", "{lcm_buses: {default: {lcm_url: 'http://x'}}}")
+    with pytest.raises(ScenarioError, match="plant.lcm_url: moved to lcm_buses"):
+        load_scenario(path, "A", "{plant: !IiwaLcm {lcm_url: 'memq://'}}")

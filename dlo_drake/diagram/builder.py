@@ -15,8 +15,10 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
+from pydrake.lcm import DrakeLcmInterface
 from pydrake.systems.analysis import SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder, OutputPort
+from pydrake.systems.lcm import ApplyLcmBusConfig
 from pydrake.systems.primitives import LogVectorOutput
 
 from dlo_drake import registry
@@ -61,9 +63,13 @@ def build_diagram(
     source_type = registry.shape_source_type(scenario.shape_source)
     camera = scenario.shape_source if source_type.renders else None
     plant_type = registry.plant_type(scenario.plant)
-    plant = registry.adder(plant_type)(
-        builder, PlantRequest(scenario, np.asarray(plant_initial_points, dtype=float), camera)
+    request = PlantRequest(
+        scenario,
+        np.asarray(plant_initial_points, dtype=float),
+        camera,
+        lcm=_add_lcm_bus(builder, scenario) if plant_type.lcm else None,
     )
+    plant = registry.adder(plant_type)(builder, request)
     true_points = _add_true_points(builder, scenario, plant)
     planner, controller = _add_planner_and_controller(builder, scenario, desired_points)
     source = registry.adder(source_type)(builder, ShapeSourceRequest(scenario, plant, true_points))
@@ -100,6 +106,13 @@ def _simulator_config(scenario: Scenario, plant_type: registry.PlantType) -> Sim
     if plant_type.wall_clock:
         config.target_realtime_rate = 1.0
     return config
+
+
+def _add_lcm_bus(builder: DiagramBuilder, scenario: Scenario) -> DrakeLcmInterface:
+    """The plant's LCM bus (Drake's ApplyLcmBusConfig: one DrakeLcm, pumped by the diagram)."""
+    name = scenario.plant.lcm_bus
+    buses = ApplyLcmBusConfig({name: scenario.plant_lcm_bus()}, builder)
+    return buses.Find(f"plant !{type(scenario.plant).__name__}", name)
 
 
 def _add_true_points(builder: DiagramBuilder, scenario: Scenario, plant: Plant) -> OutputPort:

@@ -5,6 +5,7 @@ import dataclasses
 import typing
 
 import numpy as np
+from pydrake.lcm import DrakeLcmInterface
 from pydrake.systems.framework import Context, InputPort, OutputPort
 
 from dlo_drake.perception.calibration import PlaneCalibration
@@ -24,11 +25,14 @@ class PlantRequest:
         initial_points: the initial shape made for the plant's DLO (`plant_dlo`), (N', 2) in m.
         camera: a camera the plant must render its own scene for, when it has a scene (else
             the shape source renders one from the plant's ports); None without a camera.
+        lcm: the LCM bus the plant's config names (one DrakeLcm per bus, pumped by the
+            diagram), for plants registered with `lcm`; else None.
     """
 
     scenario: "Scenario"
     initial_points: np.ndarray
     camera: TopCamera | None
+    lcm: DrakeLcmInterface | None = None
 
 
 @dataclasses.dataclass(frozen=True)

@@ -73,6 +73,7 @@ def add_iiwa_lcm(builder: DiagramBuilder, request: PlantRequest) -> Plant:
         scenario.dlo_params(),
         scenario.controller.max_linear_speed,
         scenario.controller.max_angular_speed,
+        lcm=request.lcm,
     )
     system = builder.AddNamedSystem("plant", interface.diagram)
     return Plant(

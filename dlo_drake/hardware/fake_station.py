@@ -42,6 +42,7 @@ class FakeStation:
         truth_channel: with a camera, also publish the true points on this channel (None: not
             at all).
         realtime_rate: the station's pace, x real time (0: as fast as possible).
+        lcm_url: the LCM URL of the arms' bus (the scenario's `plant_lcm_bus().lcm_url`).
 
     Raises:
         ValueError: a truth channel without a camera, or the shape channel as truth channel.
@@ -55,6 +56,8 @@ class FakeStation:
         camera: CameraFeed | None = None,
         truth_channel: str | None = None,
         realtime_rate: float = 1.0,
+        *,
+        lcm_url: str,
     ):
         if truth_channel is not None and camera is None:
             raise ValueError("a truth channel needs a camera (without one the truth is the shape)")
@@ -73,7 +76,7 @@ class FakeStation:
             (config.left_channel_suffix, config.right_channel_suffix),
             strict=True,
         ):
-            bus = DrakeLcm(DrakeLcmParams(lcm_url=config.lcm_url, channel_suffix=suffix))
+            bus = DrakeLcm(DrakeLcmParams(lcm_url=lcm_url, channel_suffix=suffix))
             builder.AddNamedSystem(f"{arm.name}.lcm", LcmInterfaceSystem(bus))
             BuildIiwaControl(
                 builder,
@@ -88,9 +91,7 @@ class FakeStation:
         if points_channel is not None:
             publisher = builder.AddNamedSystem(
                 "dlo_points_publisher",
-                DloPointsPublisher(
-                    config.lcm_url, points_channel, params.num_points, config.dlo_period
-                ),
+                DloPointsPublisher(lcm_url, points_channel, params.num_points, config.dlo_period),
             )
             builder.Connect(arms_and_dlo.dlo_points, publisher.get_input_port())
         self.camera = None
@@ -98,7 +99,7 @@ class FakeStation:
             plant = arms_and_dlo.plant
             self.camera = StationCamera(
                 camera,
-                config.lcm_url,
+                lcm_url,
                 config.directives,
                 params,
                 config.clamp_height,

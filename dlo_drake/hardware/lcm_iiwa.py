@@ -23,7 +23,7 @@ no jump.
 import numpy as np
 from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_scope
 from pydrake.common.value import AbstractValue
-from pydrake.lcm import DrakeLcm
+from pydrake.lcm import DrakeLcmInterface
 from pydrake.manipulation import IiwaCommandSender, IiwaControlMode
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
@@ -131,11 +131,19 @@ class IiwaLcmInterface:
         params: the DLO.
         max_linear_speed, max_angular_speed: the controller's limits (m/s, rad/s), enforced
             again by the safety layer.
+        lcm: the arms' LCM bus (the commands go out on it; the links listen on its URL).
     """
 
     def __init__(
-        self, config, params: DloParams, max_linear_speed: float, max_angular_speed: float
+        self,
+        config,
+        params: DloParams,
+        max_linear_speed: float,
+        max_angular_speed: float,
+        *,
+        lcm: DrakeLcmInterface,
     ):
+        lcm_url = lcm.get_lcm_url()
         kinematics = MultibodyPlant(0.0)
         load_directives(kinematics, config.directives)
         self._arms = arm_models(kinematics)
@@ -144,14 +152,15 @@ class IiwaLcmInterface:
         builder = DiagramBuilder()
         self._status_inputs = [
             builder.AddNamedSystem(
-                f"{arm.name}.status_input", _status_input(config, STATUS + suffix, arm)
+                f"{arm.name}.status_input",
+                _status_input(config, lcm_url, STATUS + suffix, arm),
             )
             for arm, suffix in zip(self._arms, suffixes, strict=True)
         ]
         self._shape_input = builder.AddNamedSystem(
             "shape_input",
             LcmMessageInput(
-                config.lcm_url,
+                lcm_url,
                 config.shape_channel,
                 lcmt_scope,
                 lambda message: dlo_points_problem(message, params.num_points),
@@ -208,7 +217,7 @@ class IiwaLcmInterface:
                     link.GetOutputPort(port), watchdog.GetInputPort(f"{link.channel}.{port}")
                 )
         self._joint_safety = []
-        command_lcm = DrakeLcm(config.lcm_url)
+        command_lcm = lcm
         for index, (arm, status_input, suffix) in enumerate(
             zip(self._arms, self._status_inputs, suffixes, strict=True)
         ):
@@ -286,14 +295,14 @@ class IiwaLcmInterface:
         )
 
 
-def _status_input(config, channel: str, arm: ArmModel) -> LcmMessageInput:
+def _status_input(config, lcm_url: str, channel: str, arm: ArmModel) -> LcmMessageInput:
     """The status input of one arm: statuses within its joint limits, newer than the last one
     used and no faster than its velocity limits allow."""
     plant = arm.controller_plant
     lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
     velocity_limits = plant.GetVelocityUpperLimits()
     return LcmMessageInput(
-        config.lcm_url,
+        lcm_url,
         channel,
         lcmt_iiwa_status,
         lambda message: iiwa_status_problem(message, lower, upper),

@@ -55,8 +55,7 @@ class IiwaLcm(ArmsConfig):
     """`plant: !IiwaLcm {...}`, two real iiwa arms over LCM, drake-iiwa-driver protocol
     (dlo_drake.hardware.lcm_iiwa), or the fake station (`dlo-drake fake-station`)."""
 
-    # The LCM URL; ttl=0 keeps every packet on this host (use ttl=1 to reach the robots' PC).
-    lcm_url: str = "udpm://239.255.76.67:7667?ttl=0"
+    lcm_bus: str = "default"  # The arms' LCM bus: a name in the scenario's lcm_buses.
     left_channel_suffix: str = "_LEFT"  # IIWA_STATUS_LEFT / IIWA_COMMAND_LEFT: gripper 1.
     right_channel_suffix: str = "_RIGHT"  # IIWA_STATUS_RIGHT / IIWA_COMMAND_RIGHT: gripper 2.
     shape_channel: str = "DLO_POINTS"  # drake.lcmt_scope: [x1, y1, ..., xN, yN] in m.
@@ -83,10 +82,5 @@ class IiwaLcm(ArmsConfig):
             return (
                 f"{field}.workspace: expected [x_min, x_max, y_min, y_max] with min < max, m, "
                 f"got {box!r}"
-            )
-        if not self.lcm_url.startswith(("udpm://", "memq://")):
-            return (
-                f"{field}.lcm_url: expected an LCM URL (udpm://... or memq://...), "
-                f"got {self.lcm_url!r}"
             )
         return None

@@ -74,13 +74,15 @@ def test_station_publishes_frames_of_its_scene_and_the_truth_elsewhere():
     nothing to the shape channel. Closing it ends the camera process with exit code 0."""
     frame, _, points = station_frame_and_state()
     params, initial = u1()
-    config = IiwaLcm(lcm_url=lcm_url(20))
-    listener = DrakeLcm(config.lcm_url)
+    config, url = IiwaLcm(), lcm_url(20)
+    listener = DrakeLcm(url)
     received = {"DLO_CAMERA": [], "DLO_TRUTH": [], config.shape_channel: []}
     for channel, messages in received.items():
         listener.Subscribe(channel, messages.append)
     feed = CameraFeed(rate=5.0)
-    with FakeStation(config, params, initial, feed, truth_channel="DLO_TRUTH") as station:
+    with FakeStation(
+        config, params, initial, feed, truth_channel="DLO_TRUTH", lcm_url=url
+    ) as station:
         deadline = time.monotonic() + FIRST_FRAME_TIMEOUT_S
         while len(received["DLO_CAMERA"]) < 3 and time.monotonic() < deadline:
             station.run(station.simulator.get_context().get_time() + 0.1)
@@ -110,8 +112,8 @@ def test_the_camera_process_ends_with_a_killed_station():
         "from dlo_drake.scenario import IiwaLcm, load_scenario\n"
         "from dlo_drake.task import task_shapes\n"
         "scenario = load_scenario('diagrams/iiwa_lcm.yaml', 'U1')\n"
-        f"station = FakeStation(IiwaLcm(lcm_url={lcm_url(21)!r}), scenario.dlo_params(),\n"
-        "    task_shapes(scenario)[0], CameraFeed())\n"
+        "station = FakeStation(IiwaLcm(), scenario.dlo_params(), task_shapes(scenario)[0],\n"
+        f"    CameraFeed(), lcm_url={lcm_url(21)!r})\n"
         "print(station.camera.pid, flush=True)\n"
         "station.run()\n"
     )

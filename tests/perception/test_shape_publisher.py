@@ -6,7 +6,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from dlo_drake.dlo import DLO1
-from dlo_drake.perception.camera import TopCamera, add_top_camera, centreline_height
+from dlo_drake.perception.camera import add_top_camera, centreline_height
 from dlo_drake.perception.frame_sources import ImageFolderSource
 from dlo_drake.perception.shape_publisher import (
     build_camera_shape_process,
@@ -16,7 +16,7 @@ from dlo_drake.plants.mass_spring import gripper_poses_from_points
 from dlo_drake.scenario import Camera
 from dlo_drake.shapes import family_shape
 
-CAMERA = TopCamera.from_config(Camera())  # shape_source: !Camera {}
+CAMERA = Camera()  # shape_source: !Camera {}
 
 
 def write_frame(points: np.ndarray, path) -> None:

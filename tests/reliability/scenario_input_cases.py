@@ -153,9 +153,15 @@ CASES = [
     ),
     Case(
         "bad LCM URL",
-        "plant: !IiwaLcm {lcm_url: http://x}",
-        "plant.lcm_url",
-        override="{plant: !IiwaLcm {lcm_url: 'http://x'}}",
+        "lcm_buses: {default: {lcm_url: http://x}}",
+        "lcm_buses.default.lcm_url",
+        override="{plant: !IiwaLcm {}, lcm_buses: {default: {lcm_url: 'http://x'}}}",
+    ),
+    Case(
+        "moved field",
+        "plant: !IiwaSim {realtime_rate: 1}",
+        "plant.realtime_rate: moved to simulator_config.target_realtime_rate",
+        override="{plant: !IiwaSim {realtime_rate: 1}}",
     ),
     Case(
         "empty workspace box",
