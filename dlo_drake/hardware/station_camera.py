@@ -64,7 +64,7 @@ class CameraFeed:
 
     channel: str = "DLO_CAMERA"
     rate: float = 5.0
-    camera: TopCamera = dataclasses.field(default_factory=lambda: FRONT_CAMERA)
+    camera: TopCamera = dataclasses.field(default_factory=lambda: dataclasses.replace(FRONT_CAMERA))
     quality: int = 90
 
     def __post_init__(self):
