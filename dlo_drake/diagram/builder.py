@@ -15,10 +15,9 @@ from pathlib import Path
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
-from pydrake.lcm import DrakeLcmInterface
+from pydrake.lcm import DrakeLcm, DrakeLcmInterface
 from pydrake.systems.analysis import SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder, OutputPort
-from pydrake.systems.lcm import ApplyLcmBusConfig
 from pydrake.systems.primitives import LogVectorOutput
 
 from dlo_drake import registry
@@ -109,10 +108,12 @@ def _simulator_config(scenario: Scenario, plant_type: registry.PlantType) -> Sim
 
 
 def _add_lcm_bus(builder: DiagramBuilder, scenario: Scenario) -> DrakeLcmInterface:
-    """The plant's LCM bus (Drake's ApplyLcmBusConfig: one DrakeLcm, pumped by the diagram)."""
-    name = scenario.plant.lcm_bus
-    buses = ApplyLcmBusConfig({name: scenario.plant_lcm_bus()}, builder)
-    return buses.Find(f"plant !{type(scenario.plant).__name__}", name)
+    """The plant's LCM bus: one DrakeLcm of its params, for the plant's publishers.
+
+    Not Drake's ApplyLcmBusConfig: its LcmInterfaceSystem pumps the bus at every simulator
+    step, and this bus has no subscriptions (the LCM links receive on their own), so pumping
+    would only read and drop every status, shape and frame packet on the group."""
+    return DrakeLcm(scenario.plant_lcm_bus())
 
 
 def _add_true_points(builder: DiagramBuilder, scenario: Scenario, plant: Plant) -> OutputPort:

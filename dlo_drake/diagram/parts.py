@@ -25,8 +25,8 @@ class PlantRequest:
         initial_points: the initial shape made for the plant's DLO (`plant_dlo`), (N', 2) in m.
         camera: a camera the plant must render its own scene for, when it has a scene (else
             the shape source renders one from the plant's ports); None without a camera.
-        lcm: the LCM bus the plant's config names (one DrakeLcm per bus, pumped by the
-            diagram), for plants registered with `lcm`; else None.
+        lcm: the LCM bus the plant's config names (one DrakeLcm per bus), for plants
+            registered with `lcm`; else None.
     """
 
     scenario: "Scenario"
