@@ -7,20 +7,20 @@ import typing
 from pathlib import Path
 
 from pydrake.geometry import Meshcat
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
 from dlo_drake import stop
 from dlo_drake.diagram import ClosedLoop, build_diagram
-from dlo_drake.hardware.lcm_iiwa import IiwaLcmInterface
 from dlo_drake.metrics import mean_error
 from dlo_drake.outcome import Outcome
 from dlo_drake.perception.vfp_system import ShapeSourceError
 from dlo_drake.plants.mass_spring import EquilibriumError
 from dlo_drake.run_outputs import LOG_NAME, write_run_outputs
-from dlo_drake.scenario import IiwaLcm, IiwaSim, Scenario
+from dlo_drake.scenario import Scenario
+from dlo_drake.status import is_set
 from dlo_drake.summarize import Failure, RunResult, summarize
-from dlo_drake.task import task_shapes
+from dlo_drake.task import plant_initial_shape, task_shapes
 
 # After a watchdog fault, the held measured positions are commanded this long before the run
 # stops, s.
@@ -59,7 +59,14 @@ def run(
             raise ValueError("run(): give out_dir or log_path, not both")
         log_path = Path(out_dir) / LOG_NAME
     initial, desired = task_shapes(scenario, name)
-    loop = build_diagram(scenario, initial, desired, log_path=log_path, meshcat=meshcat)
+    loop = build_diagram(
+        scenario,
+        initial,
+        desired,
+        plant_initial_points=plant_initial_shape(scenario, name),
+        log_path=log_path,
+        meshcat=meshcat,
+    )
     try:
         simulated = _simulate(scenario, name, loop, progress)
         write_run_outputs(
@@ -85,16 +92,13 @@ def _simulate(scenario: Scenario, name: str, loop: ClosedLoop, progress) -> _Sim
     done_port = loop.planner.GetOutputPort("done")
     last_report = [time.perf_counter()]
 
-    fault_port = (
-        loop.diagram.GetOutputPort("fault") if loop.diagram.HasOutputPort("fault") else None
-    )
     fault_since = [None]
     period = scenario.controller.period
 
     def monitor(root_context):
         if stop.requested():
             return EventStatus.ReachedTermination(loop.diagram, "stop requested")
-        if fault_port is not None and fault_port.Eval(root_context)[0] > 0.5:
+        if loop.fault(root_context):
             # The safety layer holds the measured positions; keep sending that for a few
             # command periods, then stop.
             fault_since[0] = fault_since[0] or root_context.get_time()
@@ -104,7 +108,7 @@ def _simulate(scenario: Scenario, name: str, loop: ClosedLoop, progress) -> _Sim
         ticks = root_context.get_time() / period
         if abs(ticks - round(ticks)) > 1e-9:
             return EventStatus.Succeeded()  # Done can only change at a control tick.
-        if done_port.Eval(planner_context)[0] > 0.5:
+        if is_set(done_port.Eval(planner_context)):
             return EventStatus.ReachedTermination(loop.planner, "done")
         if progress is not None and time.perf_counter() - last_report[0] > 1.0:
             last_report[0] = time.perf_counter()
@@ -122,13 +126,9 @@ def _simulate(scenario: Scenario, name: str, loop: ClosedLoop, progress) -> _Sim
         return EventStatus.Succeeded()
 
     simulator.set_monitor(monitor)
-    if isinstance(loop.station, IiwaLcmInterface):
-        loop.station.connect()  # Waits (wall clock) for the arms, the shape, the drivers' guard.
+    loop.connect()  # With real arms: waits (wall clock) for the links and the drivers' guard.
     loop.set_initial_state(diagram_context)
-    if isinstance(scenario.plant, IiwaLcm):
-        simulator.set_target_realtime_rate(1.0)  # Real robots: the diagram's clock is the wall's.
-    elif isinstance(scenario.plant, IiwaSim) and scenario.plant.realtime_rate > 0:
-        simulator.set_target_realtime_rate(scenario.plant.realtime_rate)
+    ApplySimulatorConfig(loop.simulator_config, simulator)
     start = time.perf_counter()
     failure = None
     try:
@@ -149,8 +149,7 @@ def _simulate(scenario: Scenario, name: str, loop: ClosedLoop, progress) -> _Sim
     if fault_since[0] is not None:
         failure = Failure(
             Outcome.FAULT,
-            loop.station.fault_message(loop.plant.GetMyContextFromRoot(simulator.get_context()))
-            + "; the arms hold their last commands",
+            loop.fault_message(simulator.get_context()) + "; the arms hold their last commands",
         )
     wall_time = time.perf_counter() - start
     context = simulator.get_context()

@@ -6,12 +6,12 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 
 from dlo_drake.diagram import ClosedLoop
-from dlo_drake.hardware.lcm_iiwa import IiwaLcmInterface
 from dlo_drake.io.run_record import RunRecord
 from dlo_drake.io.run_summary import RunSummary
 from dlo_drake.metrics import iteration_metrics, mean_error, std_error
 from dlo_drake.outcome import Outcome
 from dlo_drake.scenario import Scenario
+from dlo_drake.status import SolverStatus
 
 
 @dataclasses.dataclass(frozen=True)
@@ -49,13 +49,11 @@ def summarize(
         failure: why the run stopped early, or None when it ran to done.
     """
     plan = loop.planner.plan(loop.planner.GetMyContextFromRoot(context))
-    final = (
-        loop.truth.GetOutputPort("dlo_points")
-        .Eval(loop.truth.GetMyContextFromRoot(context))
-        .reshape(-1, 2)
-    )
-    status = loop.controller.GetOutputPort("solver_status").Eval(
-        loop.controller.GetMyContextFromRoot(context)
+    final = loop.true_dlo_points(context)
+    status = SolverStatus(
+        loop.controller.GetOutputPort("solver_status").Eval(
+            loop.controller.GetMyContextFromRoot(context)
+        )
     )
     e_mean = mean_error(final, loop.desired_points)
     converged = bool(e_mean < scenario.threshold())
@@ -64,8 +62,8 @@ def summarize(
     if failure is None or failure.outcome != Outcome.SHAPE_SOURCE_FAILED:
         measured = loop.diagram.GetOutputPort("dlo_points").Eval(context).reshape(-1, 2)
     outcome, reason = _outcome(scenario, loop, final, measured, converged, failure)
-    if outcome != Outcome.CONVERGED and status[3] > 0:
-        reason += f"; held {int(status[3])} ticks without a valid shape"
+    if outcome != Outcome.CONVERGED and status.held_ticks > 0:
+        reason += f"; held {int(status.held_ticks)} ticks without a valid shape"
     summary = RunSummary(
         scenario=name,
         method=scenario.isg.method,
@@ -81,8 +79,8 @@ def summarize(
         threshold_m=scenario.threshold(),
         wall_time_s=wall_time,
         simulated_time_s=context.get_time(),
-        failed_solves=int(status[2]),
-        held_ticks=int(status[3]),
+        failed_solves=int(status.failed_solves),
+        held_ticks=int(status.held_ticks),
         num_points=scenario.dlo.num_points,
         dlo_length_m=scenario.dlo.length,
         plant_dlo=dataclasses.asdict(scenario.plant_dlo_params()),
@@ -118,14 +116,14 @@ def _outcome(scenario, loop, final, measured, converged, failure) -> tuple[Outco
 
 def _camera_fields(loop: ClosedLoop, context, final, measured) -> dict:
     """The VFP's fields of the summary, when the loop saw a camera's estimate."""
-    if not loop.diagram.HasOutputPort("true_dlo_points"):
+    vfp = loop.shape_source.vfp
+    if vfp is None:
         return {}
     fields = {}
     if measured is not None:
         fields["vfp_final_points"] = measured.tolist()
         fields["vfp_error_mean_m"] = mean_error(measured, final)
         fields["vfp_error_max_m"] = float(np.max(np.linalg.norm(measured - final, axis=1)))
-    vfp = loop.diagram.GetSubsystemByName("vfp")
     vfp_context = vfp.GetMyContextFromRoot(context)
     fields["vfp_failed_frames"] = vfp.failed_frames(vfp_context)
     fields["vfp_last_error"] = vfp.last_error(vfp_context)
@@ -135,15 +133,14 @@ def _camera_fields(loop: ClosedLoop, context, final, measured) -> dict:
 def _arm_fields(loop: ClosedLoop, context) -> dict:
     """The arms' fields of the summary: LCM link counts, joint-limit checks."""
     fields = {}
-    if isinstance(loop.station, IiwaLcmInterface):
-        fields["lcm_links"] = loop.station.link_counts(loop.plant.GetMyContextFromRoot(context))
-    if loop.diagram.HasOutputPort("joint_limit_status"):
-        violations, fastest, samples = loop.diagram.GetOutputPort("joint_limit_status").Eval(
-            context
-        )
-        fields["joint_limit_violations"] = int(violations)
-        fields["max_joint_speed_fraction"] = float(fastest)
-        fields["joint_samples"] = int(samples)
+    links = loop.lcm_link_counts(context)
+    if links is not None:
+        fields["lcm_links"] = links
+    joints = loop.joint_limit_status(context)
+    if joints is not None:
+        fields["joint_limit_violations"] = int(joints.violations)
+        fields["max_joint_speed_fraction"] = float(joints.max_speed_fraction)
+        fields["joint_samples"] = int(joints.samples)
     return fields
 
 

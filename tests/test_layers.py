@@ -4,14 +4,14 @@ two units (subpackages or top-level modules) import each other, even through oth
 The order, lowest first (docs/method.md, Layers, says why):
 
     core        dlo, shapes, metrics, geometry, dlo_geometry, errors, exit_codes, models,
-                outcome, stop
+                outcome, status, stop
     algorithms  planning, control
     perception  perception
     plants      plants
     hardware    hardware
     records     io, viz
-    app         scenario, task, diagram, summarize, run_outputs, simulation, sweep, studies,
-                commands, cli
+    app         registry, scenario, task, diagram, summarize, run_outputs, simulation, sweep,
+                studies, commands, cli
 
 Every import counts, including those inside functions (the package defers heavy imports there).
 A new subpackage or top-level module must be given a layer here.
@@ -25,9 +25,9 @@ import pytest
 PACKAGE = "dlo_drake"
 ROOT = Path(__file__).resolve().parents[1] / PACKAGE
 CORE = {"dlo", "shapes", "metrics", "geometry", "dlo_geometry", "errors", "exit_codes", "models"}
-APP = {"scenario", "task", "diagram", "summarize", "run_outputs", "simulation", "sweep"}
+APP = {"registry", "scenario", "task", "diagram", "summarize", "run_outputs", "simulation", "sweep"}
 LAYERS = (
-    ("core", CORE | {"outcome", "stop"}),
+    ("core", CORE | {"outcome", "status", "stop"}),
     ("algorithms", {"planning", "control"}),
     ("perception", {"perception"}),
     ("plants", {"plants"}),

@@ -32,7 +32,7 @@ def lcm_scenario(args) -> Scenario:
     if args.lcm_url is not None:
         if not isinstance(scenario.plant, IiwaLcm):
             raise UserError("--lcm-url needs a scenario with plant: !IiwaLcm {...}")
-        scenario.plant.lcm_url = args.lcm_url
+        scenario.plant_lcm_bus().lcm_url = args.lcm_url
     return scenario
 
 

@@ -66,20 +66,23 @@ def run(args) -> int:
     try:
         calibration = PlaneCalibration.load(args.calibration)
         source = open_frame_source(
-            args.source, period=period, max_age=args.max_age, lcm_url=scenario.plant.lcm_url
+            args.source,
+            period=period,
+            max_age=args.max_age,
+            lcm_url=scenario.plant_lcm_bus().lcm_url,
         )
         process = build_camera_shape_process(
             source,
             calibration,
             scenario.dlo_params(),
-            lcm=DrakeLcm(scenario.plant.lcm_url),
+            lcm=DrakeLcm(scenario.plant_lcm_bus().lcm_url),
             channel=scenario.plant.shape_channel,
             period=period,
             clamp_offset=args.clamp_offset,
         )
     except ValueError as error:  # CalibrationError, FrameSourceError
         raise UserError(str(error)) from None
-    channel, url = scenario.plant.shape_channel, scenario.plant.lcm_url
+    channel, url = scenario.plant.shape_channel, scenario.plant_lcm_bus().lcm_url
     print(f"dlo-drake: shapes from {args.source} on {channel} ({url})", file=sys.stderr)
     with source:
         simulator = run_camera_shape_process(process, args.duration)

@@ -72,8 +72,6 @@ def run(args) -> int:
     scenario = lcm_scenario(args)
     if not isinstance(scenario.plant, IiwaLcm):
         raise UserError(f"{args.file}: fake-station needs a scenario with plant: !IiwaLcm")
-    if args.realtime_rate is not None:
-        scenario.plant.realtime_rate = args.realtime_rate
     camera_options = {
         "--camera-channel": args.camera_channel,
         "--camera-rate": args.camera_rate,
@@ -114,13 +112,15 @@ def run(args) -> int:
             args.truth_channel,
             behaviour=behaviour,
             push=push,
+            realtime_rate=1.0 if args.realtime_rate is None else args.realtime_rate,
+            lcm_url=scenario.plant_lcm_bus().lcm_url,
         )
     except StationError as error:
         raise ScenarioError(f"{args.file}: {error}") from None
     except ValueError as error:  # The truth channel is the shape channel.
         raise UserError(f"--truth-channel: {error}") from None
     with station:
-        url = scenario.plant.lcm_url
+        url = scenario.plant_lcm_bus().lcm_url
         print(f"dlo-drake: fake station on {url}; stop with Ctrl-C", file=sys.stderr)
         if camera is not None:
             truth = args.truth_channel or "no channel"

@@ -59,6 +59,8 @@ class FakeStation:
             at all).
         behaviour: which of the real driver's behaviours the drivers follow (None: all).
         push: a push on one tool, or None.
+        realtime_rate: the station's pace, x real time (0: as fast as possible).
+        lcm_url: the LCM URL of the arms' bus (the scenario's `plant_lcm_bus().lcm_url`).
 
     Raises:
         ValueError: a truth channel without a camera, or the shape channel as truth channel.
@@ -73,6 +75,9 @@ class FakeStation:
         truth_channel: str | None = None,
         behaviour: DriverBehaviour | None = None,
         push: ToolPush | None = None,
+        *,
+        realtime_rate: float = 1.0,
+        lcm_url: str,
     ):
         if truth_channel is not None and camera is None:
             raise ValueError("a truth channel needs a camera (without one the truth is the shape)")
@@ -95,7 +100,7 @@ class FakeStation:
                 loads.GetOutputPort("applied_spatial_force"),
                 plant.get_applied_spatial_force_input_port(),
             )
-        lcm = DrakeLcm(config.lcm_url)
+        lcm = DrakeLcm(lcm_url)
         self.lcm = lcm  # The drivers' bus (with memq://, the only one that reaches them).
         behaviour = behaviour or DriverBehaviour()
         if config.driver_num_robots == 2:  # One driver for both arms (--num_robots 2).
@@ -148,9 +153,7 @@ class FakeStation:
         if points_channel is not None:
             publisher = builder.AddNamedSystem(
                 "dlo_points_publisher",
-                DloPointsPublisher(
-                    config.lcm_url, points_channel, params.num_points, config.dlo_period
-                ),
+                DloPointsPublisher(lcm_url, points_channel, params.num_points, config.dlo_period),
             )
             builder.Connect(arms_and_dlo.dlo_points, publisher.get_input_port())
         self.camera = None
@@ -158,7 +161,7 @@ class FakeStation:
             plant = arms_and_dlo.plant
             self.camera = StationCamera(
                 camera,
-                config.lcm_url,
+                lcm_url,
                 config.directives,
                 params,
                 config.clamp_height,
@@ -172,7 +175,7 @@ class FakeStation:
             builder.Connect(arms_and_dlo.dlo_points, writer.GetInputPort("dlo_points"))
         self.diagram = builder.Build()
         self.simulator = Simulator(self.diagram)
-        self.simulator.set_target_realtime_rate(config.realtime_rate)
+        self.simulator.set_target_realtime_rate(realtime_rate)
         self.simulator.set_monitor(
             lambda context: (
                 EventStatus.ReachedTermination(self.diagram, "stop requested")

@@ -36,7 +36,7 @@ positions: no jump.
 import numpy as np
 from drake import lcmt_iiwa_command, lcmt_iiwa_status, lcmt_scope
 from pydrake.common.value import AbstractValue
-from pydrake.lcm import DrakeLcm
+from pydrake.lcm import DrakeLcmInterface
 from pydrake.manipulation import IiwaCommandSender, IiwaControlMode
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
@@ -156,12 +156,20 @@ class IiwaLcmInterface:
         params: the DLO.
         max_linear_speed, max_angular_speed: the controller's limits (m/s, rad/s), enforced
             again by the safety layer.
+        lcm: the arms' LCM bus (the commands go out on it; the links listen on its URL).
     """
 
     def __init__(
-        self, config, params: DloParams, max_linear_speed: float, max_angular_speed: float
+        self,
+        config,
+        params: DloParams,
+        max_linear_speed: float,
+        max_angular_speed: float,
+        *,
+        lcm: DrakeLcmInterface,
     ):
         self._config = config
+        lcm_url = lcm.get_lcm_url()
         kinematics = MultibodyPlant(0.0)
         load_directives(kinematics, config.directives)
         self._arms = arm_models(kinematics)
@@ -171,21 +179,22 @@ class IiwaLcmInterface:
             suffixes = (config.shared_channel_suffix,)
             self._status_inputs = [
                 builder.AddNamedSystem(
-                    "status_input", _status_input(config, STATUS + suffixes[0], self._arms)
+                    "status_input", _status_input(config, lcm_url, STATUS + suffixes[0], self._arms)
                 )
             ]
         else:
             suffixes = (config.left_channel_suffix, config.right_channel_suffix)
             self._status_inputs = [
                 builder.AddNamedSystem(
-                    f"{arm.name}.status_input", _status_input(config, STATUS + suffix, [arm])
+                    f"{arm.name}.status_input",
+                    _status_input(config, lcm_url, STATUS + suffix, [arm]),
                 )
                 for arm, suffix in zip(self._arms, suffixes, strict=True)
             ]
         self._shape_input = builder.AddNamedSystem(
             "shape_input",
             LcmMessageInput(
-                config.lcm_url,
+                lcm_url,
                 config.shape_channel,
                 lcmt_scope,
                 lambda message: dlo_points_problem(message, params.num_points),
@@ -263,7 +272,7 @@ class IiwaLcmInterface:
             )
             builder.Connect(watchdog.get_output_port(), safety.GetInputPort("fault"))
             self._joint_safety.append(safety)
-        command_lcm = DrakeLcm(config.lcm_url)
+        command_lcm = lcm  # The arms' bus, shared with the scenario's other users.
         if len(suffixes) == 1:  # Both arms' commands in one message, the left arm's first.
             both = builder.AddNamedSystem("joint_commands", Multiplexer([7, 7]))
             for index, safety in enumerate(self._joint_safety):
@@ -374,7 +383,7 @@ def _link_labels(status_inputs: list[LcmMessageInput], arms: list[ArmModel]) -> 
     }
 
 
-def _status_input(config, channel: str, arms: list[ArmModel]) -> LcmMessageInput:
+def _status_input(config, lcm_url: str, channel: str, arms: list[ArmModel]) -> LcmMessageInput:
     """The status input of one driver serving `arms` (one, or both in order): statuses within
     their joint limits, newer than the last one used and no faster than their velocity limits
     allow."""
@@ -383,7 +392,7 @@ def _status_input(config, channel: str, arms: list[ArmModel]) -> LcmMessageInput
     upper = np.concatenate([plant.GetPositionUpperLimits() for plant in plants])
     velocity_limits = np.concatenate([plant.GetVelocityUpperLimits() for plant in plants])
     return LcmMessageInput(
-        config.lcm_url,
+        lcm_url,
         channel,
         lcmt_iiwa_status,
         lambda message: iiwa_status_problem(message, lower, upper),

@@ -18,11 +18,20 @@ LCM_FILE = "diagrams/iiwa_lcm.yaml"
 
 
 def make_station(name: str, behaviour=None, push=None, num_robots: int = 1) -> FakeStation:
-    scenario = load_scenario(LCM_FILE, "U1", f"{{plant: !IiwaLcm {{lcm_url: 'memq://{name}'}}}}")
-    scenario.plant.realtime_rate = 0.0
+    scenario = load_scenario(LCM_FILE, "U1")
     scenario.plant.driver_num_robots = num_robots
     initial, _ = task_shapes(scenario)
-    return FakeStation(scenario.plant, scenario.dlo_params(), initial, None, None, behaviour, push)
+    return FakeStation(
+        scenario.plant,
+        scenario.dlo_params(),
+        initial,
+        None,
+        None,
+        behaviour,
+        push,
+        realtime_rate=0.0,
+        lcm_url=f"memq://{name}",
+    )
 
 
 def record(station: FakeStation, channel: str, kind) -> list:

@@ -5,6 +5,7 @@ wrench on the tools, `-1` stamps as "not synchronized", construction without wai
 import numpy as np
 import pytest
 from drake import lcmt_iiwa_status
+from pydrake.lcm import DrakeLcm
 
 from dlo_drake.dlo import DloParams
 from dlo_drake.hardware.kuka_driver_emulator import (
@@ -93,8 +94,10 @@ def test_a_minus_one_stamp_is_not_synchronized_not_a_duplicate():
 
 def test_construction_does_not_wait_and_connect_names_the_silent_channel():
     """Nothing on the bus: the interface builds; connect() fails naming IIWA_STATUS_LEFT."""
-    config = IiwaLcm(lcm_url="memq://nobody", startup_timeout=0.2)
-    interface = IiwaLcmInterface(config, DloParams(0.7, 0.007, 126e6, 10), 0.03, 0.08)
+    config = IiwaLcm(startup_timeout=0.2)
+    interface = IiwaLcmInterface(
+        config, DloParams(0.7, 0.007, 126e6, 10), 0.03, 0.08, lcm=DrakeLcm("memq://nobody")
+    )
     assert np.all(np.isnan(interface.settled_initial_points))
     with pytest.raises(RuntimeError, match="connect"):
         interface.set_initial_state(interface.diagram.CreateDefaultContext())

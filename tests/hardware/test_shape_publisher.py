@@ -10,13 +10,13 @@ from dlo_drake.hardware.shape_publisher import (
     build_camera_shape_process,
     run_camera_shape_process,
 )
-from dlo_drake.perception.camera import TopCamera, add_top_camera, centreline_height
+from dlo_drake.perception.camera import add_top_camera, centreline_height
 from dlo_drake.perception.frame_sources import ImageFolderSource
 from dlo_drake.plants.mass_spring import gripper_poses_from_points
 from dlo_drake.scenario import Camera
 from dlo_drake.shapes import family_shape
 
-CAMERA = TopCamera.from_config(Camera())  # shape_source: !Camera {}
+CAMERA = Camera()  # shape_source: !Camera {}
 
 
 def write_frame(points: np.ndarray, path) -> None:
