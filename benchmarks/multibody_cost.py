@@ -206,36 +206,20 @@ def _physics():
     return {"youngs_modulus": rows, "hysteresis": hysteresis}
 
 
+CABLE_OVERRIDE = "{plant: !MultibodyCable {}}"  # The default cable as the scenario's plant.
+
+
 def _loop(names):
-    """Closed-loop runs on the mass-spring plant and on the cable."""
-    from dlo_drake import diagram, simulation
-    from dlo_drake.plants.multibody_cable import add_multibody_cable
+    """Closed-loop runs on the mass-spring plant and on the cable (the scenario's plant)."""
+    from dlo_drake import simulation
     from dlo_drake.scenario import load_scenario
-
-    original = diagram._add_plant
-
-    def add_cable(builder, scenario, initial_points):
-        plant, settled = add_multibody_cable(
-            builder,
-            MultibodyCable(),
-            scenario.dlo_params(),
-            initial_points,
-            scenario.controller.period,
-        )
-        return plant, None, settled
 
     rows = []
     for name in names:
-        scenario = load_scenario(ROOT / "diagrams" / "mass_spring.yaml", name)
         row = {"scenario": name}
-        for plant, add in (("mass_spring", original), ("multibody_cable", add_cable)):
-            diagram._add_plant = add
-            try:
-                summary = simulation.run(scenario, name=name).summary
-                # A dict, or (from issue 14's run contract on) a RunSummary.
-                summary = summary if isinstance(summary, dict) else summary.to_dict()
-            finally:
-                diagram._add_plant = original
+        for plant, override in (("mass_spring", None), ("multibody_cable", CABLE_OVERRIDE)):
+            scenario = load_scenario(ROOT / "diagrams" / "mass_spring.yaml", name, override)
+            summary = simulation.run(scenario, name=name).summary.to_dict()
             row[plant] = {
                 key: summary[key]
                 for key in ("outcome", "iterations", "e_mean_m", "realtime_factor")

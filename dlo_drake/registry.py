@@ -34,6 +34,7 @@ import typing
 
 from dlo_drake.perception.source_configs import Camera, GroundTruth
 from dlo_drake.plants.configs import IiwaLcm, IiwaSim, MassSpring
+from dlo_drake.plants.multibody_cable_config import MultibodyCable
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,6 +84,7 @@ class ShapeSourceType:
 PLANT_TYPES: tuple[PlantType, ...] = (
     PlantType(MassSpring, "dlo_drake.diagram.plants:add_mass_spring", gripper_slips=True),
     PlantType(IiwaSim, "dlo_drake.diagram.plants:add_iiwa_sim"),
+    PlantType(MultibodyCable, "dlo_drake.diagram.plants:add_multibody_cable"),
     PlantType(
         IiwaLcm,
         "dlo_drake.diagram.plants:add_iiwa_lcm",

@@ -36,6 +36,28 @@ def add_mass_spring(builder: DiagramBuilder, request: PlantRequest) -> Plant:
     )
 
 
+def add_multibody_cable(builder: DiagramBuilder, request: PlantRequest) -> Plant:
+    """`!MultibodyCable`: the cable as rigid links in a MultibodyPlant, on the table under
+    gravity with friction, its ends clamped in two tools the command moves."""
+    from dlo_drake.plants.multibody_cable import add_multibody_cable as add_cable
+
+    scenario = request.scenario
+    plant, settled = add_cable(
+        builder,
+        scenario.plant,
+        scenario.plant_dlo_params(),
+        request.initial_points,
+        scenario.controller.period,
+    )
+    return Plant(
+        command=plant.GetInputPort("gripper_velocity_command"),
+        dlo_points=plant.GetOutputPort("dlo_points"),
+        gripper_poses=plant.GetOutputPort("gripper_poses"),
+        settled_initial_points=lambda: settled,
+        dlo_height=0.5 * scenario.plant_dlo_params().diameter,
+    )
+
+
 def add_iiwa_sim(builder: DiagramBuilder, request: PlantRequest) -> Plant:
     """`!IiwaSim`: the two simulated iiwa arms' station, rendering the camera if there is one."""
     config = request.scenario.plant

@@ -13,7 +13,7 @@ import typing
 from dlo_drake.errors import UserError
 
 
-class CableConfigError(UserError, ValueError):
+class CableConfigError(UserError):
     """A `!MultibodyCable` field out of range; the message names the field (exit 2)."""
 
 
@@ -45,20 +45,30 @@ class MultibodyCable:
     # The run fails (plant_failed) when the chain's end is this fraction of L off its tool.
     max_stretch: float = 0.02
 
+    def problem(self, field: str) -> str | None:
+        """The first value out of range, as "`field`.<name>: expected ..., got ...", or None
+        (the scenario's check: dlo_drake.registry)."""
+        try:
+            validate(self, "", field)
+        except CableConfigError as error:
+            return str(error).removeprefix(": ")
+        return None
 
-def validate(config: MultibodyCable, where: str = "scenario") -> None:
+
+def validate(config: MultibodyCable, where: str = "scenario", field: str = "plant") -> None:
     """Check the fields' ranges.
 
     Args:
         config: the plant's configuration.
         where: the file and scenario, for the message.
+        field: the configuration's field in the scenario.
 
     Raises:
         CableConfigError: naming the field (``plant.<field>``) and what was expected.
     """
 
-    def fail(field: str, expected: str, value) -> typing.NoReturn:
-        raise CableConfigError(f"{where}: plant.{field}: expected {expected}, got {value!r}")
+    def fail(name: str, expected: str, value) -> typing.NoReturn:
+        raise CableConfigError(f"{where}: {field}.{name}: expected {expected}, got {value!r}")
 
     def number(value) -> bool:
         return isinstance(value, (int, float)) and not isinstance(value, bool)
@@ -72,11 +82,11 @@ def validate(config: MultibodyCable, where: str = "scenario") -> None:
     step = config.time_step
     if not (number(step) and math.isfinite(step) and 0 < step <= MAX_TIME_STEP):
         fail("time_step", f"a time step in (0, {MAX_TIME_STEP}] s", step)
-    for field in ("density", "contact_stiffness", "settle_time", "max_stretch"):
-        value = getattr(config, field)
+    for name in ("density", "contact_stiffness", "settle_time", "max_stretch"):
+        value = getattr(config, name)
         if not (number(value) and math.isfinite(value) and value > 0):
-            fail(field, "a finite number > 0", value)
-    for field in ("friction", "damping_time"):
-        value = getattr(config, field)
+            fail(name, "a finite number > 0", value)
+    for name in ("friction", "damping_time"):
+        value = getattr(config, name)
         if not (number(value) and math.isfinite(value) and value >= 0):
-            fail(field, "a finite number >= 0", value)
+            fail(name, "a finite number >= 0", value)
