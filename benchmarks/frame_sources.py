@@ -1,7 +1,7 @@
 """Cost of camera frames: lcmt_image_array codecs, the LCM round trip, the reader thread, ports.
 
 Measures dlo_drake/perception/lcm_images.py and frame_sources.py on synthetic top-view frames
-(tests/perception/synthetic.py: shape U, noise sigma 2 grey levels) at 640x480 and 1280x720:
+(dlo_drake/testing.py: shape U, noise sigma 2 grey levels) at 640x480 and 1280x720:
 
 1. codecs: `encode_image_array` and `decode_color_image` for jpeg (quality 90), png, zlib and
    raw, the compressions alternating call by call: message size, median and p99 of each call,
@@ -51,10 +51,7 @@ from pydrake.lcm import DrakeLcm
 from dlo_drake.perception import vfp
 from dlo_drake.perception.frame_sources import LcmImageSource, open_frame_source
 from dlo_drake.perception.lcm_images import COMPRESSIONS, decode_color_image, encode_image_array
-
-sys.path.insert(0, str(ROOT / "tests"))
-
-from perception.synthetic import Camera, Scene, render  # noqa: E402
+from dlo_drake.testing import Camera, Scene, render
 
 SIZES = {
     "640x480": dict(camera=Camera((640, 480), 700.0), cable_width_px=7.0, marker_radius_px=12.0),

@@ -1,6 +1,6 @@
 """Cost and accuracy of the VFP per frame: OpenCV Guo-Hall thinning vs scikit-image skeletonize.
 
-Renders synthetic top-view frames (tests/perception/synthetic.py: shapes U, S, L, M, clean and
+Renders synthetic top-view frames (dlo_drake/testing.py: shapes U, S, L, M, clean and
 with noise sigma 5) at 640x480 and 1280x720, runs `dlo_drake.perception.vfp.detect` on each
 many times and prints the median and 99th percentile of the whole call and of each stage, and
 the point error against the rendered truth. Pipelines, side by side on the same frames:
@@ -14,18 +14,13 @@ the point error against the rendered truth. Pipelines, side by side on the same 
 """
 
 import argparse
-import sys
-from pathlib import Path
 
 import cv2
 import numpy as np
 from skimage.morphology import skeletonize
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-
-from perception.synthetic import Camera, Scene, render  # noqa: E402
-
-from dlo_drake.perception import vfp  # noqa: E402
+from dlo_drake.perception import vfp, vfp_path
+from dlo_drake.testing import Camera, Scene, render
 
 SIZES = {
     "640x480": dict(camera=Camera((640, 480), 700.0), cable_width_px=7.0, marker_radius_px=12.0),
@@ -35,7 +30,7 @@ NUM_POINTS = 10
 
 
 def skimage_thin(pieces, config):
-    """vfp._thin with skimage.morphology.skeletonize in place of cv2.ximgproc.thinning."""
+    """vfp_path.thin with skimage.morphology.skeletonize in place of cv2.ximgproc.thinning."""
     pixels, area = [], 0
     for (rows, cols), piece in pieces:
         vs, us = np.nonzero(skeletonize(np.pad(piece, 1)))
@@ -56,10 +51,10 @@ def frames(size):
 
 def run(pipeline, size, repeats):
     """(per-call stage timings, per-frame mean and max px error)."""
-    original = vfp._thin
+    original = vfp_path.thin
     config = vfp.VfpConfig(thinning="zhang_suen" if pipeline == "zhang_suen" else "guo_hall")
     if pipeline == "skimage":
-        vfp._thin = skimage_thin
+        vfp_path.thin = skimage_thin
     try:
         timings, errors = [], []
         for frame, spacing in frames(size):
@@ -72,7 +67,7 @@ def run(pipeline, size, repeats):
             error = np.linalg.norm(result.points_px - truth, axis=1)
             errors.append((error.mean(), error.max()))
     finally:
-        vfp._thin = original
+        vfp_path.thin = original
     return timings, np.array(errors)
 
 

@@ -14,9 +14,13 @@
     dlo-drake replay RUN.mcap --html OUT.html
     dlo-drake vfp (IMAGE | --source URI [--lcm-url URL] [--timeout S]) --num-points N
                   [--spacing-px S | --calibration FILE] [--json OUT] [--debug-image OUT.png]
+                  [--config VFP.yaml] [--mask MASK.png]
+    dlo-drake vfp-setup IMAGE [--out VFP.yaml] [--debug-image OUT.png]
+    dlo-drake calibrate-table IMAGE (--checkerboard COLSxROWS --square M | --points FILE)
+                              --out CALIBRATION.yaml
     dlo-drake camera-shapes FILE --scenario NAME --source URI --calibration FILE
                             [--clamp-offset M] [--rate HZ] [--max-age S] [--lcm-url URL]
-                            [--duration S]
+                            [--duration S] [--config VFP.yaml]
     dlo-drake reproduce --study STUDY [--out DIR] [--workers K] [--backend local|ray]
     dlo-drake list FILE
 
@@ -46,6 +50,7 @@ import sys
 from pathlib import Path
 
 from dlo_drake import stop
+from dlo_drake.commands import calibrate_table, vfp_setup
 from dlo_drake.scenario import ScenarioError, load_scenario, scenario_names
 from dlo_drake.studies.cli import add_reproduce_parser, reproduce_command
 
@@ -161,6 +166,8 @@ def _parser() -> argparse.ArgumentParser:
     spacing.add_argument("--calibration", type=Path, help="a plane calibration YAML")
     vfp.add_argument("--json", type=Path, help="write the points as JSON here")
     vfp.add_argument("--debug-image", type=Path, help="write the annotated image here")
+    vfp.add_argument("--config", type=Path, help="a VFP.yaml of VfpConfig fields")
+    vfp.add_argument("--mask", type=Path, help="a binary cable mask in place of the segmentation")
     shapes = commands.add_parser("camera-shapes", help="publish the VFP's shapes of a camera")
     shapes.add_argument("file", type=Path, help="scenario YAML file with plant: !IiwaLcm")
     shapes.add_argument("--scenario", help="scenario name in FILE (its DLO and LCM settings)")
@@ -185,12 +192,15 @@ def _parser() -> argparse.ArgumentParser:
         help="s: an older frame gives no shape (the controller's shape_timeout is 0.5 s)",
     )
     shapes.add_argument("--lcm-url", help="LCM URL (default: the scenario's)")
+    shapes.add_argument("--config", type=Path, help="a VFP.yaml of VfpConfig fields")
     shapes.add_argument(
         "--duration", type=float, default=float("inf"), help="stop after this many seconds"
     )
     listing = commands.add_parser("list", help="list the scenarios in a file")
     listing.add_argument("file", type=Path)
     add_reproduce_parser(commands)
+    for module in (vfp_setup, calibrate_table):
+        module.add_parser(commands)
     return parser
 
 
@@ -216,6 +226,8 @@ def main(argv: list[str] | None = None) -> int:
         "vfp": _vfp,
         "camera-shapes": _camera_shapes,
         "reproduce": reproduce_command,
+        "vfp-setup": vfp_setup.run,
+        "calibrate-table": calibrate_table.run,
     }
     try:
         return commands[args.command](args)
@@ -228,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _vfp(args) -> int:
-    from dlo_drake.perception.vfp import vfp_command
+    from dlo_drake.perception.vfp import load_vfp_config, vfp_command
 
     if args.num_points < 2:
         raise _UsageError(f"--num-points must be at least 2, got {args.num_points}")
@@ -237,6 +249,7 @@ def _vfp(args) -> int:
     if not args.timeout > 0:
         raise _UsageError(f"--timeout must be a number of seconds > 0, got {args.timeout}")
     try:
+        config = None if args.config is None else load_vfp_config(args.config)
         image = None
         if args.source is not None:
             from dlo_drake.perception.frame_sources import open_frame_source, read_frame
@@ -253,7 +266,9 @@ def _vfp(args) -> int:
             calibration_path=args.calibration,
             json_out=args.json,
             debug_out=args.debug_image,
+            config=config,
             image=image,
+            mask_path=args.mask,
         )
     except ValueError as error:  # VfpInputError, CalibrationError, every VfpError and
         # FrameSourceError
@@ -271,6 +286,7 @@ def _camera_shapes(args) -> int:
         build_camera_shape_process,
         run_camera_shape_process,
     )
+    from dlo_drake.perception.vfp_config import load_vfp_config
     from dlo_drake.scenario import IiwaLcm
 
     scenario = _lcm_scenario(args)
@@ -282,6 +298,7 @@ def _camera_shapes(args) -> int:
         raise _UsageError(f"--max-age must be a number of seconds > 0, got {args.max_age}")
     period = 1.0 / args.rate
     try:
+        config = None if args.config is None else load_vfp_config(args.config)
         calibration = PlaneCalibration.load(args.calibration)
         source = open_frame_source(
             args.source, period=period, max_age=args.max_age, lcm_url=scenario.plant.lcm_url
@@ -294,8 +311,9 @@ def _camera_shapes(args) -> int:
             channel=scenario.plant.shape_channel,
             period=period,
             clamp_offset=args.clamp_offset,
+            config=config,
         )
-    except ValueError as error:  # CalibrationError, FrameSourceError
+    except ValueError as error:  # VfpConfigError, CalibrationError, FrameSourceError
         raise _UsageError(str(error)) from None
     channel, url = scenario.plant.shape_channel, scenario.plant.lcm_url
     print(f"dlo-drake: shapes from {args.source} on {channel} ({url})", file=sys.stderr)

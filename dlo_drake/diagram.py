@@ -318,6 +318,7 @@ def _add_camera(
             spacing_px,
             start_offset=start_offset,
             period=period,
+            config=config.vfp,
         ),
     )
     builder.Connect(frames.GetOutputPort("color_image"), vfp.GetInputPort("color_image"))

@@ -22,6 +22,7 @@ from pydrake.common.yaml import yaml_load_typed
 
 from dlo_drake.dlo import DloParams
 from dlo_drake.perception.frame_faults import FrameFaults, frame_faults_problem
+from dlo_drake.perception.vfp_config import VfpConfig
 from dlo_drake.shapes import FAMILIES
 
 
@@ -187,6 +188,8 @@ class Camera:
     pixel_samples: int = 2
     # Faults injected into the rendered frames before the VFP (reliability studies).
     faults: FrameFaults = dataclasses.field(default_factory=FrameFaults)
+    # The VFP's settings (dlo_drake.perception.vfp_config.VfpConfig; a VFP.yaml's fields).
+    vfp: VfpConfig = dataclasses.field(default_factory=VfpConfig)
 
 
 @dataclasses.dataclass
@@ -447,6 +450,10 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:
         problem = frame_faults_problem(camera.faults, "shape_source.faults")
         if problem:
             raise ScenarioError(f"{where}: {problem}")
+        try:
+            camera.vfp.validate()
+        except ValueError as error:
+            raise ScenarioError(f"{where}: shape_source.vfp: {error}") from None
         if isinstance(scenario.plant, IiwaLcm):
             fail(
                 "shape_source", "!GroundTruth with real arms (the shape comes over LCM)", "!Camera"

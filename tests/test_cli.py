@@ -146,7 +146,8 @@ def test_vfp_command_writes_points_and_debug_image(tmp_path):
     """`dlo-drake vfp` finds N points on a rendered frame and writes the JSON and debug image;
     a missing image exits 2 with one message."""
     import cv2
-    from perception.synthetic import Scene, render
+
+    from dlo_drake.testing import Scene, render
 
     frame = render(Scene(family="U"))
     image = tmp_path / "frame.png"

@@ -20,6 +20,7 @@ from dlo_drake.dlo import DloParams
 from dlo_drake.hardware.lcm_io import encode_dlo_points
 from dlo_drake.perception.calibration import PlaneCalibration
 from dlo_drake.perception.frame_sources import FrameSource
+from dlo_drake.perception.vfp_config import VfpConfig
 from dlo_drake.perception.vfp_system import VfpShapeSource
 
 
@@ -72,6 +73,7 @@ def build_camera_shape_process(
     period: float,
     clamp_offset: float,
     near_point_m=None,
+    config: VfpConfig | None = None,
 ) -> CameraShapeProcess:
     """Wire a frame source, the VFP and the shape publisher.
 
@@ -85,6 +87,7 @@ def build_camera_shape_process(
             (negative when c_1 is hidden inside the tool).
         near_point_m: a table point (x, y) in m where l_s is turned into the mask radius in px
             (default: the calibration's image centre).
+        config: the VFP's settings (None: the defaults).
     """
     if near_point_m is None:
         if calibration.image_size is None:
@@ -102,6 +105,7 @@ def build_camera_shape_process(
             calibration.spacing_px(params.segment_length, near_point_m),
             start_offset=clamp_offset,
             period=period,
+            config=config,
         ),
     )
     publisher = builder.AddNamedSystem(

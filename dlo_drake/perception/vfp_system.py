@@ -8,7 +8,7 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 from pydrake.systems.sensors import ImageRgba8U
 
 from dlo_drake.perception.calibration import PlaneCalibration
-from dlo_drake.perception.vfp import VfpError, detect
+from dlo_drake.perception.vfp import VfpConfig, VfpError, detect
 from dlo_drake.shapes import ShapeError, sample_at_chord
 
 
@@ -104,6 +104,7 @@ class VfpShapeSource(LeafSystem):
             `far_end_extension` of it.
         period: the control period, s: the failed-frame count and last good shape are
             recorded at each tick.
+        config: the VFP's settings (None: the defaults).
     """
 
     def __init__(
@@ -114,8 +115,11 @@ class VfpShapeSource(LeafSystem):
         spacing_px: float,
         start_offset: float,
         period: float,
+        config: VfpConfig | None = None,
     ):
         super().__init__()
+        self._config = VfpConfig() if config is None else config
+        self._config.validate()
         self._calibration = calibration
         self._num_points = num_points
         self._segment_length = segment_length
@@ -165,7 +169,8 @@ class VfpShapeSource(LeafSystem):
             return
         bgr = np.ascontiguousarray(image.data[:, :, 2::-1])
         try:
-            result = detect(bgr, 2, self._spacing_px)  # The ordered centreline is what is used.
+            # The ordered centreline is what is used.
+            result = detect(bgr, 2, self._spacing_px, self._config)
             points = points_from_centreline(
                 self._calibration.to_metres(result.path_px),
                 self._segment_length,

@@ -5,9 +5,9 @@ import math
 import cv2
 import numpy as np
 import pytest
-from perception.synthetic import Camera, render_checkerboard
 
 from dlo_drake.perception.calibration import CalibrationError, PlaneCalibration
+from dlo_drake.testing import Camera, render_checkerboard
 
 TILTED = Camera(image_size=(640, 480), focal_px=700.0, height_m=1.0, tilt_deg=12.0)
 

@@ -6,7 +6,6 @@ import math
 import cv2
 import numpy as np
 import pytest
-from perception.synthetic import Camera
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.systems.sensors import ImageRgba8U
 
@@ -22,6 +21,7 @@ from dlo_drake.perception.frame_faults import (
     occlude,
     second_marker_centre,
 )
+from dlo_drake.testing import Camera
 
 TABLE = 200
 

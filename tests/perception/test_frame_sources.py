@@ -16,7 +16,6 @@ import time
 import cv2
 import numpy as np
 import pytest
-from perception.synthetic import Scene, render
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
@@ -34,6 +33,7 @@ from dlo_drake.perception.frame_sources import (
     read_frame,
 )
 from dlo_drake.perception.lcm_images import encode_image_array
+from dlo_drake.testing import Scene, render
 
 PERIOD = 0.1  # s, the control period of the playback tests.
 LOSSY_POINT_TOLERANCE_PX = 0.3

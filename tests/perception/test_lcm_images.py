@@ -7,7 +7,6 @@ import cv2
 import numpy as np
 import pytest
 from drake import lcmt_image, lcmt_image_array
-from perception.synthetic import Scene, render
 from pydrake.common.value import AbstractValue
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
@@ -27,6 +26,7 @@ from dlo_drake.perception.lcm_images import (
     decode_color_image,
     encode_image_array,
 )
+from dlo_drake.testing import Scene, render
 
 # The JPEG round trip of the synthetic frame (noise sigma 2) at quality 90: mean |error| per
 # channel was 1.66 grey levels when this was written.

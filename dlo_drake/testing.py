@@ -1,4 +1,4 @@
-"""Synthetic top-view frames of a cable on a table, with known truth, for the perception tests.
+"""Synthetic top-view frames of a cable on a table, with known truth, for tests and benchmarks.
 
 A frame is rendered through a known pinhole camera (`Camera`, hence a known table homography):
 a light grey table (optionally under a lighting gradient), a dark cable drawn along a shape
@@ -78,6 +78,10 @@ class Scene:
     marker_radius_px: float = 12.0
     marker_bgr: tuple[float, float, float] = (40.0, 30.0, 215.0)
     gradient: float = 0.0  # Lighting falls by this fraction from the top-left corner.
+    # A soft shadow across the whole frame: a vertical band, columns 55-75 % of the width
+    # (blurred edges), where the light falls by this fraction (0: none).
+    shadow: float = 0.0
+    table_edge_px: float = 0.0  # A dark band (the table's edge, grey 50) along the bottom.
     noise_sigma: float = 0.0  # Gaussian noise per channel, grey levels.
     blur_sigma_px: float = 0.0  # Gaussian blur sigma (0: none).
     distractors: bool = False  # A dark blob and a small red blob, off the cable.
@@ -238,7 +242,11 @@ def render(scene: Scene) -> Frame:
 
     u = np.arange(width, dtype=np.float32)[None, :] / width
     v = np.arange(height, dtype=np.float32)[:, None] / height
-    light = (1.0 - scene.gradient * (0.7 * u + 0.3 * v))[:, :, None]
+    light = 1.0 - scene.gradient * (0.7 * u + 0.3 * v)
+    if scene.shadow > 0:
+        band = ((u >= 0.55) & (u <= 0.75)).astype(np.float32) * np.ones_like(v)
+        light = light * (1.0 - scene.shadow * cv2.GaussianBlur(band, (0, 0), 6.0))
+    light = light[:, :, None]
     table = np.full((height, width, 3), scene.table_gray, np.float32) * light
     image = table.copy()
 
@@ -288,6 +296,12 @@ def render(scene: Scene) -> Frame:
         red = _Coverage(camera.image_size)
         red.disc(spots[1], 0.6 * scene.marker_radius_px)
         paint(red, scene.marker_bgr)
+    if scene.table_edge_px > 0:
+        edge = _Coverage(camera.image_size)
+        top = height - scene.table_edge_px
+        edge.polygon(np.array([[-1.0, top], [width + 1.0, top], [width + 1.0, height + 1.0],
+                               [-1.0, height + 1.0]]))  # fmt: skip
+        paint(edge, (50.0, 50.0, 50.0))
     if scene.blur_sigma_px > 0:
         image = cv2.GaussianBlur(image, (0, 0), scene.blur_sigma_px)
     if scene.noise_sigma > 0:

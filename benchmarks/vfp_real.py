@@ -1,0 +1,255 @@
+"""The VFP on annotated real photographs: success rate, errors and cost per stage.
+
+Runs the protocol of a folder of annotated top-view photographs (`NNNNN.jpg`, `NNNNN.txt`:
+line K is `k u0 v0 ... u(k-1) v(k-1)`, cable K's centreline in px from one end to the other;
+`NNNNN_mask_K.png`: its binary mask):
+
+- cases: every cable with k >= 3 points and an annotated length >= 150 px whose mask does not
+  touch the border and lies more than 15 px from every other cable's mask; each end in turn;
+- the marked tool: a filled disc of radius 12 px centred 4 px beyond the end (along the end's
+  tangent, away from the cable), of the saturated colour farthest in hue from the cable's;
+  the VFP's `marker_hsv_ranges` is told that colour;
+- modes: cluttered (the photo as it is) and clean (the other cables' masks, dilated by 3 px,
+  inpainted with the table: `cv2.inpaint`, Telea, radius 5); with `--mask`, the annotated
+  masks (all cables' in cluttered mode, the cable's own in clean mode) replace the
+  segmentation;
+- N = 10 points, spacing free. Good: N points, mean distance to the annotated polyline
+  <= 2.5 px, max <= 6 px, point N within 12 px of the far end. Confidently wrong: points
+  returned with a max distance > 15 px (a raised `VfpError` is a miss, not wrong).
+
+    .venv/bin/python benchmarks/vfp_real.py DIR [--out OUT.json] [--sheet MISSES.png] [--mask]
+        [--config VFP.yaml]
+"""
+
+import argparse
+import colorsys
+import json
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from dlo_drake.perception import vfp
+from dlo_drake.perception.vfp_config import load_vfp_config
+
+NUM_POINTS = 10
+MARKER_RADIUS_PX = 12
+MARKER_BEYOND_PX = 4.0
+# Saturated marker colours (BGR) the protocol may paint, by OpenCV hue.
+MARKER_COLOURS = {
+    "magenta": (255, 0, 255),
+    "green": (0, 255, 0),
+    "red": (0, 0, 255),
+    "blue": (255, 0, 0),
+    "cyan": (255, 255, 0),
+    "yellow": (0, 255, 255),
+}
+
+
+def load_cables(image_path: Path):
+    """[(polyline (k, 2) px, mask (H, W) bool)] of every annotated cable of one photo."""
+    lines = image_path.with_suffix(".txt").read_text().split("\n")
+    cables = []
+    for k, line in enumerate(line for line in lines if line.strip()):
+        values = [float(v) for v in line.split()]
+        points = np.array(values[1:], float).reshape(-1, 2)
+        mask = cv2.imread(str(image_path.with_name(f"{image_path.stem}_mask_{k}.png")), 0)
+        cables.append((points, mask > 127))
+    return cables
+
+
+def cases(cables):
+    """Indices of the cables the protocol measures."""
+    out = []
+    for k, (points, mask) in enumerate(cables):
+        length = np.linalg.norm(np.diff(points, axis=0), axis=1).sum()
+        border = mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any()
+        if len(points) < 3 or length < 150 or border:
+            continue
+        others = np.zeros(mask.shape, np.uint8)
+        for j, (_, other) in enumerate(cables):
+            if j != k:
+                others[other] = 255
+        if others.any():
+            distance = cv2.distanceTransform(255 - others, cv2.DIST_L2, 5)
+            if distance[mask].min() <= 15:
+                continue
+        out.append(k)
+    return out
+
+
+def polyline_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
+    """Distance of each point to the polyline, px."""
+    a, b = polyline[:-1], polyline[1:]
+    ab = b - a
+    t = np.einsum("pkj,kj->pk", points[:, None] - a[None], ab) / np.maximum(
+        np.einsum("kj,kj->k", ab, ab), 1e-12
+    )
+    closest = a[None] + np.clip(t, 0, 1)[..., None] * ab[None]
+    return np.linalg.norm(points[:, None] - closest, axis=2).min(axis=1)
+
+
+def marker_colour(image, mask):
+    """(name, BGR) of the marker colour farthest in hue from the cable's median colour."""
+    hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)[mask]
+    hue = float(np.median(hsv[:, 0])) if np.median(hsv[:, 1]) > 60 else None
+
+    def distance(bgr):
+        h = colorsys.rgb_to_hsv(*(c / 255 for c in bgr[::-1]))[0] * 180
+        if hue is None:
+            return 90.0 if bgr != MARKER_COLOURS["magenta"] else 91.0
+        d = abs(h - hue) % 180
+        return min(d, 180 - d)
+
+    name = max(MARKER_COLOURS, key=lambda n: distance(MARKER_COLOURS[n]))
+    return name, MARKER_COLOURS[name]
+
+
+def marker_ranges(bgr) -> list[list[int]]:
+    """OpenCV HSV ranges around a painted colour (hue +-6, s and v >= 180)."""
+    h = int(cv2.cvtColor(np.uint8([[bgr]]), cv2.COLOR_BGR2HSV)[0, 0, 0])
+    lo, hi = h - 6, h + 6
+    if lo < 0:
+        return [[0, 180, 180, hi, 255, 255], [180 + lo, 180, 180, 179, 255, 255]]
+    if hi > 179:
+        return [[lo, 180, 180, 179, 255, 255], [0, 180, 180, hi - 180, 255, 255]]
+    return [[lo, 180, 180, hi, 255, 255]]
+
+
+def run_case(image, polyline, mask, config, given_mask):
+    """(outcome, errors dict, result or error) of one marked end."""
+    tangent = polyline[0] - polyline[1]
+    tangent /= np.linalg.norm(tangent)
+    centre = polyline[0] + MARKER_BEYOND_PX * tangent
+    name, bgr = marker_colour(image, mask)
+    framed = image.copy()
+    cv2.circle(
+        framed, tuple(int(round(c * 16)) for c in centre), MARKER_RADIUS_PX * 16, bgr, -1,
+        cv2.LINE_AA, shift=4,
+    )  # fmt: skip
+    config = vfp.VfpConfig(**{**vars(config), "marker_hsv_ranges": marker_ranges(bgr)})
+    try:
+        result = vfp.detect(framed, NUM_POINTS, None, config, dlo_mask=given_mask)
+    except vfp.VfpError as error:
+        return "error", {"error": type(error).__name__, "message": str(error)}, framed, error
+    distance = polyline_distance(result.points_px, polyline)
+    far = float(np.linalg.norm(result.points_px[-1] - polyline[-1]))
+    errors = {
+        "mean_px": float(distance.mean()),
+        "max_px": float(distance.max()),
+        "far_px": far,
+        "point_px": [round(float(d), 2) for d in distance],
+    }
+    good = (
+        len(result.points_px) == NUM_POINTS
+        and errors["mean_px"] <= 2.5
+        and errors["max_px"] <= 6.0
+        and far <= 12.0
+    )
+    outcome = "good" if good else ("wrong" if errors["max_px"] > 15.0 else "miss")
+    return outcome, errors, framed, result
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("folder", type=Path, help="a folder of annotated photos")
+    parser.add_argument("--out", type=Path, help="results JSON (default: FOLDER's name .json)")
+    parser.add_argument("--sheet", type=Path, help="contact sheet PNG of the misses")
+    parser.add_argument("--mask", action="store_true", help="give the VFP the annotated masks")
+    parser.add_argument("--config", type=Path, help="a VFP.yaml of VfpConfig fields")
+    args = parser.parse_args()
+    config = vfp.VfpConfig() if args.config is None else load_vfp_config(args.config)
+    suffix = "_mask" if args.mask else ""
+    out = args.out or Path(f"vfp_real_{args.folder.name}{suffix}.json")
+    sheet = args.sheet or out.with_suffix(".misses.png")
+    records, misses, stage_times = [], [], {}
+    for image_path in sorted(args.folder.glob("*.jpg")):
+        photo = cv2.imread(str(image_path))
+        cables = load_cables(image_path)
+        for k in cases(cables):
+            polyline, mask = cables[k]
+            others = np.zeros(mask.shape, np.uint8)
+            for j, (_, other) in enumerate(cables):
+                if j != k:
+                    others[other] = 255
+            others = cv2.dilate(others, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (7, 7)))
+            clean = cv2.inpaint(photo, others, 5, cv2.INPAINT_TELEA)
+            every = np.zeros(mask.shape, np.uint8)
+            for _, other in cables:
+                every[other] = 255
+            for mode, image in (("clean", clean), ("cluttered", photo)):
+                given = None
+                if args.mask:
+                    given = mask.astype(np.uint8) * 255 if mode == "clean" else every
+                for end in (0, 1):
+                    line = polyline if end == 0 else polyline[::-1]
+                    clock = time.perf_counter()
+                    outcome, errors, framed, result = run_case(image, line, mask, config, given)
+                    elapsed = time.perf_counter() - clock
+                    record = {
+                        "image": image_path.name, "cable": k, "end": end, "mode": mode,
+                        "outcome": outcome, "seconds": elapsed, **errors,
+                    }  # fmt: skip
+                    records.append(record)
+                    if isinstance(result, vfp.VfpResult):
+                        for stage, seconds in result.timings.items():
+                            stage_times.setdefault(stage, []).append(seconds)
+                        drawing = vfp.debug_image(framed, result)
+                    else:
+                        drawing = result.debug_image if result.debug_image is not None else framed
+                    if outcome != "good":
+                        drawing = drawing.copy()
+                        cv2.polylines(
+                            drawing, [np.round(line).astype(np.int32)], False, (255, 255, 255), 1
+                        )
+                        label = f"{image_path.stem} c{k} e{end} {mode}: {outcome}"
+                        misses.append((label, errors.get("error", ""), drawing))
+    summary = {"folder": str(args.folder), "mask": args.mask, "num_points": NUM_POINTS}
+    for mode in ("clean", "cluttered"):
+        rows = [r for r in records if r["mode"] == mode]
+        returned = [r for r in rows if r["outcome"] != "error"]
+        good = [r for r in rows if r["outcome"] == "good"]
+        summary[mode] = {
+            "cases": len(rows),
+            "good_rate": len(good) / max(len(rows), 1),
+            "confidently_wrong_rate": sum(r["outcome"] == "wrong" for r in rows)
+            / max(len(rows), 1),
+            "error_rate": sum(r["outcome"] == "error" for r in rows) / max(len(rows), 1),
+            "mean_px_returned": float(np.mean([r["mean_px"] for r in returned]))
+            if returned
+            else None,
+            "max_px_returned": float(np.max([r["max_px"] for r in returned])) if returned else None,
+            "mean_px_good": float(np.mean([r["mean_px"] for r in good])) if good else None,
+            "max_px_good": float(np.max([r["max_px"] for r in good])) if good else None,
+            "errors": sorted({r["error"] for r in rows if r["outcome"] == "error"}),
+        }
+    summary["ms_per_stage_median"] = {
+        stage: float(np.median(times) * 1e3) for stage, times in stage_times.items()
+    }
+    summary["cases"] = records
+    out.write_text(json.dumps(summary, indent=2) + "\n")
+    if misses:
+        tiles = []
+        for label, reason, drawing in misses:
+            tile = cv2.resize(drawing, (320, 240), interpolation=cv2.INTER_AREA)
+            cv2.rectangle(tile, (0, 0), (320, 30), (0, 0, 0), -1)
+            cv2.putText(tile, label, (4, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.38, (255, 255, 255), 1)
+            cv2.putText(tile, reason, (4, 26), cv2.FONT_HERSHEY_SIMPLEX, 0.38, (0, 200, 255), 1)
+            tiles.append(tile)
+        columns = 4
+        while len(tiles) % columns:
+            tiles.append(np.zeros_like(tiles[0]))
+        rows = [np.hstack(tiles[i : i + columns]) for i in range(0, len(tiles), columns)]
+        cv2.imwrite(str(sheet), np.vstack(rows))
+    for mode in ("clean", "cluttered"):
+        s = summary[mode]
+        print(
+            f"{mode}: {s['cases']} cases, good {s['good_rate']:.1%}, confidently wrong "
+            f"{s['confidently_wrong_rate']:.1%}, errors {s['error_rate']:.1%} {s['errors']}"
+        )
+    print(f"results: {out}" + (f", misses: {sheet}" if misses else ""))
+
+
+if __name__ == "__main__":
+    main()

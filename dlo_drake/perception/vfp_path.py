@@ -1,0 +1,463 @@
+"""The VFP's centreline: thinning, the path through the skeleton from the marker, its
+sub-pixel refinement and its two ends (see `dlo_drake.perception.vfp`, steps 3 to 5)."""
+
+import math
+
+import cv2
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.spatial import cKDTree
+
+from dlo_drake.perception.vfp_config import THINNING_TYPES, VfpConfig
+from dlo_drake.perception.vfp_debug import canvas
+from dlo_drake.perception.vfp_doubts import end_jumps, find_doubt
+from dlo_drake.perception.vfp_errors import NoDloError
+from dlo_drake.perception.vfp_segmentation import Marker
+from dlo_drake.perception.vfp_widths import mask_half_widths
+
+# Ring of the 8 neighbours (dv, du) in circular order, for the skeleton-end test.
+_RING = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
+# Half of the 8-neighbourhood (the other half is the same edges seen from the other end).
+_HALF_NEIGHBOURS = ((0, 1), (1, -1), (1, 0), (1, 1))
+
+
+def thin(pieces, config: VfpConfig):
+    """(pixels, half width): the (u, v) of the one-pixel skeleton of the mask pieces as a
+    (K, 2) int array, and the cable's half width in px (mask area / skeleton length / 2).
+
+    Each piece is thinned inside its own bounding box: cv2.ximgproc.thinning sweeps its whole
+    input once per iteration, so this costs a fraction of thinning the full frame.
+    """
+    thinning_type = THINNING_TYPES[config.thinning]
+    pixels, area = [], 0
+    for (rows, cols), piece in pieces:
+        padded = np.pad(piece.astype(np.uint8) * 255, 1)
+        thin = cv2.ximgproc.thinning(padded, thinningType=thinning_type)
+        vs, us = np.nonzero(thin)
+        pixels.append(np.column_stack([us - 1 + cols.start, vs - 1 + rows.start]))
+        area += int(np.count_nonzero(piece))
+    pixels = np.concatenate(pixels) if pixels else np.zeros((0, 2), np.int64)
+    return pixels, max(0.5 * area / max(len(pixels), 1), 1.0)
+
+
+def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, config: VfpConfig):
+    """Order the skeleton `pixels` (K, 2) into the centreline from the marker; with a `table`
+    estimate (BGR), cut it where the cable ends (`cut_at_cable_end`).
+
+    Returns (path (M, 2) float, number of gaps bridged on it).
+
+    Raises:
+        NoDloError: no skeleton, or none near the marker.
+        DoubtfulCentrelineError: the path may not be the cable's (`find_doubt`).
+    """
+    contour, marker_mask = marker.contour, marker.mask
+    if len(pixels) == 0:
+        raise NoDloError(
+            "no cable centreline: the cable mask thinned to nothing",
+            canvas(image, marker_mask=marker_mask, dlo_mask=dlo_mask, message="no centreline"),
+        )
+    count = len(pixels)
+    # Pixel -> node index over the skeleton's bounding box, with a one-pixel border.
+    us, vs = (pixels - (pixels.min(axis=0) - 1)).T
+    shape = (int(vs.max()) + 2, int(us.max()) + 2)
+    occupied = np.zeros(shape, bool)
+    occupied[vs, us] = True
+    index = np.full(shape, -1, np.int32)
+    index[vs, us] = np.arange(count)
+    rows, cols, weights = [], [], []
+    for dv, du in _HALF_NEIGHBOURS:
+        neighbour = index[vs + dv, us + du]
+        ok = neighbour >= 0
+        rows.append(np.flatnonzero(ok))
+        cols.append(neighbour[ok])
+        weights.append(np.full(ok.sum(), math.hypot(dv, du)))
+    rows, cols, weights = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
+    graph = coo_matrix((weights, (rows, cols)), shape=(count, count)).tocsr()
+    _, component = connected_components(graph, directed=False)
+
+    # Skeleton ends: the neighbours form one contiguous run around the pixel (or none).
+    ring = np.stack([occupied[vs + dv, us + du] for dv, du in _RING], axis=1)
+    runs = (ring & ~np.roll(ring, 1, axis=1)).sum(axis=1)
+    ends = np.flatnonzero(runs <= 1)
+    bridges = _bridges(pixels, component, ends, config)
+    if bridges:
+        b_rows, b_cols, b_weights = zip(*bridges, strict=True)
+        rows = np.concatenate([rows, b_rows])
+        cols = np.concatenate([cols, b_cols])
+        weights = np.concatenate([weights, b_weights])
+        graph = coo_matrix((weights, (rows, cols)), shape=(count, count)).tocsr()
+        _, component = connected_components(graph, directed=False)
+    bridge_set = {frozenset((a, b)) for a, b, _ in bridges}
+
+    # Start: of the skeleton pieces (bridges joined) that come within max_start_distance_px of
+    # the marker's boundary the largest, and its pixel nearest the marker.
+    distance, _ = cKDTree(contour).query(pixels.astype(float))
+    near = np.flatnonzero(distance <= config.max_start_distance_px)
+    if near.size == 0:
+        raise NoDloError(
+            f"no cable starts at the marker: the nearest centreline pixel is "
+            f"{distance.min():.1f} px from it, more than max_start_distance_px = "
+            f"{config.max_start_distance_px}",
+            canvas(
+                image,
+                marker_mask=marker_mask,
+                dlo_mask=dlo_mask,
+                skeleton_px=pixels,
+                message="no DLO at the marker",
+            ),
+        )
+    sizes = np.bincount(component)
+    piece = component[near][np.argmax(sizes[component[near]])]
+    near = near[component[near] == piece]
+    start = int(near[np.argmin(distance[near])])
+    lengths, predecessors = dijkstra(graph, directed=False, indices=start, return_predecessors=True)
+    lengths[~np.isfinite(lengths)] = -1.0
+    node = int(np.argmax(lengths))
+    order = [node]
+    while node != start:
+        node = int(predecessors[node])
+        order.append(node)
+    order.reverse()
+    on_bridge = [frozenset(pair) in bridge_set for pair in zip(order, order[1:], strict=False)]
+    first, stop = end_jumps(order, on_bridge, pixels, dlo_mask, image, half_width, config)
+    order, on_bridge = order[first:stop], on_bridge[first : stop - 1]
+    raw = pixels[order].astype(float)
+    doubt = find_doubt(graph, order, on_bridge, pixels, dlo_mask, image, half_width, config)
+    if doubt is not None:
+        error_class, reason = doubt
+        raise error_class(
+            f"doubtful centreline: {reason}",
+            canvas(
+                image,
+                marker_mask=marker_mask,
+                dlo_mask=dlo_mask,
+                skeleton_px=pixels,
+                path_px=raw,
+                message=f"doubtful: {reason}"[:70],
+            ),
+        )
+    if any(on_bridge):
+        # Drop the skeleton's end artefacts (hooks, forks) next to each bridged gap, so that the
+        # path crosses the gap on a straight line between clean stretches of centreline.
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(raw, axis=0), axis=1))])
+        keep = np.ones(len(raw), bool)
+        trim = half_width + 2.0
+        for k in np.flatnonzero(on_bridge):
+            keep &= ~((arc > arc[k] - trim) & (arc < arc[k + 1] + trim))
+        keep[[0, -1]] = True
+        raw = raw[keep]
+    gaps = int(sum(on_bridge))
+    path = _smooth(_resample(raw, 1.0), config.path_smoothing_px)
+    if table is not None and config.cut_at_cable_end:
+        path = cut_at_cable_end(path, image, table, dlo_mask, half_width, config.end_object_px)
+    if config.refine_centreline:
+        path = _refine_centreline(path, half_width, gray, config)
+    path = straighten_end(path, config)
+    path = _attach_start(path, marker, image, half_width, config)
+    return path, gaps
+
+
+def _bridges(pixels, component, ends, config: VfpConfig) -> list[tuple[int, int, float]]:
+    """Graph edges (a, b, length) between facing skeleton ends of different pieces."""
+    if config.gap_bridge_px <= 0 or len(ends) < 2:
+        return []
+    end_points = pixels[ends].astype(float)
+    pairs = cKDTree(end_points).query_pairs(config.gap_bridge_px, output_type="ndarray")
+    pairs = pairs[component[ends[pairs[:, 0]]] != component[ends[pairs[:, 1]]]]
+    if len(pairs) == 0:
+        return []
+    tree = cKDTree(pixels)
+    cos_limit = math.cos(math.radians(config.gap_bridge_angle_deg))
+    outward = {}
+    for e in np.unique(pairs):
+        # The end's direction from the skeleton 3-12 px back (thinning leaves hooks at ends).
+        node = ends[e]
+        near = np.array(tree.query_ball_point(pixels[node], 12.0), dtype=np.int64)
+        near = near[component[near] == component[node]]
+        far = np.linalg.norm(pixels[near] - pixels[node], axis=1) >= 3.0
+        if far.any():
+            near = near[far]
+        out = pixels[node] - pixels[near].mean(axis=0)
+        norm = np.linalg.norm(out)
+        outward[e] = out / norm if norm > 0.5 else None
+    bridges = []
+    for a, b in pairs:
+        gap = end_points[b] - end_points[a]
+        length = float(np.linalg.norm(gap))
+        if length > 2.5:
+            direction = gap / length
+            out_a, out_b = outward[a], outward[b]
+            if out_a is None or out_b is None:
+                continue
+            if out_a @ direction < cos_limit or -(out_b @ direction) < cos_limit:
+                continue
+        bridges.append((int(ends[a]), int(ends[b]), length))
+    return bridges
+
+
+def _refine_centreline(path, half_width, gray, config: VfpConfig) -> np.ndarray:
+    """Move each path point across the cable to the midpoint of the cable's two edges.
+
+    A one-pixel skeleton cannot be centred on a cable of even pixel width. The grey profile
+    along the path's normal (over the cable's half width `half_width` plus a margin) locates
+    both edges to a fraction of a pixel: where the darkness below the table level falls to
+    half its value at the centre. Where one edge is missing within reach (a spur, an object
+    touching the cable) the other edge and the cable's median width place the centre; where
+    both are, the point stays where the skeleton put it.
+    """
+    if len(path) < 5:
+        return path
+    step = 0.5
+    reach = half_width + 2.5
+    offsets = np.arange(-reach, reach + 1e-9, step)
+    tangent = np.gradient(path, axis=0)
+    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
+    normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
+    samples = path[:, None, :] + offsets[None, :, None] * normal[:, None, :]
+    profile = cv2.remap(
+        gray.astype(np.float32),
+        samples[..., 0].astype(np.float32),
+        samples[..., 1].astype(np.float32),
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_REPLICATE,
+    )
+    table = np.maximum(profile[:, :3].mean(axis=1), profile[:, -3:].mean(axis=1))
+    darkness = table[:, None] - profile
+    middle = len(offsets) // 2
+    half = 0.5 * darkness[:, middle - 1 : middle + 2].max(axis=1)
+    below = darkness < half[:, None]
+    # Nearest sample below half darkness on each side of the middle, then the crossing between
+    # it and its inner neighbour by linear interpolation.
+    left_below = below[:, middle - 1 :: -1]
+    right_below = below[:, middle + 1 :]
+    left = middle - 1 - left_below.argmax(axis=1)
+    right = middle + 1 + right_below.argmax(axis=1)
+    dark = half > 4.0
+    has_left = left_below.any(axis=1) & dark
+    has_right = right_below.any(axis=1) & dark
+    rows = np.arange(len(path))
+
+    def crossing(outer, inner):
+        d_out, d_in = darkness[rows, outer], darkness[rows, inner]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            fraction = np.clip((half - d_out) / (d_in - d_out), 0.0, 1.0)
+        return offsets[outer] + fraction * (offsets[inner] - offsets[outer])
+
+    left_edge = crossing(left, np.minimum(left + 1, middle))
+    right_edge = crossing(right, np.maximum(right - 1, middle))
+    both = has_left & has_right
+    shift = np.zeros(len(path))
+    shift[both] = 0.5 * (left_edge + right_edge)[both]
+    if both.sum() >= 5:
+        # Where one edge is hidden (a spur, an object touching the cable) the other one and the
+        # cable's median width place the centre.
+        width = float(np.median((right_edge - left_edge)[both]))
+        only_left, only_right = has_left & ~has_right, has_right & ~has_left
+        shift[only_left] = left_edge[only_left] + 0.5 * width
+        shift[only_right] = right_edge[only_right] - 0.5 * width
+    shift = np.where(np.isfinite(shift), np.clip(shift, -1.5, 1.5), 0.0)
+    return _smooth(path + shift[:, None] * normal, config.path_smoothing_px)
+
+
+def _resample(path: np.ndarray, step: float) -> np.ndarray:
+    """The polyline `path` resampled at `step` px of arc length (ends kept)."""
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    if arc[-1] <= step:
+        return path[[0, -1]] if len(path) > 1 else path
+    s = np.append(np.arange(0.0, arc[-1], step), arc[-1])
+    return np.column_stack([np.interp(s, arc, path[:, 0]), np.interp(s, arc, path[:, 1])])
+
+
+def _smooth(path: np.ndarray, half_width: float) -> np.ndarray:
+    """Moving average along the path, the window shrinking symmetrically at the two ends."""
+    h = int(round(half_width))
+    if h <= 0 or len(path) < 3:
+        return path
+    count = len(path)
+    cumulative = np.vstack([np.zeros((1, 2)), np.cumsum(path, axis=0)])
+    i = np.arange(count)
+    half = np.minimum(np.minimum(i, count - 1 - i), h)
+    return (cumulative[i + half + 1] - cumulative[i - half]) / (2 * half + 1)[:, None]
+
+
+def cut_at_cable_end(path, image, table, dlo_mask, half_width: float, zone_px: float):
+    """The path up to where the cable ends, before an object at its far end (a ferrule, a
+    connector, a tool) that segments with it.
+
+    In the path's last `zone_px` (at least `8 * half_width + 10`) px, the colour along it (a
+    running median over 2 half widths + 3 px of arc) and the mask's width are compared with
+    the cable's just before that stretch (medians over the 30 px before it): the path is cut
+    where the colour first differs by over 0.4 of the cable-table contrast, or the width by
+    over a third (and 1 px), over 3 px in a row, except in the last half width + 2 px, where
+    the cable's own end fades into the table.
+    """
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    zone_start = arc[-1] - max(8.0 * half_width + 10.0, zone_px)
+    fade_start = arc[-1] - (half_width + 2.0)
+    before = (arc >= zone_start - 30.0) & (arc < zone_start)
+    if zone_start < 20.0 or before.sum() < 10:
+        return path
+    colours = _running_median(_colours_at(image, path), int(2 * half_width + 3) | 1)
+    tables = _colours_at(table, path)
+    cable = np.median(colours[before], axis=0)
+    contrast = float(np.linalg.norm(cable - np.median(tables[before], axis=0)))
+    if contrast < 10.0:
+        return path
+    change = np.linalg.norm(colours - cable, axis=1) / contrast
+    widths = _running_median(mask_half_widths(dlo_mask, path)[:, None], 5)[:, 0]
+    width = max(float(np.median(widths[before])), 1.0)
+    other = (change > 0.4) | (np.abs(widths - width) > max(width / 3.0, 1.0))
+    bad = other & (arc >= zone_start) & (arc < fade_start)
+    run = np.convolve(bad, np.ones(3, int), mode="valid") == 3
+    if not run.any():
+        return path
+    return path[: int(np.argmax(run)) + 1]
+
+
+def _running_median(values: np.ndarray, window: int) -> np.ndarray:
+    """(M, C) per-column running median over `window` rows (shrinking at the ends)."""
+    half = window // 2
+    padded = np.pad(values, ((half, half), (0, 0)), mode="edge")
+    strided = np.lib.stride_tricks.sliding_window_view(padded, window, axis=0)
+    return np.median(strided, axis=2)
+
+
+def straighten_end(path: np.ndarray, config: VfpConfig) -> np.ndarray:
+    """Replace the path's last `end_fit_skip_px` by the straight continuation, as long, of the
+    line fitted to the `end_fit_length_px` before them.
+
+    A one-pixel skeleton ends in a hook about the cable's half width long (the thinning of a
+    round end keeps an off-axis pixel), which the refinement across the cable cannot centre
+    there; the far end is found along the cable's own line instead.
+    """
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    skip = config.end_fit_skip_px
+    cut = arc[-1] - skip
+    window = (arc >= cut - config.end_fit_length_px) & (arc < cut)
+    if skip <= 0 or window.sum() < 5:
+        return path
+    fit = path[window]
+    _, _, vt = np.linalg.svd(fit - fit.mean(axis=0))
+    direction = vt[0] if vt[0] @ (fit[-1] - fit[0]) > 0 else -vt[0]
+    kept = path[arc < cut]
+    steps = np.append(
+        np.arange(1.0, arc[-1] - arc[len(kept) - 1], 1.0), arc[-1] - arc[len(kept) - 1]
+    )
+    return np.vstack([kept, kept[-1] + steps[:, None] * direction])
+
+
+def _attach_start(
+    path: np.ndarray, marker: Marker, image, half_width: float, config: VfpConfig
+) -> np.ndarray:
+    """Replace the path's first `start_fit_skip_px` by its continuation to the cable's end at
+    the marker.
+
+    A line (or with `start_fit_quadratic` a parabola, in the frame of the chord) is fitted to
+    the next `start_fit_length_px` of the path and followed back into the marker, to where the
+    cable's share of the colour along it falls to half its share on the cable (`cable_end`).
+    Without a clear crossing the end is half a pixel outside the marker contour (which runs
+    through its boundary pixels' centres); if the continuation misses the marker, the path is
+    kept.
+    """
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    # A wide cable cut by the marker thins into a fork as long as its half width: skip it.
+    skip = max(config.start_fit_skip_px, 2.0 * half_width)
+    length = config.start_fit_length_px
+    window = (arc >= skip) & (arc <= skip + length)
+    if window.sum() < 5:
+        return path
+    fit = path[window]
+    centre = fit.mean(axis=0)
+    _, _, vt = np.linalg.svd(fit - centre)
+    direction = vt[0] if vt[0] @ (fit[-1] - fit[0]) > 0 else -vt[0]
+    normal = np.array([-direction[1], direction[0]])
+    along, across = (fit - centre) @ direction, (fit - centre) @ normal
+    coefficients = np.polyfit(along, across, 2 if config.start_fit_quadratic else 1)
+
+    def continuation(t):
+        """The fitted curve at `t` px back from the window's centre (t > 0 towards the marker)."""
+        t = np.asarray(t, float)
+        return centre - t[..., None] * direction + np.polyval(coefficients, -t)[..., None] * normal
+
+    # Where the straight continuation meets the marker contour's edges a -> b.
+    back = -direction
+    a = marker.contour
+    edge = np.roll(a, -1, axis=0) - a
+    offset = a - centre
+    denominator = back[0] * edge[:, 1] - back[1] * edge[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (offset[:, 0] * edge[:, 1] - offset[:, 1] * edge[:, 0]) / denominator
+        s = (offset[:, 0] * back[1] - offset[:, 1] * back[0]) / denominator
+    hit = (np.abs(denominator) > 1e-12) & (t > 0) & (s >= 0) & (s <= 1)
+    if not hit.any():
+        return path
+    t_contour = float(t[hit].min())
+    # The table beside the fitted stretch, clear of the cable's blurred edges and the marker.
+    beside = np.vstack([fit + side * (2.0 * half_width + 3.0) * normal for side in (-1.0, 1.0)])
+    table = _colours_at(image, beside)[~_inside(marker.mask, beside)]
+    t_exit = None
+    if len(table):
+        # Through the whole marker: a cable lying on it ends inside it.
+        t_far = float(t[hit].max()) + 1.0
+        t_exit = cable_end(image, continuation, t_far, marker.bgr, np.median(table, axis=0))
+    if t_exit is None:
+        t_exit = t_contour - 0.5
+    if t_exit <= 0 or t_exit > skip + length + config.max_start_distance_px:
+        return path
+    rest = path[arc >= skip]
+    t_rest = -float((rest[0] - centre) @ direction)
+    lead = np.linspace(t_exit, t_rest, max(int(t_exit - t_rest), 1) + 1)[:-1]
+    return np.vstack([continuation(lead), rest])
+
+
+def _colours_at(image, points: np.ndarray) -> np.ndarray:
+    """(K, 3) float BGR of `image` at the sub-pixel (u, v) `points`, bilinear."""
+    return (
+        cv2.remap(
+            image,
+            points[:, 0].astype(np.float32)[None, :],
+            points[:, 1].astype(np.float32)[None, :],
+            cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_REPLICATE,
+        )
+        .reshape(-1, 3)
+        .astype(float)
+    )
+
+
+def _inside(mask: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Whether each (u, v) point's pixel is set in `mask` (points off the image are not)."""
+    u, v = np.rint(points).astype(int).T
+    ok = (u >= 0) & (v >= 0) & (u < mask.shape[1]) & (v < mask.shape[0])
+    inside = np.zeros(len(points), bool)
+    inside[ok] = mask[v[ok], u[ok]] > 0
+    return inside
+
+
+def cable_end(image, curve, t_max, marker_bgr, table_bgr) -> float | None:
+    """The t in [0, t_max] px where the cable's share of the colour along `curve(t)` first falls
+    to half its share at t <= 4 px (on the cable), or None.
+
+    Each colour is unmixed into the cable's, the marker's and the table's (least squares, the
+    shares summing to 1), the cable's being the median colour at t <= 4 px. A blur mixes the
+    three linearly, so the half-share crossing stays at the cable's end, also where a blur
+    wider than the cable lets the marker's colour show through a cable lying on it.
+    """
+    steps = np.arange(0.0, t_max, 0.25)
+    colours = _colours_at(image, curve(steps))
+    table = np.asarray(table_bgr, float)
+    cable = np.median(colours[steps <= 4.0], axis=0)
+    to_cable, to_marker = cable - table, np.asarray(marker_bgr, float) - table
+    # The marker must stand out from every mix of cable and table (20 grey levels off the line).
+    off_line = to_marker - (to_marker @ to_cable) / max(to_cable @ to_cable, 1e-9) * to_cable
+    if off_line @ off_line < 20.0**2 or to_cable @ to_cable < 20.0**2:
+        return None
+    shares, *_ = np.linalg.lstsq(np.column_stack([to_cable, to_marker]), (colours - table).T)
+    share = np.convolve(shares[0], np.ones(3) / 3, mode="same")
+    below = np.flatnonzero(share[1:-1] <= 0.5) + 1
+    if below.size == 0:
+        return None
+    k = int(below[0])
+    f0, f1 = share[k - 1], share[k]
+    return float(steps[k - 1] + (f0 - 0.5) / (f0 - f1) * (steps[k] - steps[k - 1]))

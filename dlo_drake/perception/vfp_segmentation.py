@@ -1,0 +1,245 @@
+"""The VFP's segmentation: the marked tool by colour, the cable by its difference from the
+table (or by grey level), as masks and components for the centreline."""
+
+import dataclasses
+
+import cv2
+import numpy as np
+
+from dlo_drake.perception.vfp_config import VfpConfig
+from dlo_drake.perception.vfp_debug import canvas
+from dlo_drake.perception.vfp_errors import AmbiguousMarkerError, BlankFrameError, NoMarkerError
+
+
+def check_not_blank(image: np.ndarray, config: VfpConfig) -> None:
+    """BlankFrameError if every channel of `image` is nearly constant."""
+    if config.min_frame_std <= 0:
+        return
+    mean, std = cv2.meanStdDev(image)
+    if float(std.max()) < config.min_frame_std:
+        grey = float(mean.mean())
+        raise BlankFrameError(
+            f"blank frame: uniform at grey level {grey:.0f} (channel std {float(std.max()):.2f} "
+            f"< min_frame_std = {config.min_frame_std}): lens covered, lights off or a dead "
+            "camera",
+            canvas(image, message=f"blank frame (grey {grey:.0f})"),
+        )
+
+
+def disc(diameter: int) -> np.ndarray:
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(diameter), int(diameter)))
+
+
+@dataclasses.dataclass
+class Marker:
+    """The marker blob: mask (uint8 0/255), centroid (u, v), boundary contour (K, 2) through
+    its boundary pixels' centres, and median BGR colour."""
+
+    mask: np.ndarray
+    centroid: np.ndarray
+    contour: np.ndarray
+    bgr: np.ndarray
+
+
+def find_marker(image: np.ndarray, config: VfpConfig):
+    """(mask of every marker-coloured pixel, the marker blob) or NoMarkerError."""
+    hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
+    colour = np.zeros(image.shape[:2], np.uint8)
+    for h0, s0, v0, h1, s1, v1 in config.marker_hsv_ranges:
+        colour |= cv2.inRange(hsv, np.array([h0, s0, v0]), np.array([h1, s1, v1]))
+    if config.marker_open_px > 1:
+        colour = cv2.morphologyEx(colour, cv2.MORPH_OPEN, disc(config.marker_open_px))
+    # The marker-coloured blob of largest area (outer contours: a blob's holes count as its),
+    # and the runner-up, which must not be comparable.
+    contours, _ = cv2.findContours(colour, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    blobs = [_filled(c) for c in sorted(contours, key=cv2.contourArea, reverse=True)[:2]]
+    blobs.sort(key=lambda blob: blob[3], reverse=True)
+    largest = blobs[0][3] if blobs else 0
+    if largest < config.min_marker_area_px:
+        raise NoMarkerError(
+            f"no marker found: the largest marker-coloured blob has {largest} px, fewer than "
+            f"min_marker_area_px = {config.min_marker_area_px} (HSV ranges "
+            f"{config.marker_hsv_ranges})",
+            canvas(image, marker_mask=colour, message=f"no marker (largest blob {largest} px)"),
+        )
+    contour, (x, y), roi, _ = blobs[0]
+    centroid = _centroid(roi, x, y)
+    second = blobs[1][3] if len(blobs) > 1 else 0
+    if second >= max(config.min_marker_area_px, config.marker_ambiguity_ratio * largest):
+        other = _centroid(blobs[1][2], *blobs[1][1])
+        raise AmbiguousMarkerError(
+            f"ambiguous marker: two marker-coloured blobs of {largest} and {second} px at "
+            f"({centroid[0]:.0f}, {centroid[1]:.0f}) and ({other[0]:.0f}, {other[1]:.0f}) px "
+            f"(the second has over marker_ambiguity_ratio = {config.marker_ambiguity_ratio} "
+            "of the first's area)",
+            canvas(image, marker_mask=colour, message="ambiguous marker: two blobs"),
+            (largest, second),
+            (centroid, other),
+        )
+    blob = np.zeros_like(colour)
+    blob[y : y + roi.shape[0], x : x + roi.shape[1]] = roi
+    contour = contour.reshape(-1, 2).astype(float)
+    # The marker's own colour: of its pixels away from its edge, the most colourful quarter
+    # (a blur mixes the edge, and anything lying on the marker, into the rest).
+    inner = cv2.erode(roi, disc(5))
+    if not inner.any():
+        inner = roi
+    colours = image[y : y + roi.shape[0], x : x + roi.shape[1]][inner > 0].astype(float)
+    chroma = np.linalg.norm(colours - colours.mean(axis=1, keepdims=True), axis=1)
+    marker_bgr = np.median(colours[chroma >= np.percentile(chroma, 75)], axis=0)
+    marker = Marker(blob, centroid, contour, marker_bgr)
+    return colour, marker
+
+
+def _filled(contour):
+    """(contour, (x, y) of its box, the filled blob in the box (uint8 0/255), its area px^2)."""
+    x, y, w, h = cv2.boundingRect(contour)
+    roi = np.zeros((h, w), np.uint8)
+    cv2.drawContours(roi, [contour], 0, 255, cv2.FILLED, offset=(-x, -y))
+    return contour, (x, y), roi, cv2.countNonZero(roi)
+
+
+def _centroid(roi: np.ndarray, x: int, y: int) -> np.ndarray:
+    """The (u, v) centroid of the blob `roi` whose box starts at (x, y)."""
+    moments = cv2.moments(roi, binaryImage=True)
+    return np.array([x + moments["m10"] / moments["m00"], y + moments["m01"] / moments["m00"]])
+
+
+def segment_dlo(image: np.ndarray, marker_colour: np.ndarray, config: VfpConfig):
+    """(cable mask, its pieces, cable-dark image, table) of the frame's cable segmentation.
+
+    The mask (uint8 0/255) holds the components of at least min_dlo_area_px, marker colours
+    excluded; pieces are (bounding-box slices, boolean mask in the box) per component; the
+    cable-dark image (uint8, the cable darker than the table whatever its colour) is what the
+    centreline refinement reads across the cable; the table is its BGR estimate
+    (`table_estimate`), which tells where the cable ends.
+    """
+    table = table_estimate(image, config.background_kernel_px)
+    if config.threshold_method == "table":
+        mask, dark = _table_difference(image, table, config)
+    else:
+        mask, dark = _grey_threshold(image, config)
+    if config.edge_band_px > 0:
+        edges = cv2.Canny(dark, config.canny_low, config.canny_high)
+        mask &= cv2.dilate(edges, disc(2 * config.edge_band_px + 1))
+    if config.open_px > 1:
+        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, disc(config.open_px))
+    if config.close_px > 1:
+        mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, disc(config.close_px))
+    kept, pieces = _components(mask, marker_colour, config)
+    return kept, pieces, dark, table
+
+
+def given_mask_pieces(mask: np.ndarray, marker_colour: np.ndarray, config: VfpConfig):
+    """`segment_dlo`'s (cable mask, pieces, cable-dark image) of a cable mask given by another
+    segmenter (non-zero on the cable), its blurred inverse as the cable-dark image and no
+    table estimate (the mask says where the cable ends)."""
+    binary = np.where(mask > 0, 255, 0).astype(np.uint8)
+    kept, pieces = _components(binary, marker_colour, config)
+    dark = cv2.GaussianBlur(255 - binary, (5, 5), 0)
+    return kept, pieces, dark, None
+
+
+def table_estimate(image: np.ndarray, kernel_px: int) -> np.ndarray:
+    """The table's BGR appearance under the cable, (H, W, 3) uint8: a per-channel median over
+    `kernel_px` (on a 4x smaller image, then interpolated back). A median keeps the table's
+    own edges (its border, a large object) and removes anything thinner than half the window.
+    """
+    height, width = image.shape[:2]
+    small = cv2.resize(
+        image, (max(1, width // 4), max(1, height // 4)), interpolation=cv2.INTER_AREA
+    )
+    k = max(3, (kernel_px // 4) | 1)
+    table = cv2.medianBlur(small, k)
+    return cv2.resize(table, (width, height), interpolation=cv2.INTER_LINEAR)
+
+
+def table_contrast(image: np.ndarray, table: np.ndarray, config: VfpConfig) -> np.ndarray:
+    """(H, W) float32: how much each pixel differs from the table, |bgr - table| (Euclidean
+    over the channels, after pre-smoothing) / (the table's mean brightness + 20 grey levels),
+    `table` being `table_estimate`'s.
+    About 0.01 on the table, 0.3 to 1 on a cable of any colour."""
+    smooth = image
+    if config.presmooth_px > 1:
+        k = config.presmooth_px | 1
+        smooth = cv2.GaussianBlur(image, (k, k), 0)
+    difference = cv2.absdiff(smooth, table).astype(np.float32)
+    squared = cv2.transform(cv2.multiply(difference, difference), np.ones((1, 3), np.float32))
+    brightness = cv2.transform(table.astype(np.float32), np.full((1, 3), 1 / 3, np.float32))
+    return cv2.sqrt(squared) / (brightness + 20.0)
+
+
+def _table_difference(image: np.ndarray, table: np.ndarray, config: VfpConfig):
+    """(mask, cable-dark image) of the "table" method: hysteresis on `table_contrast`."""
+    contrast = table_contrast(image, table, config)
+    weak = cv2.compare(contrast, config.table_contrast_low, cv2.CMP_GE)
+    count, labels = cv2.connectedComponents(weak, connectivity=8)
+    strong = np.zeros(count, bool)
+    strong[labels[contrast >= config.table_contrast]] = True
+    strong[0] = False
+    mask = np.where(strong[labels], 255, 0).astype(np.uint8)
+    dark = 255 - cv2.convertScaleAbs(contrast, alpha=255.0)
+    return mask, dark
+
+
+def _grey_threshold(image: np.ndarray, config: VfpConfig):
+    """(mask, cable-dark grey image) of the grey-level methods."""
+    gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+    if config.dlo_polarity == "light":
+        gray = 255 - gray
+    if config.presmooth_px > 1:
+        k = config.presmooth_px | 1
+        gray = cv2.GaussianBlur(gray, (k, k), 0)
+    method = config.threshold_method
+    if method == "background":
+        height, width = gray.shape
+        small = cv2.resize(
+            gray, (max(1, width // 4), max(1, height // 4)), interpolation=cv2.INTER_AREA
+        )
+        k = max(3, (config.background_kernel_px // 4) | 1)
+        kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (k, k))
+        background = cv2.morphologyEx(small, cv2.MORPH_CLOSE, kernel)
+        background = cv2.blur(background, (k, k))
+        background = cv2.resize(background, (width, height), interpolation=cv2.INTER_LINEAR)
+        limit = cv2.convertScaleAbs(background, alpha=1.0 - config.dlo_contrast)
+        mask = cv2.compare(gray, limit, cv2.CMP_LE)
+    elif method == "fixed":
+        _, mask = cv2.threshold(gray, config.dlo_threshold, 255, cv2.THRESH_BINARY_INV)
+    elif method == "otsu":
+        _, mask = cv2.threshold(gray, 0, 255, cv2.THRESH_BINARY_INV | cv2.THRESH_OTSU)
+    else:
+        mask = cv2.adaptiveThreshold(
+            gray,
+            255,
+            cv2.ADAPTIVE_THRESH_MEAN_C,
+            cv2.THRESH_BINARY_INV,
+            config.adaptive_block_px | 1,
+            config.adaptive_offset,
+        )
+    return mask, gray
+
+
+def _components(mask: np.ndarray, marker_colour: np.ndarray, config: VfpConfig):
+    """(kept mask, pieces): `mask` without the marker colours (and `marker_margin_px` around
+    them), its components of at least `min_dlo_area_px`."""
+    excluded = marker_colour
+    if config.marker_margin_px > 0:
+        excluded = cv2.dilate(marker_colour, disc(2 * config.marker_margin_px + 1))
+    mask = cv2.bitwise_and(mask, cv2.bitwise_not(excluded))
+    # Components: labels from connectedComponents, boxes from the (much cheaper) outer contours;
+    # a component's pixel count is at most its box's area, so small boxes are skipped unread.
+    _, labels = cv2.connectedComponents(mask, connectivity=8)
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    kept = np.zeros_like(mask)
+    pieces = []
+    for contour in contours:
+        x, y, w, h = cv2.boundingRect(contour)
+        if w * h < config.min_dlo_area_px:
+            continue
+        u, v = contour[0, 0]
+        box = (slice(y, y + h), slice(x, x + w))
+        piece = labels[box] == labels[v, u]
+        if np.count_nonzero(piece) >= config.min_dlo_area_px:
+            kept[box][piece] = 255
+            pieces.append((box, piece))
+    return kept, pieces

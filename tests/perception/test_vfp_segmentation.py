@@ -1,0 +1,165 @@
+"""The VFP's default segmentation (the cable is what differs from the table) and its doubts,
+on frames the tests render (`dlo_drake.testing`): each kind of cable and table, lighting and
+clutter, and each doubtful centreline raising its error instead of returning points."""
+
+import cv2
+import numpy as np
+import pytest
+
+from dlo_drake.perception import vfp, vfp_segmentation
+from dlo_drake.testing import Scene, render
+
+NUM_POINTS = 10
+
+
+def point_errors(scene: Scene, config=None):
+    """(per-point pixel errors against the truth, the result) at the nominal spacing."""
+    frame = render(scene)
+    spacing = frame.nominal_spacing(NUM_POINTS)
+    result = vfp.detect(frame.image, NUM_POINTS, spacing, config)
+    return np.linalg.norm(
+        result.points_px - frame.truth_points(NUM_POINTS, spacing), axis=1
+    ), result
+
+
+BLUE_MARKER = {"marker_bgr": (200.0, 60.0, 20.0)}
+BLUE_RANGES = [[100, 120, 80, 130, 255, 255]]
+
+
+@pytest.mark.parametrize(
+    ("name", "changes", "config"),
+    [
+        ("dark cable, light table", {}, {}),
+        ("blue cable, light table", {"cable_bgr": (170.0, 80.0, 30.0)}, {}),
+        ("yellow cable, light table", {"cable_bgr": (40.0, 190.0, 200.0), "table_gray": 235.0}, {}),
+        ("orange cable, light table", {"cable_bgr": (40.0, 120.0, 240.0), **BLUE_MARKER},
+         {"marker_hsv_ranges": BLUE_RANGES}),
+        ("light cable, light table", {"cable_bgr": (245.0, 245.0, 240.0), "table_gray": 170.0},
+         {}),
+        ("light cable, dark table", {"cable_bgr": (235.0, 235.0, 230.0), "table_gray": 60.0}, {}),
+        ("uneven light", {"gradient": 0.45, "cable_bgr": (170.0, 80.0, 30.0)}, {}),
+        ("a shadow across", {"shadow": 0.4}, {}),
+        ("the table's dark edge", {"table_edge_px": 80.0}, {}),
+        ("other objects", {"distractors": True, "cable_bgr": (40.0, 190.0, 200.0)}, {}),
+    ],
+)  # fmt: skip
+def test_table_segmentation_without_tuning(name, changes, config):
+    """With the default settings (no polarity, no threshold), every kind of cable on every
+    kind of table, under uneven light, a shadow, by the table's edge and among other objects,
+    is sampled to within a pixel."""
+    scene = Scene(**{"family": "U", **changes})
+    errors, result = point_errors(scene, vfp.VfpConfig(**config))
+    assert errors.mean() < 0.5, name
+    assert errors.max() < 1.0, name
+
+
+def test_the_table_estimate_keeps_the_table_and_drops_the_cable():
+    """The median table estimate is the table's colour under a thin cable and follows a large
+    region (the table's edge) instead of flagging it as cable."""
+    frame = render(Scene(family="U", table_edge_px=40.0, cable_bgr=(170.0, 80.0, 30.0)))
+    table = vfp_segmentation.table_estimate(frame.image, 41)
+    u, v = np.rint(frame.visible_px[len(frame.visible_px) // 2]).astype(int)
+    assert np.abs(table[v, u].astype(float) - 210.0).max() < 6.0
+    assert np.abs(table[470, 320].astype(float) - 50.0).max() < 6.0
+    contrast = vfp_segmentation.table_contrast(frame.image, table, vfp.VfpConfig())
+    assert contrast[v, u] > 0.5
+    assert contrast[470, 320] < 0.05 and contrast[100, 600] < 0.05
+
+
+def test_grey_methods_stay_available():
+    """The grey-level "background" method (a dark cable) and the paper's edge-band filter are
+    still options."""
+    for config in (vfp.VfpConfig(threshold_method="background"), vfp.VfpConfig(edge_band_px=3)):
+        errors, _ = point_errors(Scene(family="S"), config)
+        assert errors.max() < 1.0
+
+
+def test_a_given_mask_replaces_the_segmentation():
+    """With `dlo_mask`, a cable the segmentation cannot see (table-coloured) is sampled from
+    the mask: the marker and the path work as before."""
+    scene = Scene(family="U", cable_bgr=(212.0, 210.0, 208.0))
+    frame = render(scene)
+    spacing = frame.nominal_spacing(NUM_POINTS)
+    with pytest.raises(vfp.VfpError):
+        vfp.detect(frame.image, NUM_POINTS, spacing)
+    mask = np.zeros(frame.image.shape[:2], np.uint8)
+    curve = np.round(frame.curve_px * 16).astype(np.int32)
+    cv2.polylines(mask, [curve], False, 255, 7, cv2.LINE_8, shift=4)
+    result = vfp.detect(frame.image, NUM_POINTS, spacing, dlo_mask=mask)
+    errors = np.linalg.norm(result.points_px - frame.truth_points(NUM_POINTS, spacing), axis=1)
+    assert errors.max() < 1.5
+    with pytest.raises(ValueError, match="dlo_mask must be an"):
+        vfp.detect(frame.image, NUM_POINTS, spacing, dlo_mask=mask[:-1])
+
+
+def test_a_second_cable_touching_is_a_touching_object_error():
+    """A second cable lying across the middle of the first: TouchingObjectError, no points."""
+    frame = render(Scene(family="U"))
+    image = frame.image.copy()
+    middle = frame.visible_px[len(frame.visible_px) // 2]
+    cv2.line(image, tuple(np.int32(middle + (-80, -80))), tuple(np.int32(middle + (80, 80))),
+             (40, 40, 45), 7, cv2.LINE_AA)  # fmt: skip
+    with pytest.raises(vfp.TouchingObjectError, match="branch leaves the centreline") as caught:
+        vfp.detect(image, NUM_POINTS)
+    assert isinstance(caught.value, vfp.DoubtfulCentrelineError)
+    assert caught.value.debug_image.shape == image.shape
+
+
+def test_a_path_running_onto_a_large_object_is_a_leaves_cable_error():
+    """A dark slab the cable runs into mid-way (the table's edge, a box): the mask widens along
+    the path, LeavesCableError."""
+    frame = render(Scene(family="I", rotation_deg=0.0, length_m=0.5))
+    image = frame.image.copy()
+    k = int(0.55 * len(frame.visible_px))
+    point = frame.visible_px[k]
+    tangent = frame.visible_px[k + 5] - frame.visible_px[k - 5]
+    tangent /= np.linalg.norm(tangent)
+    normal = np.array([-tangent[1], tangent[0]])
+    # A slab 20 px wide along the cable over 40 px (under half the table estimate's window, so
+    # it segments), then the cable goes on.
+    corners = [
+        point + a * tangent + b * normal for a, b in ((0, -10), (40, -10), (40, 10), (0, 10))
+    ]
+    cv2.fillPoly(image, [np.int32(corners)], (45, 40, 40))
+    with pytest.raises(vfp.LeavesCableError, match="widens"):
+        vfp.detect(image, NUM_POINTS)
+
+
+def test_a_jump_onto_another_colour_is_a_centreline_jump_error():
+    """A gap mid-way bridged onto a piece of another colour: CentrelineJumpError."""
+    frame = render(Scene(family="I", length_m=0.5, gap_px=12.0, gap_at=0.5))
+    image = frame.image.copy()
+    arc = np.concatenate(
+        [[0.0], np.cumsum(np.linalg.norm(np.diff(frame.visible_px, axis=0), axis=1))]
+    )
+    beyond = frame.visible_px[arc > 0.5 * arc[-1] + 8.0]
+    cv2.polylines(image, [np.int32(beyond)], False, (30, 200, 230), 7, cv2.LINE_AA)
+    with pytest.raises(vfp.CentrelineJumpError, match="jumps a"):
+        vfp.detect(image, NUM_POINTS)
+
+
+def test_too_short_a_centreline_for_free_spacing_is_too_few_points():
+    """With the spacing free, a stub shorter than (N - 1) min_spacing_px is no cable."""
+    frame = render(Scene(family="U"))
+    with pytest.raises(vfp.TooFewPointsError):
+        vfp.detect(frame.image, 10, None, vfp.VfpConfig(min_spacing_px=200.0))
+
+
+def test_a_far_end_object_is_cut_off():
+    """An object of another colour and width at the cable's far end (a ferrule, a connector)
+    is not cable: point N stays at the cable's end."""
+    frame = render(Scene(family="U"))
+    image = frame.image.copy()
+    end, before = frame.visible_px[-1], frame.visible_px[-12]
+    along = (end - before) / np.linalg.norm(end - before)
+    across = np.array([-along[1], along[0]])
+    # A grey block 11 px wide and 20 px long from the cable's end on.
+    corners = [
+        end + a * along + b * across for a, b in ((0, -5.5), (20, -5.5), (20, 5.5), (0, 5.5))
+    ]
+    cv2.fillPoly(image, [np.round(np.array(corners) * 16).astype(np.int32)], (120, 120, 120),
+                 cv2.LINE_AA, shift=4)  # fmt: skip
+    result = vfp.detect(image, NUM_POINTS)
+    assert np.linalg.norm(result.points_px[-1] - end) < 2.5
+    kept = vfp.detect(image, NUM_POINTS, None, vfp.VfpConfig(cut_at_cable_end=False))
+    assert np.linalg.norm(kept.points_px[-1] - end) > 10.0
