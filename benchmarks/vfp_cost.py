@@ -5,15 +5,21 @@ with noise sigma 5) at 640x480 and 1280x720, runs `dlo_drake.perception.vfp.dete
 many times and prints the median and 99th percentile of the whole call and of each stage, and
 the point error against the rendered truth. Pipelines, side by side on the same frames:
 
-- guo_hall: the default (cv2.ximgproc.thinning, THINNING_GUOHALL, each mask piece in its box);
+- guo_hall: the default (the table segmentation; cv2.ximgproc.thinning, THINNING_GUOHALL,
+  each mask piece in its box);
+- background: the same with the grey "background" segmentation (a dark cable);
 - zhang_suen: the same with cv2.ximgproc's Zhang-Suen;
 - skimage: the same pipeline with its thinning swapped for skimage.morphology.skeletonize
   (also per piece).
 
-    .venv/bin/python benchmarks/vfp_cost.py [--repeats 30]   (needs scikit-image: .[bench])
+The pipelines run interleaved, call by call, on one OpenCV thread.
+
+    .venv/bin/python benchmarks/vfp_cost.py [--repeats 30] [--json OUT]  (scikit-image: .[bench])
 """
 
 import argparse
+import json
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -49,30 +55,46 @@ def frames(size):
     return out
 
 
-def run(pipeline, size, repeats):
-    """(per-call stage timings, per-frame mean and max px error)."""
+CONFIGS = {
+    "guo_hall": vfp.VfpConfig(),
+    "background": vfp.VfpConfig(threshold_method="background"),
+    "zhang_suen": vfp.VfpConfig(thinning="zhang_suen"),
+    "skimage": vfp.VfpConfig(),
+}
+
+
+def detect(pipeline, frame, spacing):
+    """One call of `pipeline` on `frame`."""
     original = vfp_path.thin
-    config = vfp.VfpConfig(thinning="zhang_suen" if pipeline == "zhang_suen" else "guo_hall")
     if pipeline == "skimage":
         vfp_path.thin = skimage_thin
     try:
-        timings, errors = [], []
-        for frame, spacing in frames(size):
-            truth = frame.truth_points(NUM_POINTS, spacing)
-            for _ in range(3):  # Warm-up.
-                vfp.detect(frame.image, NUM_POINTS, spacing, config)
-            for _ in range(repeats):
-                result = vfp.detect(frame.image, NUM_POINTS, spacing, config)
-                timings.append(result.timings)
-            error = np.linalg.norm(result.points_px - truth, axis=1)
-            errors.append((error.mean(), error.max()))
+        return vfp.detect(frame.image, NUM_POINTS, spacing, CONFIGS[pipeline])
     finally:
         vfp_path.thin = original
-    return timings, np.array(errors)
+
+
+def run(size, repeats):
+    """{pipeline: (per-call stage timings, per-frame mean and max px error)}, the pipelines
+    interleaved call by call on the same frames (so load changes hit them alike)."""
+    timings = {pipeline: [] for pipeline in PIPELINES}
+    errors = {pipeline: [] for pipeline in PIPELINES}
+    for frame, spacing in frames(size):
+        truth = frame.truth_points(NUM_POINTS, spacing)
+        for pipeline in PIPELINES:  # Warm-up.
+            detect(pipeline, frame, spacing)
+        for _ in range(repeats):
+            for pipeline in PIPELINES:
+                result = detect(pipeline, frame, spacing)
+                timings[pipeline].append(result.timings)
+        for pipeline in PIPELINES:
+            error = np.linalg.norm(detect(pipeline, frame, spacing).points_px - truth, axis=1)
+            errors[pipeline].append((error.mean(), error.max()))
+    return {p: (timings[p], np.array(errors[p])) for p in PIPELINES}
 
 
 STAGES = ("marker", "segmentation", "thinning", "path", "sampling", "total")
-PIPELINES = ("guo_hall", "zhang_suen", "skimage")
+PIPELINES = ("guo_hall", "background", "zhang_suen", "skimage")
 
 
 def measure(repeats: int) -> dict:
@@ -81,8 +103,9 @@ def measure(repeats: int) -> dict:
     results = {"opencv": cv2.__version__, "threads": cv2.getNumThreads(), "repeats": repeats}
     for size in SIZES:
         results[size] = {}
+        measured = run(size, repeats)
         for pipeline in PIPELINES:
-            timings, errors = run(pipeline, size, repeats)
+            timings, errors = measured[pipeline]
             results[size][pipeline] = {
                 "ms": {
                     stage: [
@@ -99,8 +122,15 @@ def measure(repeats: int) -> dict:
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=30, help="calls per frame (8 frames)")
+    parser.add_argument("--json", type=Path, help="write the results here")
     args = parser.parse_args()
+    cv2.setNumThreads(1)  # One core.
     results = measure(args.repeats)
+    for size in SIZES:
+        median_ms = results[size]["guo_hall"]["ms"]["total"][0]
+        results[size]["frames_per_s"] = 1e3 / median_ms
+    if args.json is not None:
+        args.json.write_text(json.dumps(results, indent=2) + "\n")
     print(f"OpenCV {results['opencv']}, {results['threads']} threads")
     for size in SIZES:
         print(f"\n{size}: ms per frame, median / p99 over {8 * args.repeats} calls")

@@ -85,6 +85,7 @@ from dlo_drake.perception.vfp_config import (
 from dlo_drake.perception.vfp_debug import canvas, debug_image
 from dlo_drake.perception.vfp_errors import (
     AmbiguousMarkerError,
+    AmbiguousStartError,
     BlankFrameError,
     CentrelineJumpError,
     DoubtfulCentrelineError,
@@ -111,6 +112,7 @@ __all__ = [
     "THINNING_TYPES",
     "THRESHOLD_METHODS",
     "AmbiguousMarkerError",
+    "AmbiguousStartError",
     "BlankFrameError",
     "CentrelineJumpError",
     "DoubtfulCentrelineError",

@@ -83,6 +83,10 @@ class LeavesCableError(DoubtfulCentrelineError):
     the table's edge, a shadow or another object."""
 
 
+class AmbiguousStartError(DoubtfulCentrelineError):
+    """Two pieces of cable-like skeleton start at the marker about as close to it."""
+
+
 class TouchingObjectError(DoubtfulCentrelineError):
     """A long branch leaves the path: a second cable or an object touches or crosses it."""
 

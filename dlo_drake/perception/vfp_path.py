@@ -12,7 +12,7 @@ from scipy.spatial import cKDTree
 from dlo_drake.perception.vfp_config import THINNING_TYPES, VfpConfig
 from dlo_drake.perception.vfp_debug import canvas
 from dlo_drake.perception.vfp_doubts import end_jumps, find_doubt
-from dlo_drake.perception.vfp_errors import NoDloError
+from dlo_drake.perception.vfp_errors import AmbiguousStartError, NoDloError
 from dlo_drake.perception.vfp_segmentation import Marker
 from dlo_drake.perception.vfp_widths import mask_half_widths
 
@@ -107,8 +107,19 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
                 message="no DLO at the marker",
             ),
         )
-    sizes = np.bincount(component)
-    piece = component[near][np.argmax(sizes[component[near]])]
+    piece = _start_piece(component, near, distance, config.max_start_distance_px)
+    if piece is None:
+        raise AmbiguousStartError(
+            "doubtful centreline: two pieces of skeleton start at the marker about as close "
+            "to it: which one is the cable is unknown",
+            canvas(
+                image,
+                marker_mask=marker_mask,
+                dlo_mask=dlo_mask,
+                skeleton_px=pixels,
+                message="doubtful: two pieces start at the marker",
+            ),
+        )
     near = near[component[near] == piece]
     start = int(near[np.argmin(distance[near])])
     lengths, predecessors = dijkstra(graph, directed=False, indices=start, return_predecessors=True)
@@ -156,6 +167,22 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
     path = straighten_end(path, config)
     path = _attach_start(path, marker, image, half_width, config)
     return path, gaps
+
+
+def _start_piece(component, near, distance, reach: float) -> int | None:
+    """The skeleton piece the path starts on: of the pieces with pixels `near` the marker
+    (within `reach` px) and at least `reach` pixels long, the nearest to it (the largest if
+    none is that long); None when a second such piece comes within 5 px as close."""
+    sizes = np.bincount(component)
+    pieces = np.unique(component[near])
+    long = pieces[sizes[pieces] >= reach]
+    if long.size == 0:
+        return int(pieces[np.argmax(sizes[pieces])])
+    closest = np.array([distance[near[component[near] == p]].min() for p in long])
+    order = np.argsort(closest)
+    if len(order) > 1 and closest[order[1]] < closest[order[0]] + 5.0:
+        return None
+    return int(long[order[0]])
 
 
 def _bridges(pixels, component, ends, config: VfpConfig) -> list[tuple[int, int, float]]:
