@@ -154,14 +154,18 @@ def run_case(image, polyline, mask, config, given_mask):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("folder", type=Path, help="a folder of annotated photos")
-    parser.add_argument("--out", type=Path, help="results JSON (default: FOLDER's name .json)")
-    parser.add_argument("--sheet", type=Path, help="contact sheet PNG of the misses")
+    parser.add_argument(
+        "--out", type=Path, help="results JSON (default: benchmarks/vfp_real_FOLDER[_mask].json)"
+    )
+    parser.add_argument(
+        "--sheet", type=Path, help="contact sheet PNG of the misses (default: OUT.misses.png)"
+    )
     parser.add_argument("--mask", action="store_true", help="give the VFP the annotated masks")
     parser.add_argument("--config", type=Path, help="a VFP.yaml of VfpConfig fields")
     args = parser.parse_args()
     config = vfp.VfpConfig() if args.config is None else load_vfp_config(args.config)
     suffix = "_mask" if args.mask else ""
-    out = args.out or Path(f"vfp_real_{args.folder.name}{suffix}.json")
+    out = args.out or Path(__file__).parent / f"vfp_real_{args.folder.name}{suffix}.json"
     sheet = args.sheet or out.with_suffix(".misses.png")
     records, misses, stage_times = [], [], {}
     for image_path in sorted(args.folder.glob("*.jpg")):

@@ -149,23 +149,21 @@ def table_estimate(image: np.ndarray, kernel_px: int) -> np.ndarray:
     small = cv2.resize(
         image, (max(1, width // 4), max(1, height // 4)), interpolation=cv2.INTER_AREA
     )
-    k = max(3, (kernel_px // 4) | 1)
-    table = cv2.medianBlur(small, k)
+    table = cv2.medianBlur(small, max(3, (kernel_px // 4) | 1))
     return cv2.resize(table, (width, height), interpolation=cv2.INTER_LINEAR)
 
 
 def table_contrast(image: np.ndarray, table: np.ndarray, config: VfpConfig) -> np.ndarray:
     """(H, W) float32: how much each pixel differs from the table, |bgr - table| (Euclidean
-    over the channels, after pre-smoothing) / (the table's mean brightness + 20 grey levels),
-    `table` being `table_estimate`'s.
-    About 0.01 on the table, 0.3 to 1 on a cable of any colour."""
+    over the channels, after pre-smoothing) / (the table's mean level + 20), `table` being
+    `table_estimate`'s. About 0.01 on the table, 0.3 to 1 on a cable of any colour."""
     smooth = image
     if config.presmooth_px > 1:
         k = config.presmooth_px | 1
         smooth = cv2.GaussianBlur(image, (k, k), 0)
     difference = cv2.absdiff(smooth, table).astype(np.float32)
     squared = cv2.transform(cv2.multiply(difference, difference), np.ones((1, 3), np.float32))
-    brightness = cv2.transform(table.astype(np.float32), np.full((1, 3), 1 / 3, np.float32))
+    brightness = cv2.transform(table, np.full((1, 3), 1.0 / 3.0)).astype(np.float32)
     return cv2.sqrt(squared) / (brightness + 20.0)
 
 

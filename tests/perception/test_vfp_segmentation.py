@@ -163,3 +163,16 @@ def test_a_far_end_object_is_cut_off():
     assert np.linalg.norm(result.points_px[-1] - end) < 2.5
     kept = vfp.detect(image, NUM_POINTS, None, vfp.VfpConfig(cut_at_cable_end=False))
     assert np.linalg.norm(kept.points_px[-1] - end) > 10.0
+
+
+def test_two_cables_leaving_the_marker_are_an_ambiguous_start():
+    """A second cable leaving the marked tool beside the first: AmbiguousStartError."""
+    frame = render(Scene(family="U"))
+    image = frame.image.copy()
+    centre = frame.marker_center_px
+    away = centre - frame.visible_px[20]
+    away /= np.linalg.norm(away)
+    start, end = centre + 12.0 * away, centre + 160.0 * away
+    cv2.line(image, tuple(np.int32(start)), tuple(np.int32(end)), (45, 40, 40), 7, cv2.LINE_AA)
+    with pytest.raises(vfp.AmbiguousStartError, match="two pieces"):
+        vfp.detect(image, NUM_POINTS)
