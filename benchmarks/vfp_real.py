@@ -7,7 +7,8 @@ line K is `k u0 v0 ... u(k-1) v(k-1)`, cable K's centreline in px from one end t
 - cases: every cable with k >= 3 points and an annotated length >= 150 px whose mask does not
   touch the border and lies more than 15 px from every other cable's mask; each end in turn;
 - the marked tool: a filled disc of radius 12 px centred 4 px beyond the end (along the end's
-  tangent, away from the cable), of the saturated colour farthest in hue from the cable's;
+  tangent, away from the cable), of the palette colour the photo shows least (then the one
+  farthest in hue from the cable's);
   the VFP's `marker_hsv_ranges` is told that colour;
 - modes: cluttered (the photo as it is) and clean (the other cables' masks, dilated by 3 px,
   inpainted with the table: `cv2.inpaint`, Telea, radius 5); with `--mask`, the annotated
@@ -91,18 +92,28 @@ def polyline_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
 
 
 def marker_colour(image, mask):
-    """(name, BGR) of the marker colour farthest in hue from the cable's median colour."""
-    hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)[mask]
-    hue = float(np.median(hsv[:, 0])) if np.median(hsv[:, 1]) > 60 else None
+    """(name, BGR) of the marker colour: of the palette, the one whose hue the frame's
+    saturated pixels show least (an experimenter marks the tool with a colour found nowhere
+    else), then the farthest in hue from the cable's median colour."""
+    hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
+    saturated = hsv[(hsv[:, :, 1] > 120) & (hsv[:, :, 2] > 70)][:, 0].astype(float)
+    cable = hsv[mask]
+    cable_hue = float(np.median(cable[:, 0])) if np.median(cable[:, 1]) > 60 else None
 
-    def distance(bgr):
-        h = colorsys.rgb_to_hsv(*(c / 255 for c in bgr[::-1]))[0] * 180
-        if hue is None:
-            return 90.0 if bgr != MARKER_COLOURS["magenta"] else 91.0
-        d = abs(h - hue) % 180
-        return min(d, 180 - d)
+    def hue_of(bgr):
+        return colorsys.rgb_to_hsv(*(c / 255 for c in bgr[::-1]))[0] * 180
 
-    name = max(MARKER_COLOURS, key=lambda n: distance(MARKER_COLOURS[n]))
+    def separation(a, b):
+        d = np.abs(a - b) % 180
+        return np.minimum(d, 180 - d)
+
+    def score(name):
+        hue = hue_of(MARKER_COLOURS[name])
+        present = int(np.count_nonzero(separation(saturated, hue) <= 10))
+        apart = 90.0 if cable_hue is None else float(separation(np.array(hue), cable_hue))
+        return (-present, apart)
+
+    name = max(MARKER_COLOURS, key=score)
     return name, MARKER_COLOURS[name]
 
 
@@ -209,7 +220,7 @@ def main():
                         )
                         label = f"{image_path.stem} c{k} e{end} {mode}: {outcome}"
                         misses.append((label, errors.get("error", ""), drawing))
-    summary = {"folder": str(args.folder), "mask": args.mask, "num_points": NUM_POINTS}
+    summary = {"folder": args.folder.name, "mask": args.mask, "num_points": NUM_POINTS}
     for mode in ("clean", "cluttered"):
         rows = [r for r in records if r["mode"] == mode]
         returned = [r for r in rows if r["outcome"] != "error"]

@@ -189,7 +189,11 @@ class Camera:
     # Faults injected into the rendered frames before the VFP (reliability studies).
     faults: FrameFaults = dataclasses.field(default_factory=FrameFaults)
     # The VFP's settings (dlo_drake.perception.vfp_config.VfpConfig; a VFP.yaml's fields).
-    vfp: VfpConfig = dataclasses.field(default_factory=VfpConfig)
+    # Default: the grey "background" segmentation, which the rendered scenes (a dark cable on
+    # a grey table, light arms and tools beside it) are drawn for; real frames: `table`.
+    vfp: VfpConfig = dataclasses.field(
+        default_factory=lambda: VfpConfig(threshold_method="background")
+    )
 
 
 @dataclasses.dataclass

@@ -104,6 +104,7 @@ from dlo_drake.perception.vfp_segmentation import (
     check_not_blank,
     find_marker,
     given_mask_pieces,
+    reachable_pieces,
     segment_dlo,
 )
 from dlo_drake.shapes import circle_crossing
@@ -245,6 +246,15 @@ def detect(
             canvas(image, marker_mask=marker_mask, message="no DLO: empty cable mask"),
         )
     lap("segmentation")
+    pieces = reachable_pieces(pieces, marker.contour, config)
+    if not pieces:
+        raise NoDloError(
+            "no cable starts at the marker: no part of the cable mask is within "
+            f"max_start_distance_px = {config.max_start_distance_px} of it",
+            canvas(
+                image, marker_mask=marker_mask, dlo_mask=dlo_mask, message="no DLO at the marker"
+            ),
+        )
     skeleton_px, half_width = vfp_path.thin(pieces, config)
     lap("thinning")
     path, gaps = vfp_path.trace(

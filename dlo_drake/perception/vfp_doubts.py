@@ -67,9 +67,10 @@ def find_doubt(graph, order, on_bridge, pixels, dlo_mask, image, half_width, con
 
 
 def end_jumps(order, on_bridge, pixels, dlo_mask, image, half_width, config: VfpConfig):
-    """(first, stop): the path is `order[first:stop]` without the pieces at its ends (within
-    `end_object_px`) that a bridge joins to it across a change of colour or width: tools at
-    the cable's ends (the marked one, a second gripper), not the cable."""
+    """(first, stop): the path is `order[first:stop]` without the pieces that a bridge joins
+    to it across a change of colour or width at its ends (within `end_object_px`): tools at
+    the cable's ends (the marked one, a second gripper), not the cable. Such a bridge further
+    on is `find_doubt`'s to report."""
     first, stop = 0, len(order)
     if config.max_bridge_colour_change <= 0 or not any(on_bridge):
         return first, stop
@@ -99,7 +100,9 @@ def _bridge_mismatch(k, path, arc, widths, image, config: VfpConfig) -> str | No
     change = np.linalg.norm(colour_a - colour_b) / (0.5 * (colour_a + colour_b).mean() + 20)
     width_a, width_b = np.median(widths[before]), np.median(widths[after])
     ratio = max(width_a, width_b) / max(min(width_a, width_b), 0.5)
-    if change > config.max_bridge_colour_change or ratio > config.max_width_ratio:
+    # Half widths are whole pixels or so on a thin cable: a ratio alone means little there.
+    wider = ratio > config.max_width_ratio and abs(width_a - width_b) > 1.5
+    if change > config.max_bridge_colour_change or wider:
         return (
             f"the centreline jumps a {arc[k + 1] - arc[k]:.0f} px gap at "
             f"({path[k, 0]}, {path[k, 1]}) onto a piece of another colour (change "

@@ -122,14 +122,7 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
         )
     near = near[component[near] == piece]
     start = int(near[np.argmin(distance[near])])
-    lengths, predecessors = dijkstra(graph, directed=False, indices=start, return_predecessors=True)
-    lengths[~np.isfinite(lengths)] = -1.0
-    node = int(np.argmax(lengths))
-    order = [node]
-    while node != start:
-        node = int(predecessors[node])
-        order.append(node)
-    order.reverse()
+    order = _longest_path(graph, start)
     on_bridge = [frozenset(pair) in bridge_set for pair in zip(order, order[1:], strict=False)]
     first, stop = end_jumps(order, on_bridge, pixels, dlo_mask, image, half_width, config)
     order, on_bridge = order[first:stop], on_bridge[first : stop - 1]
@@ -167,6 +160,19 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
     path = straighten_end(path, config)
     path = _attach_start(path, marker, image, half_width, config)
     return path, gaps
+
+
+def _longest_path(graph, start: int) -> list[int]:
+    """The node indices of the longest shortest path from `start` (Dijkstra)."""
+    lengths, predecessors = dijkstra(graph, directed=False, indices=start, return_predecessors=True)
+    lengths[~np.isfinite(lengths)] = -1.0
+    node = int(np.argmax(lengths))
+    order = [node]
+    while node != start:
+        node = int(predecessors[node])
+        order.append(node)
+    order.reverse()
+    return order
 
 
 def _start_piece(component, near, distance, reach: float) -> int | None:

@@ -241,3 +241,32 @@ def _components(mask: np.ndarray, marker_colour: np.ndarray, config: VfpConfig):
             kept[box][piece] = 255
             pieces.append((box, piece))
     return kept, pieces
+
+
+def reachable_pieces(pieces, marker_contour: np.ndarray, config: VfpConfig) -> list:
+    """The mask pieces the path can reach: those within `max_start_distance_px` of the marker
+    and, in turn, those within `gap_bridge_px` of a reachable one (bounding boxes: a lower
+    bound of the true distance, so no reachable piece is dropped). Only these are thinned."""
+    if not pieces:
+        return pieces
+    boxes = np.array(
+        [(cols.start, rows.start, cols.stop - 1, rows.stop - 1) for (rows, cols), _ in pieces],
+        float,
+    )
+
+    def gap(box, others):
+        """Distance between the box and each of `others`, px (0 when they overlap)."""
+        du = np.maximum(0.0, np.maximum(others[:, 0] - box[2], box[0] - others[:, 2]))
+        dv = np.maximum(0.0, np.maximum(others[:, 1] - box[3], box[1] - others[:, 3]))
+        return np.hypot(du, dv)
+
+    u0, v0 = marker_contour.min(axis=0)
+    u1, v1 = marker_contour.max(axis=0)
+    reached = gap(np.array([u0, v0, u1, v1]), boxes) <= config.max_start_distance_px
+    frontier = list(np.flatnonzero(reached))
+    while frontier:
+        near = gap(boxes[frontier.pop()], boxes) <= config.gap_bridge_px
+        new = np.flatnonzero(near & ~reached)
+        reached[new] = True
+        frontier.extend(new)
+    return [piece for piece, keep in zip(pieces, reached, strict=True) if keep]
