@@ -1,31 +1,32 @@
 """Cost and accuracy of the VFP per frame: OpenCV Guo-Hall thinning vs scikit-image skeletonize.
 
-Renders synthetic top-view frames (tests/perception/synthetic.py: shapes U, S, L, M, clean and
+Renders synthetic top-view frames (dlo_drake/testing.py: shapes U, S, L, M, clean and
 with noise sigma 5) at 640x480 and 1280x720, runs `dlo_drake.perception.vfp.detect` on each
 many times and prints the median and 99th percentile of the whole call and of each stage, and
 the point error against the rendered truth. Pipelines, side by side on the same frames:
 
-- guo_hall: the default (cv2.ximgproc.thinning, THINNING_GUOHALL, each mask piece in its box);
+- guo_hall: the default (the table segmentation; cv2.ximgproc.thinning, THINNING_GUOHALL,
+  each mask piece in its box);
+- background: the same with the grey "background" segmentation (a dark cable);
 - zhang_suen: the same with cv2.ximgproc's Zhang-Suen;
 - skimage: the same pipeline with its thinning swapped for skimage.morphology.skeletonize
   (also per piece).
 
-    .venv/bin/python benchmarks/vfp_cost.py [--repeats 30]   (needs scikit-image: .[bench])
+The pipelines run interleaved, call by call, on one OpenCV thread.
+
+    .venv/bin/python benchmarks/vfp_cost.py [--repeats 30] [--json OUT]  (scikit-image: .[bench])
 """
 
 import argparse
-import sys
+import json
 from pathlib import Path
 
 import cv2
 import numpy as np
 from skimage.morphology import skeletonize
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-
-from perception.synthetic import Camera, Scene, render  # noqa: E402
-
-from dlo_drake.perception import vfp  # noqa: E402
+from dlo_drake.perception import vfp, vfp_path
+from dlo_drake.testing import Camera, Scene, render
 
 SIZES = {
     "640x480": dict(camera=Camera((640, 480), 700.0), cable_width_px=7.0, marker_radius_px=12.0),
@@ -35,7 +36,7 @@ NUM_POINTS = 10
 
 
 def skimage_thin(pieces, config):
-    """vfp._thin with skimage.morphology.skeletonize in place of cv2.ximgproc.thinning."""
+    """vfp_path.thin with skimage.morphology.skeletonize in place of cv2.ximgproc.thinning."""
     pixels, area = [], 0
     for (rows, cols), piece in pieces:
         vs, us = np.nonzero(skeletonize(np.pad(piece, 1)))
@@ -54,30 +55,46 @@ def frames(size):
     return out
 
 
-def run(pipeline, size, repeats):
-    """(per-call stage timings, per-frame mean and max px error)."""
-    original = vfp._thin
-    config = vfp.VfpConfig(thinning="zhang_suen" if pipeline == "zhang_suen" else "guo_hall")
+CONFIGS = {
+    "guo_hall": vfp.VfpConfig(),
+    "background": vfp.VfpConfig(threshold_method="background"),
+    "zhang_suen": vfp.VfpConfig(thinning="zhang_suen"),
+    "skimage": vfp.VfpConfig(),
+}
+
+
+def detect(pipeline, frame, spacing):
+    """One call of `pipeline` on `frame`."""
+    original = vfp_path.thin
     if pipeline == "skimage":
-        vfp._thin = skimage_thin
+        vfp_path.thin = skimage_thin
     try:
-        timings, errors = [], []
-        for frame, spacing in frames(size):
-            truth = frame.truth_points(NUM_POINTS, spacing)
-            for _ in range(3):  # Warm-up.
-                vfp.detect(frame.image, NUM_POINTS, spacing, config)
-            for _ in range(repeats):
-                result = vfp.detect(frame.image, NUM_POINTS, spacing, config)
-                timings.append(result.timings)
-            error = np.linalg.norm(result.points_px - truth, axis=1)
-            errors.append((error.mean(), error.max()))
+        return vfp.detect(frame.image, NUM_POINTS, spacing, CONFIGS[pipeline])
     finally:
-        vfp._thin = original
-    return timings, np.array(errors)
+        vfp_path.thin = original
+
+
+def run(size, repeats):
+    """{pipeline: (per-call stage timings, per-frame mean and max px error)}, the pipelines
+    interleaved call by call on the same frames (so load changes hit them alike)."""
+    timings = {pipeline: [] for pipeline in PIPELINES}
+    errors = {pipeline: [] for pipeline in PIPELINES}
+    for frame, spacing in frames(size):
+        truth = frame.truth_points(NUM_POINTS, spacing)
+        for pipeline in PIPELINES:  # Warm-up.
+            detect(pipeline, frame, spacing)
+        for _ in range(repeats):
+            for pipeline in PIPELINES:
+                result = detect(pipeline, frame, spacing)
+                timings[pipeline].append(result.timings)
+        for pipeline in PIPELINES:
+            error = np.linalg.norm(detect(pipeline, frame, spacing).points_px - truth, axis=1)
+            errors[pipeline].append((error.mean(), error.max()))
+    return {p: (timings[p], np.array(errors[p])) for p in PIPELINES}
 
 
 STAGES = ("marker", "segmentation", "thinning", "path", "sampling", "total")
-PIPELINES = ("guo_hall", "zhang_suen", "skimage")
+PIPELINES = ("guo_hall", "background", "zhang_suen", "skimage")
 
 
 def measure(repeats: int) -> dict:
@@ -86,8 +103,9 @@ def measure(repeats: int) -> dict:
     results = {"opencv": cv2.__version__, "threads": cv2.getNumThreads(), "repeats": repeats}
     for size in SIZES:
         results[size] = {}
+        measured = run(size, repeats)
         for pipeline in PIPELINES:
-            timings, errors = run(pipeline, size, repeats)
+            timings, errors = measured[pipeline]
             results[size][pipeline] = {
                 "ms": {
                     stage: [
@@ -104,8 +122,15 @@ def measure(repeats: int) -> dict:
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=30, help="calls per frame (8 frames)")
+    parser.add_argument("--json", type=Path, help="write the results here")
     args = parser.parse_args()
+    cv2.setNumThreads(1)  # One core.
     results = measure(args.repeats)
+    for size in SIZES:
+        median_ms = results[size]["guo_hall"]["ms"]["total"][0]
+        results[size]["frames_per_s"] = 1e3 / median_ms
+    if args.json is not None:
+        args.json.write_text(json.dumps(results, indent=2) + "\n")
     print(f"OpenCV {results['opencv']}, {results['threads']} threads")
     for size in SIZES:
         print(f"\n{size}: ms per frame, median / p99 over {8 * args.repeats} calls")

@@ -14,9 +14,13 @@
     dlo-drake replay RUN.mcap --html OUT.html
     dlo-drake vfp (IMAGE | --source URI [--lcm-url URL] [--timeout S]) --num-points N
                   [--spacing-px S | --calibration FILE] [--json OUT] [--debug-image OUT.png]
+                  [--config VFP.yaml] [--mask MASK.png]
+    dlo-drake vfp-setup IMAGE [--out VFP.yaml] [--debug-image OUT.png]
+    dlo-drake calibrate-table IMAGE (--checkerboard COLSxROWS --square M | --points FILE)
+                              --out CALIBRATION.yaml
     dlo-drake camera-shapes FILE --scenario NAME --source URI --calibration FILE
                             [--clamp-offset M] [--rate HZ] [--max-age S] [--lcm-url URL]
-                            [--duration S]
+                            [--duration S] [--config VFP.yaml]
     dlo-drake reproduce --study STUDY [--out DIR] [--workers K] [--backend local|ray]
     dlo-drake list [FILE]
     dlo-drake check-workspace [--scenarios FILE] [--directives URL] [--clearance] [NAME ...]
@@ -33,7 +37,9 @@ import sys
 
 from dlo_drake import stop
 from dlo_drake.commands import (
+    calibrate_table,
     camera_shapes,
+    check_workspace,
     fake_station,
     lcm_relay,
     list_scenarios,
@@ -43,6 +49,7 @@ from dlo_drake.commands import (
     run,
     table,
     vfp,
+    vfp_setup,
 )
 from dlo_drake.errors import DloDrakeError
 from dlo_drake.exit_codes import INTERRUPTED, error_exit_status
@@ -55,9 +62,12 @@ COMMANDS = (
     report,
     replay,
     vfp,
+    vfp_setup,
+    calibrate_table,
     camera_shapes,
     list_scenarios,
     reproduce,
+    check_workspace,
 )
 
 

@@ -11,7 +11,7 @@ The order, lowest first (docs/method.md, Layers, says why):
     hardware    hardware
     records     io, viz
     app         registry, scenario, task, diagram, summarize, run_outputs, simulation, sweep,
-                studies, commands, cli
+                studies, commands, cli, testing (synthetic frames for tests and benchmarks)
 
 Every import counts, including those inside functions (the package defers heavy imports there).
 A new subpackage or top-level module must be given a layer here.
@@ -25,7 +25,17 @@ import pytest
 PACKAGE = "dlo_drake"
 ROOT = Path(__file__).resolve().parents[1] / PACKAGE
 CORE = {"dlo", "shapes", "metrics", "geometry", "dlo_geometry", "errors", "exit_codes", "models"}
-APP = {"registry", "scenario", "task", "diagram", "summarize", "run_outputs", "simulation", "sweep"}
+APP = {
+    "registry",
+    "testing",
+    "scenario",
+    "task",
+    "diagram",
+    "summarize",
+    "run_outputs",
+    "simulation",
+    "sweep",
+}
 LAYERS = (
     ("core", CORE | {"outcome", "status", "stop"}),
     ("algorithms", {"planning", "control"}),

@@ -41,6 +41,7 @@ def add_parser(commands) -> None:
     parser.add_argument(
         "--duration", type=float, default=float("inf"), help="stop after this many seconds"
     )
+    parser.add_argument("--config", type=Path, help="a VFP.yaml of VfpConfig fields")
     parser.set_defaults(func=run)
 
 
@@ -53,6 +54,7 @@ def run(args) -> int:
     )
     from dlo_drake.perception.calibration import PlaneCalibration
     from dlo_drake.perception.frame_sources import open_frame_source
+    from dlo_drake.perception.vfp_config import load_vfp_config
     from dlo_drake.scenario import IiwaLcm
 
     scenario = lcm_scenario(args)
@@ -63,25 +65,21 @@ def run(args) -> int:
     if not args.max_age > 0:
         raise UserError(f"--max-age must be a number of seconds > 0, got {args.max_age}")
     period = 1.0 / args.rate
-    try:
-        calibration = PlaneCalibration.load(args.calibration)
-        source = open_frame_source(
-            args.source,
-            period=period,
-            max_age=args.max_age,
-            lcm_url=scenario.plant_lcm_bus().lcm_url,
-        )
-        process = build_camera_shape_process(
-            source,
-            calibration,
-            scenario.dlo_params(),
-            lcm=DrakeLcm(scenario.plant_lcm_bus().lcm_url),
-            channel=scenario.plant.shape_channel,
-            period=period,
-            clamp_offset=args.clamp_offset,
-        )
-    except ValueError as error:  # CalibrationError, FrameSourceError
-        raise UserError(str(error)) from None
+    config = None if args.config is None else load_vfp_config(args.config)
+    calibration = PlaneCalibration.load(args.calibration)
+    source = open_frame_source(
+        args.source, period=period, max_age=args.max_age, lcm_url=scenario.plant_lcm_bus().lcm_url
+    )
+    process = build_camera_shape_process(
+        source,
+        calibration,
+        scenario.dlo_params(),
+        lcm=DrakeLcm(scenario.plant_lcm_bus().lcm_url),
+        channel=scenario.plant.shape_channel,
+        period=period,
+        clamp_offset=args.clamp_offset,
+        config=config,
+    )
     channel, url = scenario.plant.shape_channel, scenario.plant_lcm_bus().lcm_url
     print(f"dlo-drake: shapes from {args.source} on {channel} ({url})", file=sys.stderr)
     with source:

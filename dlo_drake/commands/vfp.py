@@ -1,5 +1,6 @@
 """`dlo-drake vfp (IMAGE | --source URI) --num-points N [--spacing-px S | --calibration FILE]
-[--json OUT] [--debug-image OUT.png]`: the N virtual feature points of one top-view frame."""
+[--json OUT] [--debug-image OUT.png] [--config VFP.yaml] [--mask MASK.png]`: the N virtual
+feature points of one top-view frame (exit 2 when it gives none, with the reason)."""
 
 import json
 from pathlib import Path
@@ -27,11 +28,15 @@ def add_parser(commands) -> None:
     spacing.add_argument("--calibration", type=Path, help="a plane calibration YAML")
     parser.add_argument("--json", type=Path, help="write the points as JSON here")
     parser.add_argument("--debug-image", type=Path, help="write the annotated image here")
+    parser.add_argument("--config", type=Path, help="a VFP.yaml of VfpConfig fields")
+    parser.add_argument(
+        "--mask", type=Path, help="a binary cable mask in place of the segmentation"
+    )
     parser.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from dlo_drake.perception.vfp import vfp_command
+    from dlo_drake.perception.vfp import VfpError, load_vfp_config, vfp_command
 
     if args.num_points < 2:
         raise UserError(f"--num-points must be at least 2, got {args.num_points}")
@@ -39,6 +44,7 @@ def run(args) -> int:
         raise UserError("vfp needs an IMAGE or --source URI (one of them)")
     if not args.timeout > 0:
         raise UserError(f"--timeout must be a number of seconds > 0, got {args.timeout}")
+    config = None if args.config is None else load_vfp_config(args.config)
     try:
         image = None
         if args.source is not None:
@@ -56,10 +62,11 @@ def run(args) -> int:
             calibration_path=args.calibration,
             json_out=args.json,
             debug_out=args.debug_image,
+            config=config,
             image=image,
+            mask_path=args.mask,
         )
-    except ValueError as error:  # VfpInputError, CalibrationError, every VfpError and
-        # FrameSourceError
+    except VfpError as error:  # The image gives no points: reported as a mistake about it.
         raise UserError(str(error)) from None
     print(json.dumps({key: result[key] for key in ("points_px", "spacing_px")}))
     return 0

@@ -49,6 +49,7 @@ def add_camera(builder: DiagramBuilder, request: ShapeSourceRequest) -> ShapeSou
             frames.spacing_px,
             start_offset=frames.start_offset,
             period=period,
+            config=config.vfp,
         ),
     )
     builder.Connect(color_image, vfp.GetInputPort("color_image"))

@@ -37,6 +37,8 @@ import cv2
 import numpy as np
 import yaml
 
+from dlo_drake.errors import UserError
+
 HOMOGRAPHY_FIELD = "homography_m_to_px"
 IMAGE_SIZE_FIELD = "image_size"
 RMS_FIELD = "rms_reprojection_px"
@@ -46,7 +48,7 @@ RMS_FIELD = "rms_reprojection_px"
 _MIN_CONDITION = 1e-9
 
 
-class CalibrationError(ValueError):
+class CalibrationError(UserError):
     """A calibration that cannot be built, read or used; the message names what is wrong."""
 
 

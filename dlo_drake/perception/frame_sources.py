@@ -44,6 +44,7 @@ from pydrake.lcm import DrakeLcm, DrakeLcmInterface
 from pydrake.systems.framework import Context, LeafSystem, ValueProducer
 from pydrake.systems.sensors import ImageRgba8U
 
+from dlo_drake.errors import UserError
 from dlo_drake.perception.lcm_images import LcmImageError, decode_color_image
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".ppm", ".pgm")
@@ -58,7 +59,7 @@ _EXPECTED_URIS = (
 _log = logging.getLogger("dlo_drake.perception")
 
 
-class FrameSourceError(ValueError):
+class FrameSourceError(UserError):
     """A frame source cannot be made or gives no frame (the message names the source)."""
 
 

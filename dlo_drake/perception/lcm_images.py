@@ -31,6 +31,8 @@ from pydrake.lcm import DrakeLcmInterface
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
+from dlo_drake.errors import LinkError
+
 COMPRESSIONS = ("jpeg", "png", "zlib", "raw")
 CHANNEL_ORDERS = ("bgr", "rgb", "bgra", "rgba")
 
@@ -53,7 +55,7 @@ _DECODED_TO_RGBA = {1: cv2.COLOR_GRAY2RGBA, 3: cv2.COLOR_BGR2RGBA, 4: cv2.COLOR_
 _ZLIB_LEVEL = 1  # Fastest deflate: a camera stream favours latency over bytes.
 
 
-class LcmImageError(ValueError):
+class LcmImageError(LinkError):
     """An lcmt_image_array message that holds no usable colour image (the message says why)."""
 
 

@@ -5,6 +5,7 @@ import dataclasses
 
 from dlo_drake.perception.camera import TopCamera
 from dlo_drake.perception.frame_faults import FrameFaults, frame_faults_problem
+from dlo_drake.perception.vfp_config import VfpConfig, VfpConfigError
 
 
 @dataclasses.dataclass
@@ -26,7 +27,20 @@ class Camera(TopCamera):
 
     # Faults injected into the rendered frames before the VFP (reliability studies).
     faults: FrameFaults = dataclasses.field(default_factory=FrameFaults)
+    # The VFP's settings (dlo_drake.perception.vfp_config.VfpConfig; a VFP.yaml's fields).
+    # Default: the grey "background" segmentation, which the rendered scenes (a dark cable on
+    # a grey table, light arms and tools beside it) are drawn for; real frames: `table`.
+    vfp: VfpConfig = dataclasses.field(
+        default_factory=lambda: VfpConfig(threshold_method="background")
+    )
 
     def problem(self, field: str) -> str | None:
-        """The camera's problem (TopCamera.problem), else its faults'."""
-        return super().problem(field) or frame_faults_problem(self.faults, f"{field}.faults")
+        """The camera's problem (TopCamera.problem), else its faults', else its VFP's."""
+        problem = super().problem(field) or frame_faults_problem(self.faults, f"{field}.faults")
+        if problem:
+            return problem
+        try:
+            self.vfp.validate()
+        except VfpConfigError as error:
+            return f"{field}.vfp: {error}"
+        return None

@@ -34,6 +34,7 @@ import typing
 
 import numpy as np
 
+from dlo_drake.errors import DloDrakeError
 from dlo_drake.shapes import family_shape, is_self_intersecting
 
 # (gripper poses [x1, y1, phi1, x2, y2, phi2] in m and rad, warm start (N, 2) in m) -> the
@@ -50,7 +51,7 @@ LARGE_ROTATION_DEG = 60.0
 LARGE_DEFORMATION = 0.05
 
 
-class GenerationError(RuntimeError):
+class GenerationError(DloDrakeError):
     """No acceptable motion was found within the attempts."""
 
 

@@ -11,10 +11,11 @@ import json
 import cv2
 import numpy as np
 import pytest
-from perception.synthetic import Camera, Scene, hairpin, render
 
-from dlo_drake.perception import vfp
+from dlo_drake.errors import DloDrakeError
+from dlo_drake.perception import vfp, vfp_path
 from dlo_drake.perception.calibration import PlaneCalibration
+from dlo_drake.testing import Camera, Scene, hairpin, render
 
 NUM_POINTS = 10
 HD_CAMERA = Camera(image_size=(1280, 720), focal_px=1100.0, tilt_deg=8.0)
@@ -78,7 +79,7 @@ def test_a_hook_at_the_far_end_is_replaced_by_the_line_before_it():
     as before (rendered frames: tests/perception/test_camera_loop.py)."""
     line = np.column_stack([np.linspace(10.0, 60.0, 51), np.linspace(20.0, 40.0, 51)])
     hooked = np.vstack([line, line[-1] + [[0.4, 0.9]]])
-    straightened = vfp._straighten_end(hooked, vfp.VfpConfig())
+    straightened = vfp_path.straighten_end(hooked, vfp.VfpConfig())
     arc = lambda path: np.linalg.norm(np.diff(path, axis=0), axis=1).sum()  # noqa: E731
     assert arc(straightened) == pytest.approx(arc(hooked))
     direction = (line[-1] - line[0]) / np.linalg.norm(line[-1] - line[0])
@@ -104,7 +105,9 @@ def test_the_cable_end_is_where_its_share_of_the_colour_halves(cable_share):
     row[0, lying] = cable_share * cable + (1 - cable_share) * marker
     row[0, u >= 20] = marker
     image = np.repeat(row, 3, axis=0).astype(np.uint8)
-    end = vfp._cable_end(image, lambda t: np.column_stack([t, np.ones_like(t)]), 39, marker, table)
+    end = vfp_path.cable_end(
+        image, lambda t: np.column_stack([t, np.ones_like(t)]), 39, marker, table
+    )
     assert end == pytest.approx(19.5, abs=0.1)
 
 
@@ -147,15 +150,17 @@ def test_robustness(name, changes, mean_px, max_px):
 @pytest.mark.parametrize("family", ["U", "S", "L", "M"])
 @pytest.mark.parametrize("gap_px", [6.0, 12.0])
 def test_gaps_are_bridged_and_distractors_left_out(family, gap_px):
-    """A 6 or 12 px gap is jumped once, and no path point strays onto the distractors."""
+    """A 12 px gap is jumped once (a 6 px one at most once: the table segmentation's closing
+    may fill it), and no path point strays onto the distractors."""
     scene = Scene(family=family, gap_px=gap_px, distractors=True)
     errors, result, frame = point_errors(scene)
-    assert result.gaps_bridged == 1
+    assert result.gaps_bridged == 1 if gap_px > 10 else result.gaps_bridged <= 1
     assert errors.max() < 1.0
     distance_to_cable = np.min(
-        np.linalg.norm(result.path_px[:, None, :] - frame.visible_px[None, ::4, :], axis=2), axis=1
+        np.linalg.norm(result.path_px[:, None, :] - frame.visible_px[None, :, :], axis=2), axis=1
     )
-    assert distance_to_cable.max() < 3.0
+    # The path crosses the gap on a straight line: on a bend, up to about 3 px off the cable.
+    assert distance_to_cable.max() < 3.5
 
 
 @pytest.mark.parametrize("marker_bgr", [(40.0, 30.0, 215.0), (30.0, 40.0, 215.0)])
@@ -199,7 +204,7 @@ def test_no_marker_error():
     with pytest.raises(vfp.NoMarkerError, match="no marker") as caught:
         vfp.detect(frame.image, NUM_POINTS)
     assert isinstance(caught.value, vfp.VfpError)
-    assert isinstance(caught.value, ValueError)
+    assert isinstance(caught.value, DloDrakeError) and not isinstance(caught.value, ValueError)
     assert caught.value.debug_image.shape == frame.image.shape
     assert caught.value.debug_image.dtype == np.uint8
 
@@ -255,23 +260,24 @@ def test_odd_frames_raise_only_vfp_errors():
 
 
 def test_bad_arguments():
-    """Bad images, counts, spacings and configs raise ValueError naming the argument."""
+    """Bad counts and spacings raise ValueError naming the argument (a caller's bug), frames
+    of the wrong format FrameFormatError, bad configs VfpConfigError naming the field."""
     image = render(Scene()).image
     with pytest.raises(ValueError, match="num_points"):
         vfp.detect(image, 1)
     with pytest.raises(ValueError, match="spacing_px"):
         vfp.detect(image, 5, -3.0)
-    with pytest.raises(ValueError, match="image_bgr"):
+    with pytest.raises(vfp.FrameFormatError, match="image_bgr"):
         vfp.detect(image[:, :, 0], 5)
-    with pytest.raises(ValueError, match="image_bgr"):
+    with pytest.raises(vfp.FrameFormatError, match="image_bgr"):
         vfp.detect(image.astype(np.float32), 5)
-    with pytest.raises(ValueError, match="threshold_method"):
+    with pytest.raises(vfp.VfpConfigError, match="threshold_method"):
         vfp.detect(image, 5, config=vfp.VfpConfig(threshold_method="magic"))
-    with pytest.raises(ValueError, match="marker_hsv_ranges"):
+    with pytest.raises(vfp.VfpConfigError, match="marker_hsv_ranges"):
         vfp.detect(image, 5, config=vfp.VfpConfig(marker_hsv_ranges=[[0, 1, 2]]))
-    with pytest.raises(ValueError, match="marker_ambiguity_ratio"):
+    with pytest.raises(vfp.VfpConfigError, match="marker_ambiguity_ratio"):
         vfp.detect(image, 5, config=vfp.VfpConfig(marker_ambiguity_ratio=0.0))
-    with pytest.raises(ValueError, match="min_frame_std"):
+    with pytest.raises(vfp.VfpConfigError, match="min_frame_std"):
         vfp.detect(image, 5, config=vfp.VfpConfig(min_frame_std=-1.0))
 
 
@@ -323,7 +329,7 @@ def test_vfp_command_user_errors(tmp_path):
         vfp.vfp_command(tmp_path / "missing.png", NUM_POINTS)
     junk = tmp_path / "junk.png"
     junk.write_text("not an image")
-    with pytest.raises(ValueError, match="junk.png: cannot read the file as an image"):
+    with pytest.raises(vfp.VfpInputError, match="junk.png: cannot read the file as an image"):
         vfp.vfp_command(junk, NUM_POINTS)
 
 
