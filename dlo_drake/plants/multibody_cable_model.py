@@ -28,8 +28,10 @@ from pydrake.geometry import (
     AddContactMaterial,
     Capsule,
     CollisionFilterDeclaration,
+    GeometryInstance,
     GeometrySet,
     HalfSpace,
+    MakePhongIllustrationProperties,
     ProximityProperties,
 )
 from pydrake.math import RigidTransform, RotationMatrix
@@ -54,6 +56,7 @@ from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, Leaf
 from pydrake.systems.primitives import ConstantVectorSource
 
 from dlo_drake.dlo import DloParams
+from dlo_drake.dlo_geometry import perception_properties
 from dlo_drake.plants.mass_spring import gripper_poses_from_points
 from dlo_drake.plants.multibody_cable_chain import (
     bending_stiffness,
@@ -200,6 +203,158 @@ def _x_axis_capsule(length: float) -> RigidTransform:
     return RigidTransform(RotationMatrix.MakeYRotation(np.pi / 2.0), [length / 2.0, 0.0, 0.0])
 
 
+@dataclasses.dataclass
+class CableChain:
+    """The cable's chain of links added to a MultibodyPlant by `add_cable_chain`."""
+
+    instance: object  # the free links' model instance
+    jaw_instance: object  # the last clamped link's model instance (no gravity)
+    first_halves: list  # the M free links' first halves (origins at the link junctions)
+    half_links: list  # the 2 M half-link bodies from the start clamp to the end clamp
+    chain_joints: list  # yaw joints (M + 1) then pitch joints (M)
+    last_clamp: RigidBody  # the end clamp's jaw: the cable's last link, ending at c_N
+    collision: list  # the free links' contact GeometryIds
+    start_frame: object  # c_1's frame: origin c_1, x along the heading into the cable
+    end_frame: object  # c_N's frame on the end clamp's body
+    half_length: float  # h = l / 2, m
+
+    def vertex_frames(self) -> list:
+        """The frames whose origins are the chain's link ends, c_1 to c_N."""
+        return (
+            [self.start_frame]
+            + [body.body_frame() for body in self.first_halves]
+            + [self.last_clamp.body_frame(), self.end_frame]
+        )
+
+
+def add_cable_chain(
+    plant: MultibodyPlant,
+    config: MultibodyCable,
+    params: DloParams,
+    start_frame,
+    end_frame,
+    *,
+    jaw_mass: float = _TOOL_MASS,
+    explicit_springs: bool = False,
+    color=None,
+) -> CableChain:
+    """Add the cable's chain between two clamp frames to a plant that is not finalized.
+
+    The first clamped link is part of `start_frame`'s body: it leaves c_1 (the frame's origin)
+    along the frame's x. The last clamped link, a weightless jaw of `jaw_mass` (kg), is held at
+    `end_frame` (origin c_N, x pointing into the cable) by a SAP weld constraint. The free links
+    between carry the contact capsules (see the module docstring); the caller registers the
+    table and, after `Finalize`, excludes `collision` from colliding within itself.
+
+    Args:
+        config: a validated `MultibodyCable`.
+        params: the DLO (L, d, E, N).
+        start_frame: c_1's clamp frame.
+        end_frame: c_N's clamp frame.
+        jaw_mass: the last clamped link's mass, kg.
+        explicit_springs: bending as `RevoluteSpring` force elements and joint damping instead
+            of implicit PD actuators (see `build_cable_model`).
+        color: RGBA of the links' visual capsules (illustration and perception), or None for
+            no visual geometry.
+    """
+    cable = plant.AddModelInstance("cable")
+    jaw = plant.AddModelInstance("cable_jaw")
+    d, rho = params.diameter, config.density
+    k = config.links_per_segment
+    m_links = num_links(params, k)
+    half = link_length(params, k) / 2.0
+    kb = bending_stiffness(params, k)
+    cable_gains = PdControllerGains(p=kb, d=config.damping_time * kb)
+
+    first_halves, half_links, yaw_joints, pitch_joints, collision = [], [], [], [], []
+    z_axis, y_axis = [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]
+    parent = plant.AddFrame(
+        _fixed_frame("link_end_clamped", start_frame, RigidTransform([2 * half, 0, 0]))
+    )
+    for i in range(m_links):
+        first, second = (_capsule_body(plant, f"link{i}_{p}", cable, d, half, rho) for p in "ab")
+        yaw_joints.append(
+            plant.AddJoint(RevoluteJoint(f"yaw{i}", parent, first.body_frame(), z_axis))
+        )
+        middle = plant.AddFrame(
+            _fixed_frame(f"link{i}_middle", first.body_frame(), RigidTransform([half, 0, 0]))
+        )
+        pitch_joints.append(
+            plant.AddJoint(RevoluteJoint(f"pitch{i}", middle, second.body_frame(), y_axis))
+        )
+        for body in (first, second)[: config.contacts_per_link]:
+            collision.append(_register_collision(plant, body, d, half, config))
+        first_halves.append(first)
+        half_links += [first, second]
+        parent = plant.AddFrame(
+            _fixed_frame(f"link{i}_end", second.body_frame(), RigidTransform([half, 0, 0]))
+        )
+    last_clamp = plant.AddRigidBody("jaw", jaw, _tool_inertia(jaw_mass))
+    yaw_joints.append(
+        plant.AddJoint(RevoluteJoint(f"yaw{m_links}", parent, last_clamp.body_frame(), z_axis))
+    )
+    for joint in yaw_joints + pitch_joints:
+        if explicit_springs:
+            plant.AddForceElement(RevoluteSpring(joint, 0.0, kb))
+            joint.set_default_damping(config.damping_time * kb)
+        else:
+            plant.AddJointActuator(joint.name(), joint).set_controller_gains(cable_gains)
+    plant.AddWeldConstraint(
+        last_clamp,
+        RigidTransform(RotationMatrix.MakeZRotation(np.pi), [2.0 * half, 0.0, 0.0]),
+        end_frame.body(),
+        end_frame.GetFixedPoseInBodyFrame(),
+    )
+    if color is not None:
+        _register_visuals(plant, start_frame, half_links, last_clamp, d, half, color)
+    # The jaw's mass is the clamp's, which carries its own weight.
+    plant.set_gravity_enabled(jaw, False)
+    return CableChain(
+        instance=cable,
+        jaw_instance=jaw,
+        first_halves=first_halves,
+        half_links=half_links,
+        chain_joints=yaw_joints + pitch_joints,
+        last_clamp=last_clamp,
+        collision=collision,
+        start_frame=start_frame,
+        end_frame=end_frame,
+        half_length=half,
+    )
+
+
+def _register_visuals(plant, start_frame, half_links, last_clamp, d, half, color) -> None:
+    """Visual capsules (illustration and perception) of radius d / 2 along every half link and
+    both clamped links; the capsules' round ends overlap at the joints into one tube."""
+    properties = perception_properties(color, label=1)
+    start_pose = start_frame.GetFixedPoseInBodyFrame()
+    pieces = [(start_frame.body(), start_pose @ _x_axis_capsule(2 * half), 2 * half, "clamp1")]
+    pieces += [(body, _x_axis_capsule(half), half, body.name()) for body in half_links]
+    pieces.append((last_clamp, _x_axis_capsule(2 * half), 2 * half, "clamp2"))
+    for body, pose, length, name in pieces:
+        instance = GeometryInstance(pose, Capsule(d / 2.0, length), f"cable_{name}_visual")
+        instance.set_illustration_properties(MakePhongIllustrationProperties(np.array(color)))
+        instance.set_perception_properties(properties)
+        plant.RegisterVisualGeometry(body, instance)
+
+
+def add_cable_model_instances_rest(builder: DiagramBuilder, plant, chain: CableChain) -> None:
+    """Hold the chain's bending actuators' desired state at zero (their springs' rest)."""
+    for instance in (chain.instance, chain.jaw_instance):
+        if plant.num_actuators(instance):
+            rest = builder.AddSystem(
+                ConstantVectorSource(np.zeros(2 * plant.num_actuators(instance)))
+            )
+            builder.Connect(rest.get_output_port(), plant.get_desired_state_input_port(instance))
+
+
+def exclude_self_contact(scene_graph, chain: CableChain) -> None:
+    """The cable's capsules do not collide with each other (no self-contact)."""
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeWithin(GeometrySet(chain.collision))
+    )
+
+
 def build_cable_model(
     config: MultibodyCable,
     params: DloParams,
@@ -226,86 +381,29 @@ def build_cable_model(
     )
     plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
     tools = plant.AddModelInstance("tools")
-    cable = plant.AddModelInstance("cable")
-    # Tool 2's jaw (the cable's last, clamped link) has the tool's mass and, as the tools, no
-    # weight: the tools carry their own.
-    jaw = plant.AddModelInstance("jaw")
-    d, rho = params.diameter, config.density
-    height = d / 2.0
-    k = config.links_per_segment
-    m_links = num_links(params, k)
-    half = link_length(params, k) / 2.0
-    kb = bending_stiffness(params, k)
-    cable_gains = PdControllerGains(p=kb, d=config.damping_time * kb)
-
+    height = params.diameter / 2.0
     tool_joints, tool_bodies = [], []
     for side in (1, 2):
         joints, body = _add_tool(plant, tools, side, height)
         tool_joints += joints
         tool_bodies.append(body)
-
-    # The chain: a yaw joint at every link end, a pitch joint at every free link's middle.
-    first_halves, half_links, yaw_joints, pitch_joints, collision = [], [], [], [], []
-    z_axis, y_axis = [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]
-    parent = plant.AddFrame(
-        _fixed_frame(
-            "link_end_clamped", tool_bodies[0].body_frame(), RigidTransform([2 * half, 0, 0])
-        )
+    chain = add_cable_chain(
+        plant,
+        config,
+        params,
+        tool_bodies[0].body_frame(),
+        tool_bodies[1].body_frame(),
+        explicit_springs=explicit_springs,
     )
-    for i in range(m_links):
-        first, second = (_capsule_body(plant, f"link{i}_{p}", cable, d, half, rho) for p in "ab")
-        yaw_joints.append(
-            plant.AddJoint(RevoluteJoint(f"yaw{i}", parent, first.body_frame(), z_axis))
-        )
-        middle = plant.AddFrame(
-            _fixed_frame(f"link{i}_middle", first.body_frame(), RigidTransform([half, 0, 0]))
-        )
-        pitch_joints.append(
-            plant.AddJoint(RevoluteJoint(f"pitch{i}", middle, second.body_frame(), y_axis))
-        )
-        for body in (first, second)[: config.contacts_per_link]:
-            collision.append(_register_collision(plant, body, d, half, config))
-        first_halves.append(first)
-        half_links += [first, second]
-        parent = plant.AddFrame(
-            _fixed_frame(f"link{i}_end", second.body_frame(), RigidTransform([half, 0, 0]))
-        )
-    # The cable's last link is tool 2's jaw, of the tool's mass: the weld constraint that holds
-    # it is then as stiff as the tool's own joints.
-    last_clamp = plant.AddRigidBody("jaw", jaw, _tool_inertia())
-    yaw_joints.append(
-        plant.AddJoint(RevoluteJoint(f"yaw{m_links}", parent, last_clamp.body_frame(), z_axis))
-    )
-    for joint in yaw_joints + pitch_joints:
-        if explicit_springs:
-            plant.AddForceElement(RevoluteSpring(joint, 0.0, kb))
-            joint.set_default_damping(config.damping_time * kb)
-        else:
-            plant.AddJointActuator(joint.name(), joint).set_controller_gains(cable_gains)
-    plant.AddWeldConstraint(
-        last_clamp,
-        RigidTransform(RotationMatrix.MakeZRotation(np.pi), [2.0 * half, 0.0, 0.0]),
-        tool_bodies[1],
-        RigidTransform(),
-    )
-
     plant.RegisterCollisionGeometry(
-        plant.world_body(), RigidTransform(), HalfSpace(), "table", _contact_properties(config)
+        plant.world_body(), RigidTransform(), HalfSpace(), "table", contact_properties(config)
     )
-    plant.set_gravity_enabled(jaw, False)
     plant.Finalize()
-    scene_graph.collision_filter_manager().Apply(
-        CollisionFilterDeclaration().ExcludeWithin(GeometrySet(collision))
-    )
+    exclude_self_contact(scene_graph, chain)
 
     reference = builder.AddNamedSystem("reference", ToolReference(initial_poses))
     builder.Connect(reference.get_output_port(), plant.get_desired_state_input_port(tools))
-    for instance in (cable, jaw):
-        if plant.num_actuators(instance):
-            rest = builder.AddSystem(
-                ConstantVectorSource(np.zeros(2 * plant.num_actuators(instance)))
-            )
-            builder.Connect(rest.get_output_port(), plant.get_desired_state_input_port(instance))
+    add_cable_model_instances_rest(builder, plant, chain)
     diagram = builder.Build()
     return CableModel(
         diagram=diagram,
@@ -313,22 +411,21 @@ def build_cable_model(
         reference=reference,
         tool_joints=tool_joints,
         tool_bodies=tool_bodies,
-        first_halves=first_halves,
-        half_links=half_links,
-        chain_joints=yaw_joints + pitch_joints,
-        last_clamp=last_clamp,
+        first_halves=chain.first_halves,
+        half_links=chain.half_links,
+        chain_joints=chain.chain_joints,
+        last_clamp=chain.last_clamp,
         params=params,
         config=config,
-        feature_indices=feature_point_indices(params.num_points, k),
-        half_length=half,
+        feature_indices=feature_point_indices(params.num_points, config.links_per_segment),
+        half_length=chain.half_length,
     )
 
 
-def _tool_inertia() -> SpatialInertia:
-    """A tool body's (and tool 2's jaw's) spatial inertia about its origin."""
-    return SpatialInertia(
-        _TOOL_MASS, np.zeros(3), UnitInertia(*np.full(3, _TOOL_INERTIA / _TOOL_MASS))
-    )
+def _tool_inertia(mass: float = _TOOL_MASS) -> SpatialInertia:
+    """A tool body's (and tool 2's jaw's) spatial inertia about its origin: `mass` (kg) with
+    the tool's radius of gyration."""
+    return SpatialInertia(mass, np.zeros(3), UnitInertia(*np.full(3, _TOOL_INERTIA / _TOOL_MASS)))
 
 
 def _add_tool(plant, instance, side: int, height: float):
@@ -360,7 +457,7 @@ def _fixed_frame(name, parent, pose):
     return FixedOffsetFrame(name, parent, pose)
 
 
-def _contact_properties(config: MultibodyCable) -> ProximityProperties:
+def contact_properties(config: MultibodyCable) -> ProximityProperties:
     """Point-contact stiffness, SAP dissipation and Coulomb friction (static = dynamic)."""
     properties = ProximityProperties()
     AddContactMaterial(
@@ -379,5 +476,5 @@ def _register_collision(plant, body, diameter: float, length: float, config: Mul
         _x_axis_capsule(length),
         Capsule(diameter / 2.0, length),
         body.name(),
-        _contact_properties(config),
+        contact_properties(config),
     )
