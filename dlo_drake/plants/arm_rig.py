@@ -55,8 +55,9 @@ class ArmModel:
     default_positions: np.ndarray  # the directives' default joint positions, rad
 
 
-def load_directives(plant: MultibodyPlant, directives: str) -> None:
-    """Add the models of a directives file (path or package:// URL) to `plant` and finalize it.
+def load_directives(plant: MultibodyPlant, directives: str, *, finalize: bool = True) -> None:
+    """Add the models of a directives file (path or package:// URL) to `plant` and finalize it
+    (unless `finalize` is False: the caller adds more, then finalizes).
 
     Raises:
         StationError: naming plant.directives when the file cannot be loaded.
@@ -68,7 +69,8 @@ def load_directives(plant: MultibodyPlant, directives: str) -> None:
         )
     except RuntimeError as error:
         raise StationError(f"plant.directives {directives!r}: {error}") from None
-    plant.Finalize()
+    if finalize:
+        plant.Finalize()
 
 
 def arm_models(plant: MultibodyPlant) -> list[ArmModel]:

@@ -5,6 +5,11 @@ by dlo_drake.diagram.plants; registered in dlo_drake.registry."""
 import dataclasses
 import math
 
+from dlo_drake.plants.multibody_cable_config import MultibodyCable
+
+# The arms' DLO models (`ArmsConfig.dlo`).
+ARMS_DLO_MODELS = ("mass_spring", "multibody")
+
 
 def _positive_problem(config, field: str, keys: tuple[str, ...]) -> str | None:
     for key in keys:
@@ -36,12 +41,25 @@ class ArmsConfig:
     ik_period: float = 0.005  # Differential IK and driver command period, s (iiwa status rate).
     dlo_period: float = 0.05  # Period of the DLO equilibrium following the clamps, s.
     clamp_height: float = 0.05  # Height of the DLO plane above the table top, m.
+    # The simulated DLO: "mass_spring", the quasi-static mass-spring model following the
+    # measured clamp poses; "multibody", the cable's chain of links (`cable`) in the arms'
+    # MultibodyPlant, welded to the tools, on the table under gravity with friction.
+    dlo: str = "mass_spring"
+    # The multibody cable's settings (with dlo: multibody); the arms' time_step steps it, its
+    # own time_step only settles the laid cable at start.
+    cable: MultibodyCable = dataclasses.field(default_factory=MultibodyCable)
 
     def problem(self, field: str) -> str | None:
         """The first value out of range, naming `field`.<name>, or None."""
-        return _positive_problem(
+        problem = _positive_problem(
             self, field, ("time_step", "ik_period", "dlo_period", "clamp_height")
         )
+        if problem:
+            return problem
+        if self.dlo not in ARMS_DLO_MODELS:
+            expected = " or ".join(ARMS_DLO_MODELS)
+            return f"{field}.dlo: expected {expected}, got {self.dlo!r}"
+        return self.cable.problem(f"{field}.cable")
 
 
 @dataclasses.dataclass

@@ -40,10 +40,17 @@ from dlo_drake.plants.arm_rig import (
     initial_configuration,
     load_directives,
 )
+from dlo_drake.plants.arms_cable import (
+    ChainPoints,
+    add_arms_cable,
+    finish_arms_cable,
+    settle_arms_cable,
+)
 from dlo_drake.plants.clamp_pose_sensor import ClampPoseSensor, planar_pose
 from dlo_drake.plants.dlo_follower import DloFollower
 from dlo_drake.plants.joint_limit_monitor import JointLimitMonitor
 from dlo_drake.plants.mass_spring import MassSpringModel, gripper_poses_from_points
+from dlo_drake.plants.multibody_cable_model import add_cable_model_instances_rest
 
 __all__ = ["CLAMP_HIDDEN_LENGTH", "FRONT_CAMERA", "IiwaStation", "StationError", "add_arms_and_dlo"]
 
@@ -150,7 +157,7 @@ class ArmsAndDlo:
     arms: list[ArmModel]
     initial_positions: list[np.ndarray]  # rad, per arm
     settled_initial_points: np.ndarray  # (N, 2) in m
-    dlo_points: OutputPort  # the DLO follower's points (2N) in m
+    dlo_points: OutputPort  # the DLO's points (2N) in m
 
 
 def add_arms_and_dlo(builder: DiagramBuilder, config, params: DloParams, initial_points):
@@ -165,10 +172,16 @@ def add_arms_and_dlo(builder: DiagramBuilder, config, params: DloParams, initial
         params: the DLO.
         initial_points: (N, 2) in m.
     """
-    plant, scene_graph = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=config.time_step), builder
-    )
-    load_directives(plant, config.directives)
+    multibody = config.dlo == "multibody"
+    plant_config = MultibodyPlantConfig(time_step=config.time_step)
+    if multibody:  # The cable's implicit bending joints and weld need SAP.
+        plant_config.discrete_contact_approximation = "sap"
+    plant, scene_graph = AddMultibodyPlant(plant_config, builder)
+    load_directives(plant, config.directives, finalize=not multibody)
+    if multibody:
+        chain = add_arms_cable(plant, config.cable, params)
+        plant.Finalize()
+        finish_arms_cable(plant, scene_graph, config.cable, chain)
     arms = arm_models(plant)
     initial_poses = gripper_poses_from_points(initial_points)
     initial_positions = [
@@ -182,24 +195,50 @@ def add_arms_and_dlo(builder: DiagramBuilder, config, params: DloParams, initial
         "clamp_pose_sensor", ClampPoseSensor(plant, tuple(arm.clamp_frame for arm in arms))
     )
     builder.Connect(plant.get_body_poses_output_port(), sensor.GetInputPort("body_poses"))
-    context = plant.CreateDefaultContext()
-    measured = np.concatenate(
-        [planar_pose(arm.clamp_frame.CalcPoseInWorld(context)) for arm in arms]
-    )
-    model = MassSpringModel(params, max_iterations=1000)
-    settled = model.equilibrium(measured, np.asarray(initial_points, dtype=float))
-    follower = builder.AddNamedSystem("dlo", DloFollower(model, settled, config.dlo_period))
-    builder.Connect(sensor.get_output_port(), follower.GetInputPort("gripper_poses"))
-    add_dlo_geometry(builder, scene_graph, params, follower.get_output_port(), config.clamp_height)
+    points = np.asarray(initial_points, dtype=float)
+    if multibody:
+        dlo_points, settled = _add_chain_points(builder, plant, chain, config, params, points)
+    else:
+        dlo_points, settled = _add_follower(builder, sensor, arms, config, params, points)
+        add_dlo_geometry(builder, scene_graph, params, dlo_points, config.clamp_height)
     monitor = builder.AddNamedSystem(
         "joint_limit_monitor",
         JointLimitMonitor(plant, [arm.instance for arm in arms], config.ik_period),
     )
     builder.Connect(plant.get_state_output_port(), monitor.GetInputPort("state"))
-    builder.ExportOutput(follower.get_output_port(), "dlo_points")
+    builder.ExportOutput(dlo_points, "dlo_points")
     builder.ExportOutput(sensor.get_output_port(), "gripper_poses")
     builder.ExportOutput(monitor.get_output_port(), "joint_limit_status")
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
-    return ArmsAndDlo(
-        plant, scene_graph, arms, initial_positions, settled, follower.get_output_port()
+    return ArmsAndDlo(plant, scene_graph, arms, initial_positions, settled, dlo_points)
+
+
+def _add_follower(builder, sensor, arms, config, params, initial_points):
+    """The mass-spring DLO following the measured clamp poses (the plant's default state);
+    returns its points' port and its settled initial shape."""
+    context = arms[0].clamp_frame.GetParentPlant().CreateDefaultContext()
+    measured = np.concatenate(
+        [planar_pose(arm.clamp_frame.CalcPoseInWorld(context)) for arm in arms]
     )
+    model = MassSpringModel(params, max_iterations=1000)
+    settled = model.equilibrium(measured, initial_points)
+    follower = builder.AddNamedSystem("dlo", DloFollower(model, settled, config.dlo_period))
+    builder.Connect(sensor.get_output_port(), follower.GetInputPort("gripper_poses"))
+    return follower.get_output_port(), settled
+
+
+def _add_chain_points(builder, plant, chain, config, params, initial_points):
+    """Settle the multibody cable between the arms' initial clamp poses into the plant's default
+    positions, hold its bending springs' rest and add its points; returns the points' port and
+    the settled initial shape."""
+    context = plant.CreateDefaultContext()
+    clamps = [frame.CalcPoseInWorld(context) for frame in (chain.start_frame, chain.end_frame)]
+    angles, settled = settle_arms_cable(config.cable, params, clamps, initial_points)
+    for joint, angle in zip(chain.chain_joints, angles, strict=True):
+        joint.set_default_angle(angle)
+    points = builder.AddNamedSystem(
+        "dlo", ChainPoints(plant, chain, params.num_points, config.cable.links_per_segment)
+    )
+    builder.Connect(plant.get_body_poses_output_port(), points.GetInputPort("body_poses"))
+    add_cable_model_instances_rest(builder, plant, chain)
+    return points.GetOutputPort("dlo_points"), settled

@@ -16,11 +16,12 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from dlo_drake.dlo import DloParams
 from dlo_drake.plants.mass_spring import EquilibriumError, gripper_poses_from_points
 from dlo_drake.plants.multibody_cable_config import MultibodyCable, validate
-from dlo_drake.plants.multibody_cable_model import CableModel, build_cable_model
-
-# The laid cable has settled when no feature point moved more than this over `_SETTLE_CHECK`, m.
-_SETTLE_TOLERANCE = 1e-5
-_SETTLE_CHECK = 0.1  # s
+from dlo_drake.plants.multibody_cable_model import (
+    SETTLE_CHECK,
+    SETTLE_TOLERANCE,
+    CableModel,
+    build_cable_model,
+)
 
 
 class MultibodyCablePlant(LeafSystem):
@@ -113,12 +114,12 @@ class MultibodyCablePlant(LeafSystem):
         last = self._model.feature_points(self._plant_context)
         time = 0.0
         while time < config.settle_time:
-            time = min(time + _SETTLE_CHECK, config.settle_time)
+            time = min(time + SETTLE_CHECK, config.settle_time)
             self._advance(time, "settling the laid cable")
             points = self._model.feature_points(self._plant_context)
             moved = float(np.max(np.abs(points - last)))
             last = points
-            if moved <= _SETTLE_TOLERANCE:
+            if moved <= SETTLE_TOLERANCE:
                 break
         return self._model.plant.GetPositionsAndVelocities(self._plant_context)
 

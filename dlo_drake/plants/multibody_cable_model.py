@@ -76,6 +76,9 @@ _TOOL_INERTIA = 1e-3
 # The tools' PD tracking: natural frequency (rad/s) and damping ratio of a tool body on its gains.
 _TOOL_FREQUENCY = 1000.0
 _TOOL_DAMPING_RATIO = 1.0
+# The laid cable has settled when no feature point moved more than this over `SETTLE_CHECK`, m.
+SETTLE_TOLERANCE = 1e-5
+SETTLE_CHECK = 0.1  # s
 # Relaxation time of SAP's contact dissipation, s.
 _CONTACT_RELAXATION_TIME = 0.01
 
