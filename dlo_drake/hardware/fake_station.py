@@ -6,10 +6,12 @@ control), behind an emulation of drake-iiwa-driver's `kuka_driver.cc`
 hold, joint-limit clamp, external-torque stop and telemetry): a driver per arm on
 IIWA_STATUS<suffix> / IIWA_COMMAND<suffix> / IIWA_STATUS_TELEMETRY<suffix>, or one for both
 (`driver_num_robots: 2`, as `--num_robots 2`), status every 5 ms. The mass-spring DLO follows
-the tools, pulls on them (dlo_drake.hardware.tool_loads: a load on the plant and in the
-reported external torques, with an optional push on one tool), and its true points go out on
-the shape channel as drake.lcmt_scope. It runs paced at real time (or faster) until stopped,
-or until a driver aborts (`DriverAbort`, as the real driver's process would).
+the tools, pulls on them (dlo_drake.hardware.tool_loads: a load in the reported external
+torques, with an optional push on one tool, also on the plant), and its true points go out on
+the shape channel as drake.lcmt_scope; with `dlo: multibody` the cable is a chain of links in
+the plant, welded to the tools, and its real pull is in the reported torques. It runs paced at
+real time (or faster) until stopped, or until a driver aborts (`DriverAbort`, as the real
+driver's process would).
 
 With a camera (`CameraFeed`) the station stands in for the camera too: frames of its whole
 scene go out as JPEG lcmt_image_array (dlo_drake.hardware.station_camera, rendered in a process
@@ -90,11 +92,14 @@ class FakeStation:
         builder = DiagramBuilder()
         arms_and_dlo = add_arms_and_dlo(builder, config, params, initial_points)
         plant, arms = arms_and_dlo.plant, arms_and_dlo.arms
-        loads = builder.AddNamedSystem(
-            "tool_loads", ToolLoads(plant, arms, MassSpringModel(params), push)
-        )
+        physical_cable = arms_and_dlo.cable_wrenches is not None
+        model = None if physical_cable else MassSpringModel(params)
+        loads = builder.AddNamedSystem("tool_loads", ToolLoads(plant, arms, model, push))
         builder.Connect(plant.get_state_output_port(), loads.GetInputPort("plant_state"))
-        builder.Connect(arms_and_dlo.dlo_points, loads.GetInputPort("dlo_points"))
+        if physical_cable:
+            builder.Connect(arms_and_dlo.cable_wrenches, loads.GetInputPort("cable_wrenches"))
+        else:
+            builder.Connect(arms_and_dlo.dlo_points, loads.GetInputPort("dlo_points"))
         if push is not None:  # Else no load on the plant: spare its every step the port.
             builder.Connect(
                 loads.GetOutputPort("applied_spatial_force"),

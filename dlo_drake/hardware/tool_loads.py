@@ -10,7 +10,10 @@ through SimIiwaDriver's `torque_external`; the cable and the push through the cl
 Jacobian, tau = J^T [M; F] (the torque the arm's sensors attribute to an outside load). The
 cable's load is not applied to the plant: the DLO follows the clamps at its own period, and a
 stiff spring sampled that late would drive the arms unstably, while the stiff position control
-resists a load of this size with no visible motion anyway.
+resists a load of this size with no visible motion anyway. With the physical cable in the plant
+(`dlo: multibody`) the cable's load is real: the plant applies it, and its wrenches on the
+clamps (dlo_drake.plants.arms_cable.ChainClampLoads) replace the mass-spring estimate in the
+reported torques, so it is counted once.
 """
 
 import dataclasses
@@ -63,14 +66,16 @@ class ToolLoads(LeafSystem):
         name: ToolLoads
         input_ports:
         - plant_state
-        - dlo_points
+        - dlo_points (or cable_wrenches)
         - <arm>.contact_torque
         output_ports:
         - applied_spatial_force
         - load_torques
         - <arm>.torque_external
 
-    ``plant_state`` the plant's state; ``dlo_points`` (2N, m); ``<arm>.contact_torque`` (7,
+    ``plant_state`` the plant's state; ``dlo_points`` (2N, m), with a mass-spring `model`;
+    ``cable_wrenches`` (12) without one: the physical cable's wrenches on the clamps,
+    ``[tau (3), f (3)]`` each, world frame, N m and N; ``<arm>.contact_torque`` (7,
     N m) SimIiwaDriver's external torque from contact; ``applied_spatial_force`` the loads for
     the plant; ``load_torques`` (14, N m) J^T (cable + push) of both arms;
     ``<arm>.torque_external`` (7, N m) the contact torque plus its share of ``load_torques``.
@@ -78,7 +83,8 @@ class ToolLoads(LeafSystem):
     Args:
         plant: the station's plant (finalized).
         arms: the two arms, gripper 1 first.
-        model: the DLO model the follower settles.
+        model: the DLO model the follower settles, or None when the plant simulates the cable
+            (then the cable's load is read from ``cable_wrenches``).
         push: a push, or None.
     """
 
@@ -86,7 +92,7 @@ class ToolLoads(LeafSystem):
         self,
         plant: MultibodyPlant,
         arms: list[ArmModel],
-        model: MassSpringModel,
+        model: MassSpringModel | None,
         push: ToolPush | None = None,
     ):
         super().__init__()
@@ -96,7 +102,10 @@ class ToolLoads(LeafSystem):
         self._model = model
         self._push = push
         self._state = self.DeclareVectorInputPort("plant_state", plant.num_multibody_states())
-        self._points = self.DeclareVectorInputPort("dlo_points", 2 * model.params.num_points)
+        if model is None:
+            self._cable = self.DeclareVectorInputPort("cable_wrenches", 12)
+        else:
+            self._points = self.DeclareVectorInputPort("dlo_points", 2 * model.params.num_points)
         self._contact = [
             self.DeclareVectorInputPort(f"{arm.name}.contact_torque", 7) for arm in arms
         ]
@@ -125,7 +134,9 @@ class ToolLoads(LeafSystem):
         """[tau_x, tau_y, tau_z, f_x, f_y, f_z] on each tool's clamp point, world frame: the
         push's, and the cable's when `cable`."""
         wrenches = np.zeros((2, 6))
-        if cable:
+        if cable and self._model is None:
+            wrenches += self._cable.Eval(context).reshape(2, 6)
+        elif cable:
             points = self._points.Eval(context).reshape(-1, 2)
             planar = cable_end_wrenches(self._model, points)
             wrenches[:, 2] = planar[:, 2]

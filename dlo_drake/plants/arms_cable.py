@@ -225,3 +225,58 @@ class ChainPoints(LeafSystem):
     def _calc_points(self, context, output):
         vertices = self._vertices.Eval(context).reshape(-1, 3)
         output.SetFromVector(vertices[self._indices, :2].reshape(-1))
+
+
+class ChainClampLoads(LeafSystem):
+    """The cable's wrenches on the two clamps, from the plant's joint reaction forces.
+
+    Tool 1 carries the chain's first yaw joint: the cable pulls on it with minus the joint's
+    reaction on its child link. Tool 2 holds the jaw (the last link) by the weld constraint; the
+    weightless, light jaw passes on what the last yaw joint's reaction puts on it.
+
+    .. pydrake_system::
+
+        name: ChainClampLoads
+        input_ports:
+        - body_poses
+        - reaction_forces
+        output_ports:
+        - cable_wrenches
+
+    ``cable_wrenches`` (12): ``[tau_x, tau_y, tau_z, f_x, f_y, f_z]`` on c_1's clamp then on
+    c_N's, about the clamp points, world frame, N m and N.
+
+    Args:
+        plant: the finalized plant holding `chain`.
+        chain: the cable's chain.
+    """
+
+    def __init__(self, plant: MultibodyPlant, chain: CableChain):
+        super().__init__()
+        yaw = [joint for joint in chain.chain_joints if joint.name().startswith("yaw")]
+        # (joint index, its child body, sign of the load on the clamp, the clamp frame)
+        self._ends = [
+            (yaw[0].index(), yaw[0].child_body().index(), -1.0, chain.start_frame),
+            (yaw[-1].index(), yaw[-1].child_body().index(), 1.0, chain.end_frame),
+        ]
+        self._poses = self.DeclareAbstractInputPort(
+            "body_poses", plant.get_body_poses_output_port().Allocate()
+        )
+        self._reactions = self.DeclareAbstractInputPort(
+            "reaction_forces", plant.get_reaction_forces_output_port().Allocate()
+        )
+        self.DeclareVectorOutputPort("cable_wrenches", 12, self._calc)
+
+    def _calc(self, context, output):
+        poses = self._poses.Eval(context)
+        reactions = self._reactions.Eval(context)
+        wrenches = []
+        for joint, child, sign, clamp in self._ends:
+            X_WC = poses[int(child)]  # the child body's frame is the joint's child frame
+            F = reactions[int(joint)]
+            torque = sign * (X_WC.rotation() @ F.rotational())
+            force = sign * (X_WC.rotation() @ F.translational())
+            X_WF = poses[int(clamp.body().index())] @ clamp.GetFixedPoseInBodyFrame()
+            torque = torque + np.cross(X_WC.translation() - X_WF.translation(), force)
+            wrenches.append(np.concatenate([torque, force]))
+        output.SetFromVector(np.concatenate(wrenches))

@@ -41,6 +41,7 @@ from dlo_drake.plants.arm_rig import (
     load_directives,
 )
 from dlo_drake.plants.arms_cable import (
+    ChainClampLoads,
     ChainPoints,
     add_arms_cable,
     finish_arms_cable,
@@ -158,6 +159,8 @@ class ArmsAndDlo:
     initial_positions: list[np.ndarray]  # rad, per arm
     settled_initial_points: np.ndarray  # (N, 2) in m
     dlo_points: OutputPort  # the DLO's points (2N) in m
+    # With the multibody cable, its wrenches on the two clamps (ChainClampLoads), else None.
+    cable_wrenches: OutputPort | None = None
 
 
 def add_arms_and_dlo(builder: DiagramBuilder, config, params: DloParams, initial_points):
@@ -210,7 +213,15 @@ def add_arms_and_dlo(builder: DiagramBuilder, config, params: DloParams, initial
     builder.ExportOutput(sensor.get_output_port(), "gripper_poses")
     builder.ExportOutput(monitor.get_output_port(), "joint_limit_status")
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
-    return ArmsAndDlo(plant, scene_graph, arms, initial_positions, settled, dlo_points)
+    wrenches = None
+    if multibody:
+        loads = builder.AddNamedSystem("cable_clamp_loads", ChainClampLoads(plant, chain))
+        builder.Connect(plant.get_body_poses_output_port(), loads.GetInputPort("body_poses"))
+        builder.Connect(
+            plant.get_reaction_forces_output_port(), loads.GetInputPort("reaction_forces")
+        )
+        wrenches = loads.get_output_port()
+    return ArmsAndDlo(plant, scene_graph, arms, initial_positions, settled, dlo_points, wrenches)
 
 
 def _add_follower(builder, sensor, arms, config, params, initial_points):
