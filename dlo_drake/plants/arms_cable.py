@@ -174,6 +174,31 @@ def chain_vertices(chain: CableChain, body_pose) -> np.ndarray:
     )
 
 
+def health_problem(
+    vertices: np.ndarray, end: np.ndarray, params: DloParams, config: MultibodyCable
+) -> str:
+    """Why the chain's state is not physical, or '' if it is.
+
+    Args:
+        vertices: ``(K + 1, 3)`` the chain's link ends, c_1 to c_N (tool 2's clamp point), m.
+        end: (3,) the chain's end, the far end of its last link, m.
+        params: the DLO.
+        config: the cable's settings (``max_stretch``).
+    """
+    if not (np.all(np.isfinite(vertices)) and np.all(np.isfinite(end))):
+        return "the state is not finite (NaN or inf)"
+    gap = float(np.linalg.norm(end - vertices[-1]))
+    if not gap <= config.max_stretch * params.length:
+        return (
+            f"the cable's end is {gap * 1e3:.1f} mm off its tool, more than max_stretch "
+            f"{config.max_stretch:g} L (the cable was pulled apart)"
+        )
+    lowest = float(np.min(vertices[:, 2]))
+    if lowest < -0.5 * params.diameter:
+        return f"the cable fell through the table (z = {lowest * 1e3:.1f} mm)"
+    return ""
+
+
 class ChainPoints(LeafSystem):
     """The cable's feature points from the plant's body poses.
 
@@ -190,19 +215,26 @@ class ChainPoints(LeafSystem):
     ``(n - 1) l_s`` projected on the table plane (c_1 and c_N the clamp points); ``vertices``
     (3 (k (N - 1) + 1)) every link end in world, [x, y, z, ...] in m.
 
+    Evaluating either raises `EquilibriumError` (the run's plant_failed) when the state is not
+    physical: not finite, the chain's end more than ``max_stretch`` L off tool 2's clamp point
+    (the cable was pulled apart) or a link end below ``-d / 2`` (it fell through the table).
+
     Args:
         plant: the finalized plant holding `chain`.
         chain: the cable's chain.
-        num_points: N.
-        links_per_segment: k.
+        params: the DLO.
+        config: the cable's settings.
     """
 
     def __init__(
-        self, plant: MultibodyPlant, chain: CableChain, num_points: int, links_per_segment: int
+        self, plant: MultibodyPlant, chain: CableChain, params: DloParams, config: MultibodyCable
     ):
         super().__init__()
         self._chain = chain
-        self._indices = feature_point_indices(num_points, links_per_segment)
+        self._params = params
+        self._config = config
+        num_points = params.num_points
+        self._indices = feature_point_indices(num_points, config.links_per_segment)
         self._poses = self.DeclareAbstractInputPort(
             "body_poses", plant.get_body_poses_output_port().Allocate()
         )
@@ -220,6 +252,13 @@ class ChainPoints(LeafSystem):
     def _calc_vertices(self, context, output):
         poses = self._poses.Eval(context)
         vertices = chain_vertices(self._chain, lambda body: poses[int(body.index())])
+        jaw = poses[int(self._chain.last_clamp.index())]
+        end = jaw @ np.array([2.0 * self._chain.half_length, 0.0, 0.0])
+        problem = health_problem(vertices, end, self._params, self._config)
+        if problem:
+            raise EquilibriumError(
+                f"the arms' cable failed at t = {context.get_time():.3f} s: {problem}"
+            )
         output.SetFromVector(vertices.reshape(-1))
 
     def _calc_points(self, context, output):

@@ -247,9 +247,7 @@ def _add_chain_points(builder, plant, chain, config, params, initial_points):
     angles, settled = settle_arms_cable(config.cable, params, clamps, initial_points)
     for joint, angle in zip(chain.chain_joints, angles, strict=True):
         joint.set_default_angle(angle)
-    points = builder.AddNamedSystem(
-        "dlo", ChainPoints(plant, chain, params.num_points, config.cable.links_per_segment)
-    )
+    points = builder.AddNamedSystem("dlo", ChainPoints(plant, chain, params, config.cable))
     builder.Connect(plant.get_body_poses_output_port(), points.GetInputPort("body_poses"))
     add_cable_model_instances_rest(builder, plant, chain)
     return points.GetOutputPort("dlo_points"), settled

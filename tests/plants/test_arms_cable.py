@@ -7,8 +7,10 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from dlo_drake.dlo import DLO1
+from dlo_drake.plants.arms_cable import health_problem
 from dlo_drake.plants.configs import IiwaSim
-from dlo_drake.plants.iiwa_station import IiwaStation
+from dlo_drake.plants.iiwa_station import FRONT_CAMERA, IiwaStation, add_arms_and_dlo
+from dlo_drake.plants.mass_spring import EquilibriumError
 from dlo_drake.plants.multibody_cable_chain import cylinder_mass
 from dlo_drake.plants.multibody_cable_config import MultibodyCable
 
@@ -87,3 +89,57 @@ def test_the_clamps_carry_the_hanging_cables_weight(held):
     weight = 9.81 * cylinder_mass(DLO1.diameter, free, MultibodyCable().density)
     np.testing.assert_allclose(-np.sum(wrenches[:, 5]), weight, rtol=0.05)
     assert np.all(wrenches[:, 5] < 0.0)
+
+
+def test_a_cable_off_its_tool_fails_the_plant():
+    """A chain whose end left tool 2 (its first joint turned by 0.5 rad) is not physical: its
+    points raise EquilibriumError naming the gap, the run's plant_failed."""
+    builder = DiagramBuilder()
+    parts = add_arms_and_dlo(builder, IiwaSim(dlo="multibody"), DLO1, ARC)
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    plant_context = parts.plant.GetMyMutableContextFromRoot(context)
+    yaw0 = parts.plant.GetJointByName("yaw0")
+    yaw0.set_angle(plant_context, yaw0.get_angle(plant_context) + 0.5)
+    with pytest.raises(EquilibriumError, match="off its tool, more than max_stretch"):
+        parts.dlo_points.Eval(parts.dlo_points.get_system().GetMyContextFromRoot(context))
+
+
+def test_health_problem():
+    """Finite, welded and above the table is healthy; each violation is named."""
+    vertices = np.array([[0.0, 0.0, 0.05], [0.3, 0.0, 0.01], [0.6, 0.0, 0.05]])
+    config = MultibodyCable()
+    assert health_problem(vertices, vertices[-1], DLO1, config) == ""
+    off = vertices[-1] + [0.0, 0.02, 0.0]  # 20 mm > 0.02 L = 14 mm
+    assert "20.0 mm off its tool" in health_problem(vertices, off, DLO1, config)
+    low = vertices.copy()
+    low[1, 2] = -0.004  # below -d / 2
+    assert "fell through the table" in health_problem(low, low[-1], DLO1, config)
+    bad = vertices.copy()
+    bad[1, 0] = np.nan
+    assert "not finite" in health_problem(bad, bad[-1], DLO1, config)
+
+
+def test_the_camera_sees_the_chains_own_capsules():
+    """With a camera the station renders the chain's capsules (no mass-spring tube): the pixels
+    where the hanging cable's link ends project, at their own heights, are dark."""
+    station = IiwaStation(IiwaSim(dlo="multibody"), DLO1, ARC, camera=FRONT_CAMERA)
+    names = [system.get_name() for system in station.diagram.GetSystems()]
+    assert "dlo_geometry" not in names
+    context = station.diagram.CreateDefaultContext()
+    station.set_initial_state(context)
+    image = station.diagram.GetOutputPort("color_image").Eval(context)
+    rgb = np.asarray(image.data)[:, :, :3].astype(float)
+    dlo = station.diagram.GetSubsystemByName("dlo")
+    vertices = dlo.GetOutputPort("vertices").Eval(station.diagram.GetSubsystemContext(dlo, context))
+    vertices = vertices.reshape(-1, 3)
+    inner = vertices[2:-2]  # the free links, away from the jaws
+    for x, y, z in inner:
+        u, v = np.round(FRONT_CAMERA.calibration(z).to_pixels(np.array([[x, y]]))[0]).astype(int)
+        assert np.mean(rgb[v, u]) < 80, (x, y, z, rgb[v, u])
+    # The mass-spring tube would lie in the clamps' plane: above the sagging middle's pixels.
+    x, y, z = inner[len(inner) // 2]
+    u, v = np.round(
+        FRONT_CAMERA.calibration(IiwaSim().clamp_height).to_pixels(np.array([[x, y]]))[0]
+    ).astype(int)
+    assert np.mean(rgb[v, u]) > 120
