@@ -249,6 +249,11 @@ class ChainPoints(LeafSystem):
             prerequisites_of_calc={self._vertices.cache_entry().ticket()},
         )
 
+    @property
+    def chain(self) -> CableChain:
+        """The chain whose points it outputs."""
+        return self._chain
+
     def _calc_vertices(self, context, output):
         poses = self._poses.Eval(context)
         vertices = chain_vertices(self._chain, lambda body: poses[int(body.index())])

@@ -65,7 +65,8 @@ class ArmsConfig:
 @dataclasses.dataclass
 class IiwaSim(ArmsConfig):
     """`plant: !IiwaSim {...}`, two simulated KUKA iiwa 14 arms carry the DLO
-    (dlo_drake.plants.iiwa_station); the mass-spring DLO follows the measured clamp poses."""
+    (dlo_drake.plants.iiwa_station); the mass-spring DLO follows the measured clamp poses, or
+    (`dlo: multibody`) the physical cable is welded to the tools in the arms' plant."""
 
 
 @dataclasses.dataclass

@@ -4,7 +4,9 @@ Regime: a MultibodyPlant of both arms, tools and table, each arm driven in posit
 Drake's `SimIiwaDriver`; a differential-IK stage per arm turns the integrated planar gripper
 commands (x, y, phi, the tool vertical at the clamp height) into joint positions within the
 joint position and velocity limits; the clamp poses measured by forward kinematics drive the
-quasi-static mass-spring DLO, which is also SceneGraph geometry (a chain of capsules).
+quasi-static mass-spring DLO, which is also SceneGraph geometry (a chain of capsules). With
+`dlo: multibody` the DLO is instead the physical cable's chain of links in the same plant, welded
+to the tools, under gravity on the table (dlo_drake.plants.arms_cable, docs/multibody_cable.md).
 
 The station exports the same ports as the mass-spring plant (`gripper_velocity_command` in,
 `dlo_points` and `gripper_poses` out), so the controller cannot tell them apart, plus

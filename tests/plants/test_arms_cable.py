@@ -13,6 +13,7 @@ from dlo_drake.plants.iiwa_station import FRONT_CAMERA, IiwaStation, add_arms_an
 from dlo_drake.plants.mass_spring import EquilibriumError
 from dlo_drake.plants.multibody_cable_chain import cylinder_mass
 from dlo_drake.plants.multibody_cable_config import MultibodyCable
+from dlo_drake.scenario import ScenarioError, load_scenario
 
 
 def _arc(params, bend: float) -> np.ndarray:
@@ -143,3 +144,19 @@ def test_the_camera_sees_the_chains_own_capsules():
         FRONT_CAMERA.calibration(IiwaSim().clamp_height).to_pixels(np.array([[x, y]]))[0]
     ).astype(int)
     assert np.mean(rgb[v, u]) > 120
+
+
+def test_scenario_errors_name_the_arms_cable_field():
+    """A scenario's bad `dlo` or `cable` field is a ScenarioError naming it."""
+    with pytest.raises(ScenarioError, match=r"plant\.dlo: expected mass_spring or multibody"):
+        load_scenario("diagrams/iiwa_sim.yaml", "U1", "{plant: !IiwaSim {dlo: rope}}")
+    with pytest.raises(ScenarioError, match=r"plant\.cable\.links_per_segment: expected"):
+        load_scenario(
+            "diagrams/iiwa_lcm.yaml",
+            "U1",
+            "{plant: !IiwaLcm {dlo: multibody, cable: {links_per_segment: 0}}}",
+        )
+    scenario = load_scenario(
+        "diagrams/iiwa_sim.yaml", "U1", "{plant: !IiwaSim {dlo: multibody, cable: {friction: 0.5}}}"
+    )
+    assert scenario.plant.cable.friction == 0.5
