@@ -4,7 +4,8 @@
     plant.gripper_poses ───────────────────────────────────────────────────▶ controller
 
 The steps, as in Drake's `examples/hardware_sim`: the plant, the shape source, the planner and
-the controller, the loop's connections and exported ports, the logs, the visualization. The
+the controller, the loop's connections and exported ports, the logs (with the arms, when the
+plant has them), the visualization. The
 scenario decides which plant and shape source (dlo_drake.registry); they all have the same
 ports, so the rest of the loop never asks which one it has.
 """
@@ -23,7 +24,8 @@ from pydrake.systems.primitives import LogVectorOutput
 from dlo_drake import registry
 from dlo_drake.control.controller import ShapeController
 from dlo_drake.diagram.closed_loop import ClosedLoop
-from dlo_drake.diagram.parts import Plant, PlantRequest, ShapeSource, ShapeSourceRequest
+from dlo_drake.diagram.parts import ArmPorts, Plant, PlantRequest, ShapeSource, ShapeSourceRequest
+from dlo_drake.io.arm_logger import ArmLogger
 from dlo_drake.io.mcap_log import McapLogger
 from dlo_drake.planning.isg_system import IntermediaryShapePlanner
 from dlo_drake.plants.feature_points import FeaturePoints
@@ -78,6 +80,8 @@ def build_diagram(
     logger = None
     if log_path is not None:
         logger = _add_mcap_logger(builder, scenario, log_path, ports, source)
+        if plant.arms is not None:
+            _add_arm_logger(builder, logger, plant.arms)
     if meshcat is not None:
         _add_visualization(builder, scenario, meshcat, ports, plant)
     logs = _add_tick_logs(builder, scenario.controller.period, ports)
@@ -233,6 +237,27 @@ def _add_mcap_logger(builder, scenario: Scenario, path: Path, ports: dict, sourc
     )
     _connect_inputs(builder, ports, logger)
     return logger
+
+
+def _add_arm_logger(builder, logger: McapLogger, arms: ArmPorts) -> ArmLogger:
+    """The arms in the run's MCAP log: joints, links, safety events and LCM link counts."""
+    arm_logger = builder.AddNamedSystem(
+        "arm_logger",
+        ArmLogger(
+            logger.writer,
+            arms.directives,
+            list(arms.joints),
+            num_safety_sources=len(arms.safety_events),
+            link_channels=tuple(arms.link_counts),
+        ),
+    )
+    for name, port in arms.joints.items():
+        builder.Connect(port, arm_logger.GetInputPort(f"{name}.joints"))
+    for index, port in enumerate(arms.safety_events):
+        builder.Connect(port, arm_logger.GetInputPort(f"safety_events_{index}"))
+    for channel, port in arms.link_counts.items():
+        builder.Connect(port, arm_logger.GetInputPort(f"{channel}.counts"))
+    return arm_logger
 
 
 def _add_visualization(builder, scenario: Scenario, meshcat: Meshcat, ports, plant: Plant):

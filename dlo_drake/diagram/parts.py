@@ -53,6 +53,26 @@ class PlantCamera:
 
 
 @dataclasses.dataclass(frozen=True)
+class ArmPorts:
+    """The arms' signals a run log records (dlo_drake.io.arm_logger).
+
+    Attributes:
+        directives: the model directives the arms come from (path or package:// URL): the
+            links' geometry and the kinematics that places them.
+        joints: {arm model instance name: output (35)}: the driver's position measured and
+            commanded, velocity estimated, torque measured and external, 7 each (rad, rad/s,
+            N m), gripper 1's arm first.
+        safety_events: outputs (abstract) each a tuple of dlo_drake.hardware.safety.SafetyTally.
+        link_counts: {LCM channel: output [used, ignored]}, empty without LCM links.
+    """
+
+    directives: str
+    joints: dict[str, OutputPort]
+    safety_events: tuple[OutputPort, ...] = ()
+    link_counts: dict[str, OutputPort] = dataclasses.field(default_factory=dict)
+
+
+@dataclasses.dataclass(frozen=True)
 class Plant:
     """Handles to an added plant. Callables taking a context take the plant system's own.
 
@@ -71,6 +91,7 @@ class Plant:
         set_initial_state: (context) -> None, completes a new context's state, or None.
         fault_message: (context) -> why the fault flag is set (or None).
         lcm_link_counts: (context) -> {channel: {"used": n, "ignored": m}}, or None.
+        arms: the arms' signals for the run log, or None without arms.
     """
 
     command: InputPort
@@ -86,6 +107,7 @@ class Plant:
     set_initial_state: typing.Callable[[Context], None] | None = None
     fault_message: typing.Callable[[Context], str | None] | None = None
     lcm_link_counts: typing.Callable[[Context], dict] | None = None
+    arms: ArmPorts | None = None
 
 
 @dataclasses.dataclass(frozen=True)

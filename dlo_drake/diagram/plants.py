@@ -4,7 +4,7 @@ returns its `Plant` handles."""
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
-from dlo_drake.diagram.parts import Plant, PlantCamera, PlantRequest
+from dlo_drake.diagram.parts import ArmPorts, Plant, PlantCamera, PlantRequest
 from dlo_drake.hardware.lcm_iiwa import IiwaLcmInterface
 from dlo_drake.plants.gripper_slip import Slip
 from dlo_drake.plants.iiwa_station import CLAMP_HIDDEN_LENGTH, IiwaStation
@@ -83,6 +83,10 @@ def add_iiwa_sim(builder: DiagramBuilder, request: PlantRequest) -> Plant:
         camera=camera,
         joint_limit_status=system.GetOutputPort("joint_limit_status"),
         set_initial_state=station.set_initial_state,
+        arms=ArmPorts(
+            config.directives,
+            {name: system.GetOutputPort(f"{name}.joints") for name in station.arm_names},
+        ),
     )
 
 
@@ -109,4 +113,13 @@ def add_iiwa_lcm(builder: DiagramBuilder, request: PlantRequest) -> Plant:
         set_initial_state=interface.set_initial_state,
         fault_message=interface.fault_message,
         lcm_link_counts=interface.link_counts,
+        arms=ArmPorts(
+            scenario.plant.directives,
+            {name: system.GetOutputPort(f"{name}.joints") for name in interface.arm_names},
+            tuple(system.GetOutputPort(name) for name in interface.safety_event_ports),
+            {
+                channel: system.GetOutputPort(name)
+                for channel, name in interface.link_count_ports.items()
+            },
+        ),
     )

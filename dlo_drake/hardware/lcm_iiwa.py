@@ -106,7 +106,9 @@ class JointClampPoseSensor(LeafSystem):
 class IiwaStatusDecoder(LeafSystem):
     """``position_measured`` and ``velocity_estimated`` (7 each, rad and rad/s) of one arm in the
     latest valid lcmt_iiwa_status: joints ``offset .. offset + 6`` (offset 7 for the second arm
-    of a `--num_robots 2` driver)."""
+    of a `--num_robots 2` driver); ``joints`` (35) the status's position measured and
+    commanded, velocity estimated, torque measured and external (rad, rad/s, N m), 7 each (NaN
+    for a field the status lacks)."""
 
     def __init__(self, offset: int = 0):
         super().__init__()
@@ -124,6 +126,33 @@ class IiwaStatusDecoder(LeafSystem):
                     getattr(self._message.Eval(context), field)[offset : offset + 7]
                 ),
             )
+        self.DeclareVectorOutputPort(
+            "joints",
+            35,
+            lambda context, output: output.SetFromVector(
+                status_joints(self._message.Eval(context), offset)
+            ),
+        )
+
+
+_STATUS_FIELDS = (
+    "joint_position_measured",
+    "joint_position_commanded",
+    "joint_velocity_estimated",
+    "joint_torque_measured",
+    "joint_torque_external",
+)
+
+
+def status_joints(status: lcmt_iiwa_status, offset: int = 0) -> np.ndarray:
+    """(35,) one arm's [position measured, position commanded, velocity estimated, torque
+    measured, torque external] (7 each: rad, rad/s, N m) of a status, joints offset..offset+6;
+    NaN where the status has no such values."""
+    rows = np.full((5, 7), np.nan)
+    for row, field in zip(rows, _STATUS_FIELDS, strict=True):
+        values = np.asarray(getattr(status, field), dtype=float)[offset : offset + 7]
+        row[: len(values)] = values
+    return rows.reshape(-1)
 
 
 class DloPointsDecoder(LeafSystem):
@@ -245,12 +274,14 @@ class IiwaLcmInterface:
                     link.GetOutputPort(port), watchdog.GetInputPort(f"{link.channel}.{port}")
                 )
         self._joint_safety = []
+        decoders = []
         for index, arm in enumerate(self._arms):
             status_input = self._status_inputs[index if len(self._status_inputs) == 2 else 0]
             offset = 7 * index if len(self._status_inputs) == 1 else 0
             receiver = builder.AddNamedSystem(
                 f"{arm.name}.status_decoder", IiwaStatusDecoder(offset)
             )
+            decoders.append(receiver)
             builder.Connect(status_input.GetOutputPort("message"), receiver.get_input_port())
             builder.Connect(
                 receiver.GetOutputPort("position_measured"),
@@ -270,17 +301,19 @@ class IiwaLcmInterface:
             builder.Connect(
                 self._path.joint_positions(index), safety.GetInputPort("position_desired")
             )
-            builder.Connect(watchdog.get_output_port(), safety.GetInputPort("fault"))
+            builder.Connect(watchdog.GetOutputPort("fault"), safety.GetInputPort("fault"))
             self._joint_safety.append(safety)
         command_lcm = lcm  # The arms' bus, shared with the scenario's other users.
         if len(suffixes) == 1:  # Both arms' commands in one message, the left arm's first.
             both = builder.AddNamedSystem("joint_commands", Multiplexer([7, 7]))
             for index, safety in enumerate(self._joint_safety):
-                builder.Connect(safety.get_output_port(), both.get_input_port(index))
+                builder.Connect(
+                    safety.GetOutputPort("position_command"), both.get_input_port(index)
+                )
             command_sources = [("", both.get_output_port(), 14)]
         else:
             command_sources = [
-                (f"{arm.name}.", safety.get_output_port(), 7)
+                (f"{arm.name}.", safety.GetOutputPort("position_command"), 7)
                 for arm, safety in zip(self._arms, self._joint_safety, strict=True)
             ]
         for (prefix, source, num_joints), suffix in zip(command_sources, suffixes, strict=True):
@@ -305,9 +338,32 @@ class IiwaLcmInterface:
         )
         builder.ExportOutput(decoder.get_output_port(), "dlo_points")
         builder.ExportOutput(sensor.get_output_port(), "gripper_poses")
-        builder.ExportOutput(watchdog.get_output_port(), "fault")
+        builder.ExportOutput(watchdog.GetOutputPort("fault"), "fault")
+        self._export_log_ports(builder, decoders)
         self.diagram: Diagram = builder.Build()
         self.diagram.set_name("iiwa_lcm")
+
+    def _export_log_ports(self, builder: DiagramBuilder, decoders) -> None:
+        """Export what the run log records: `<arm>.joints` (35) per arm, the safety events of
+        the joint layers, the watchdog and the links (`<name>.safety_events`) and each link's
+        `<channel>.counts` [used, ignored]."""
+        for arm, decoder in zip(self._arms, decoders, strict=True):
+            builder.ExportOutput(decoder.GetOutputPort("joints"), f"{arm.name}.joints")
+        links = (*self._status_inputs, self._shape_input)
+        self.safety_event_ports = []
+        for system in (*self._joint_safety, self._watchdog, *links):
+            name = f"{system.get_name()}.safety_events"
+            builder.ExportOutput(system.GetOutputPort("safety_events"), name)
+            self.safety_event_ports.append(name)
+        self.link_count_ports = {}
+        for link in links:
+            builder.ExportOutput(link.GetOutputPort("counts"), f"{link.channel}.counts")
+            self.link_count_ports[link.channel] = f"{link.channel}.counts"
+
+    @property
+    def arm_names(self) -> list[str]:
+        """The arms' model instance names, gripper 1 first."""
+        return [arm.name for arm in self._arms]
 
     def connect(self) -> None:
         """Wait (wall clock) until every link speaks and the drivers' start-up passed; take the

@@ -22,6 +22,7 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.framework import LeafSystem
 
 from dlo_drake.hardware.message_stream import Arrival, Continuity, Problem, StreamState, judge
+from dlo_drake.hardware.safety import SafetyTally
 from dlo_drake.plants.arm_rig import StationError
 
 _log = logging.getLogger("dlo_drake.hardware")
@@ -151,6 +152,21 @@ class LinkState:
         )
 
 
+def ignored_tallies(channel: str, link: LinkState) -> tuple[SafetyTally, ...]:
+    """A SafetyTally "ignored: <kind>" per kind of message `link` ignored so far."""
+    latest = link.latest_problem
+    return tuple(
+        SafetyTally(
+            channel,
+            f"ignored: {kind}",
+            count,
+            float("nan"),
+            str(latest) if latest is not None and latest.kind == kind else "",
+        )
+        for kind, count in link.ignored.items()
+    )
+
+
 class LcmMessageInput(LeafSystem):
     """Every ``period`` seconds, handles the channel's pending messages and keeps the latest
     one to use (see the module docstring).
@@ -163,10 +179,13 @@ class LcmMessageInput(LeafSystem):
         - received_at
         - counts
         - since_used
+        - safety_events
 
     ``message`` (abstract) is the latest used message; ``received_at`` the time (s, on this
     diagram's clock) it was handled, -1 before any; ``counts`` [used, ignored];
-    ``since_used`` (abstract str) what arrived since the latest used message (LinkState).
+    ``since_used`` (abstract str) what arrived since the latest used message (LinkState);
+    ``safety_events`` (abstract) a safety.SafetyTally "ignored: <kind>" per kind of ignored
+    message (time unknown: NaN; the reason the latest problem's when it is of that kind).
 
     Args:
         lcm_url: the LCM URL.
@@ -225,6 +244,12 @@ class LcmMessageInput(LeafSystem):
             "since_used",
             lambda: AbstractValue.Make(""),
             lambda context, output: output.set_value(self._link(context).since_used()),
+            prerequisites_of_calc=ticket,
+        )
+        self.DeclareAbstractOutputPort(
+            "safety_events",
+            lambda: AbstractValue.Make(()),
+            lambda context, output: output.set_value(ignored_tallies(channel, self._link(context))),
             prerequisites_of_calc=ticket,
         )
 

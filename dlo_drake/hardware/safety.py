@@ -15,6 +15,11 @@ Two layers, each a pure function and the Drake system that applies it:
 The watchdog (`LinkWatchdog`) latches a fault when a robot's status or the shape has not
 brought a usable message for longer than its timeout, and says which link and what arrived
 instead.
+
+Events. The joint layer and the watchdog count what they did (clipped or held steps, a trip)
+in their state and expose it on output ``safety_events``: a tuple of `SafetyTally`, one per
+kind of event, with the total so far and the latest one's time, reason and values. A reader
+(the run log, dlo_drake.io.arm_logger) writes the events that are new since it last looked.
 """
 
 import dataclasses
@@ -22,6 +27,50 @@ import dataclasses
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
+
+
+@dataclasses.dataclass(frozen=True)
+class SafetyTally:
+    """How often one kind of safety event happened so far, and the latest one.
+
+    Attributes:
+        source: who saw it (a system's name or an LCM channel).
+        kind: "clip", "hold", "watchdog trip", "ignored: <problem kind>".
+        total: how many so far (ticks, trips or messages).
+        time_s: when the latest happened, s on the diagram's clock (NaN when unknown).
+        reason: why, for people.
+        values: the latest one's numbers (SI units).
+    """
+
+    source: str
+    kind: str
+    total: int
+    time_s: float
+    reason: str = ""
+    values: dict = dataclasses.field(default_factory=dict)
+
+
+# The reasons of a clip, by the code JointCommandSafety keeps in its state.
+_CLIP_REASONS = (
+    "the step exceeded the velocity limit",
+    "the target was outside the position limits less the margin",
+    "the target was not finite (held)",
+)
+
+
+def _clip_reason(command, last, max_step, lower, upper) -> tuple[int, int] | None:
+    """(reason code, first joint) of why `limit_joint_step` changed `command`, or None."""
+    command = np.asarray(command, dtype=float)
+    finite = np.isfinite(command)
+    if not np.all(finite):
+        return 2, int(np.flatnonzero(~finite)[0])
+    outside = np.flatnonzero((command < lower) | (command > upper))
+    if len(outside):
+        return 1, int(outside[0])
+    too_far = np.flatnonzero(np.abs(command - last) > max_step)
+    if len(too_far):
+        return 0, int(too_far[0])
+    return None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -122,6 +171,11 @@ class JointCommandSafety(LeafSystem):
         - fault
         output_ports:
         - position_command
+        - safety_events
+
+    ``safety_events`` (abstract) is (SafetyTally "clip", SafetyTally "hold"): the updates that
+    limited a step (values: the first limited joint, 1-based, its target and command in rad)
+    and the updates held on a fault.
 
     Call `start(context, q)` with the measured positions before running (no start-up jump).
 
@@ -150,21 +204,70 @@ class JointCommandSafety(LeafSystem):
         self._desired = self.DeclareVectorInputPort("position_desired", size)
         self._fault = self.DeclareVectorInputPort("fault", 1)
         self._command_index = self.DeclareDiscreteState(size)
+        # [clips, time, reason code, joint, target, command, holds, time]
+        self._tally_index = self.DeclareDiscreteState(np.array([0, np.nan, 0, 0, 0, 0, 0, np.nan]))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._step)
         self.DeclareStateOutputPort("position_command", self._command_index)
+        self.DeclareAbstractOutputPort(
+            "safety_events",
+            lambda: AbstractValue.Make(()),
+            self._calc_events,
+            prerequisites_of_calc={self.discrete_state_ticket(self._tally_index)},
+        )
 
     def start(self, context, positions: np.ndarray) -> None:
         """Hold `positions` (the measured ones) until the first update."""
         context.SetDiscreteState(self._command_index, np.asarray(positions, dtype=float))
 
     def _step(self, context, discrete_state):
+        tally = context.get_discrete_state(self._tally_index).get_value().copy()
         if self._fault.Eval(context)[0] > 0.5:
+            tally[6:8] = tally[6] + 1, context.get_time()
+            discrete_state.get_mutable_vector(self._tally_index).SetFromVector(tally)
             return
         last = context.get_discrete_state(self._command_index).get_value()
-        command = limit_joint_step(
-            self._desired.Eval(context), last, self._max_step, self._lower, self._upper
-        )
+        desired = self._desired.Eval(context)
+        command = limit_joint_step(desired, last, self._max_step, self._lower, self._upper)
         discrete_state.get_mutable_vector(self._command_index).SetFromVector(command)
+        clip = _clip_reason(desired, last, self._max_step, self._lower, self._upper)
+        if clip is not None:
+            code, joint = clip
+            tally[0:6] = (
+                tally[0] + 1,
+                context.get_time(),
+                code,
+                joint,
+                desired[joint],
+                command[joint],
+            )
+            discrete_state.get_mutable_vector(self._tally_index).SetFromVector(tally)
+
+    def _calc_events(self, context, output):
+        clips, clip_time, code, joint, target, command, holds, hold_time = (
+            context.get_discrete_state(self._tally_index).get_value()
+        )
+        name = self.get_name()
+        output.set_value(
+            (
+                SafetyTally(
+                    name,
+                    "clip",
+                    int(clips),
+                    float(clip_time),
+                    _CLIP_REASONS[int(code)] if clips else "",
+                    {"joint": int(joint) + 1, "target_rad": target, "command_rad": command}
+                    if clips
+                    else {},
+                ),
+                SafetyTally(
+                    name,
+                    "hold",
+                    int(holds),
+                    float(hold_time),
+                    "the fault input is set" if holds else "",
+                ),
+            )
+        )
 
 
 class LinkWatchdog(LeafSystem):
@@ -174,7 +277,9 @@ class LinkWatchdog(LeafSystem):
     (LcmMessageInput's port of that name).
 
     Output ``fault`` is 1.0 once latched, else 0.0; `fault_message(context)` names the first
-    link that failed, for how long and what arrived instead.
+    link that failed, for how long and what arrived instead. Output ``safety_events``
+    (abstract) is (SafetyTally "watchdog trip",): total 1 once latched, the reason the message
+    and the values the link and its silence (s).
 
     Args:
         links: (name, timeout in s) for each watched link.
@@ -201,8 +306,32 @@ class LinkWatchdog(LeafSystem):
         ]
         self._fault_index = self.DeclareDiscreteState(np.array([0.0]))
         self._message_index = self.DeclareAbstractState(AbstractValue.Make(""))
+        self._trip_index = self.DeclareDiscreteState(np.array([np.nan, -1.0, np.nan]))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._check)
         self.DeclareStateOutputPort("fault", self._fault_index)
+        self.DeclareAbstractOutputPort(
+            "safety_events",
+            lambda: AbstractValue.Make(()),
+            self._calc_events,
+            prerequisites_of_calc={self.all_state_ticket()},
+        )
+
+    def _calc_events(self, context, output):
+        tripped = context.get_discrete_state(self._fault_index).get_value()[0] > 0.5
+        time_s, link, silence = context.get_discrete_state(self._trip_index).get_value()
+        values = {"link": self._links[int(link)][0], "silence_s": silence} if tripped else {}
+        output.set_value(
+            (
+                SafetyTally(
+                    self.get_name(),
+                    "watchdog trip",
+                    int(tripped),
+                    float(time_s),
+                    self.fault_message(context) or "",
+                    values,
+                ),
+            )
+        )
 
     def fault_message(self, context) -> str | None:
         """Which link failed, for how long and what arrived instead, or None."""
@@ -212,12 +341,15 @@ class LinkWatchdog(LeafSystem):
         if context.get_discrete_state(self._fault_index).get_value()[0] > 0.5:
             return
         now = context.get_time()
-        for received, since_used, (name, timeout) in zip(
-            self._received, self._since_used, self._links, strict=True
+        for index, (received, since_used, (name, timeout)) in enumerate(
+            zip(self._received, self._since_used, self._links, strict=True)
         ):
             received_at = received.Eval(context)[0]
             if received_at >= 0 and now - received_at > timeout:
                 state.get_mutable_discrete_state(self._fault_index).SetFromVector([1.0])
+                state.get_mutable_discrete_state(self._trip_index).SetFromVector(
+                    [now, index, now - received_at]
+                )
                 state.get_mutable_abstract_state(self._message_index).set_value(
                     f"no valid message on {name}"
                     + (f" ({self._labels[name]})" if name in self._labels else "")

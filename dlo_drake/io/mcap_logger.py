@@ -126,6 +126,11 @@ class McapLogger(LeafSystem):
         """The log file."""
         return self._log.path
 
+    @property
+    def writer(self) -> RunLogWriter:
+        """The log's writer, for the systems that add topics to it (dlo_drake.io.arm_logger)."""
+        return self._log
+
     def write_final(self, context) -> bool:
         """Log the state in `context` (the logger's or its root's) stamped with its time, unless
         that time is the last sample's. Returns whether a sample was written."""

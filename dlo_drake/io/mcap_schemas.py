@@ -29,6 +29,31 @@ own timestamps), one message per sample on each topic but ``/dlo/plan``:
   gripper_velocity_command (6, m/s and rad/s), gripper_poses (6, m and rad: phi as the plant
   holds it, unwrapped, where the transforms' quaternions only know it modulo 2 pi)}.
 
+Runs on arms (`plant: !IiwaSim` or `!IiwaLcm`) add, written by `dlo_drake.io.arm_logger`:
+
+- ``/arms/left/joints`` and ``/arms/right/joints``, JSON (schema ``dlo_drake.ArmJoints``), every
+  ``ARM_LOG_PERIOD`` s of simulation time from t = 0 (the rate is also in metadata ``arms``):
+  {time_s, position_measured, position_commanded (rad), velocity_estimated (rad/s),
+  torque_measured, torque_external (N m)}, 7 numbers each, as the driver (simulated or real)
+  reports them.
+- ``/arms/transforms``, ``foxglove.FrameTransforms``, stamped with each joints sample:
+  ``world`` -> every link of both arms and their tools, frame ids ``<model>::<body>`` (e.g.
+  ``iiwa_left::iiwa_link_3``), from the measured joint positions.
+- ``/arms/scene``, ``foxglove.SceneUpdate``, written once at t = 0: one entity per link, in the
+  link's frame (frame-locked), holding the link's illustration geometry as primitives
+  (cylinders, spheres, cubes) in its own colour. With the transforms, Foxglove's 3D panel draws
+  the arms moving, with no configuration.
+- ``/safety/events``, JSON (schema ``dlo_drake.SafetyEvent``): one message per new safety
+  event seen at a joints sample: {time_s, source, kind, count (new since the last message of
+  this source and kind), total, reason, values}; kinds: ``clip`` (a joint step or position
+  limited), ``hold`` (the joint command held on a fault), ``ignored: <problem kind>`` (an LCM
+  message ignored) and ``watchdog trip``.
+- ``/lcm/links`` (real arms only), JSON (schema ``dlo_drake.LcmLinks``), once a second:
+  {time_s, links: {channel: {used, ignored}}}, the messages of each LCM link so far.
+
+Metadata ``arms`` {"json": {rate_hz, arms: {name: {topic, position_lower, position_upper,
+velocity_limit}}}} gives the joint limits (rad, rad/s) the report plots against.
+
 The file also holds the resolved scenario (attachment ``scenario.yaml``, media type
 application/yaml, and metadata ``scenario`` {"yaml": text}), metadata ``dlo_drake``
 {format, num_points, frame_id, period_s} and, when the run's code calls `write_summary` before
@@ -55,18 +80,28 @@ class AnnotatedFrame:
 
 __all__ = [
     "ANNOTATIONS_TOPIC",
+    "ARM_JOINTS_SCHEMA",
+    "ARM_JOINT_FIELDS",
+    "ARM_LOG_PERIOD",
+    "ARM_SCENE_TOPIC",
+    "ARM_TRANSFORMS_TOPIC",
     "AnnotatedFrame",
     "CAMERA_TOPIC",
     "COMMAND_SCHEMA",
     "COMMAND_TOPIC",
     "FORMAT",
     "GRIPPERS_TOPIC",
+    "LCM_LINKS_SCHEMA",
+    "LCM_LINKS_TOPIC",
     "MCAP_MAGIC",
     "METRICS_SCHEMA",
     "METRICS_TOPIC",
     "PLAN_TOPIC",
+    "SAFETY_EVENTS_TOPIC",
+    "SAFETY_EVENT_SCHEMA",
     "SAMPLE_TOPICS",
     "SCENE_TOPIC",
+    "arm_joints_topic",
     "file_descriptor_set",
 ]
 
@@ -78,6 +113,11 @@ ANNOTATIONS_TOPIC = "/camera/annotations"
 GRIPPERS_TOPIC = "/dlo/grippers"
 METRICS_TOPIC = "/dlo/metrics"
 COMMAND_TOPIC = "/dlo/command"
+ARM_TRANSFORMS_TOPIC = "/arms/transforms"
+ARM_SCENE_TOPIC = "/arms/scene"
+SAFETY_EVENTS_TOPIC = "/safety/events"
+LCM_LINKS_TOPIC = "/lcm/links"
+ARM_LOG_PERIOD = 0.02  # s: the arms' samples at 50 Hz.
 FORMAT = "dlo_drake.mcap_log/1"
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"  # The first and last bytes of an MCAP file.
@@ -113,6 +153,59 @@ COMMAND_SCHEMA = {
         "gripper_poses": _SIX,
     },
 }
+
+
+ARM_JOINT_FIELDS = (
+    "position_measured",
+    "position_commanded",
+    "velocity_estimated",
+    "torque_measured",
+    "torque_external",
+)
+_SEVEN = {"type": "array", "items": _NUMBER, "minItems": 7, "maxItems": 7}
+ARM_JOINTS_SCHEMA = {
+    "title": "dlo_drake.ArmJoints",
+    "description": "One arm's joints as its driver reports them: positions measured and "
+    "commanded (rad), velocity estimated (rad/s), torque measured and external (N m).",
+    "type": "object",
+    "properties": {"time_s": _NUMBER, **{field: _SEVEN for field in ARM_JOINT_FIELDS}},
+}
+SAFETY_EVENT_SCHEMA = {
+    "title": "dlo_drake.SafetyEvent",
+    "description": "New safety events of one source and kind (clip, hold, ignored: <problem>, "
+    "watchdog trip) since its last message: how many, the total so far, the latest one's "
+    "reason and values (SI units).",
+    "type": "object",
+    "properties": {
+        "time_s": _NUMBER,
+        "source": {"type": "string"},
+        "kind": {"type": "string"},
+        "count": {"type": "integer"},
+        "total": {"type": "integer"},
+        "reason": {"type": "string"},
+        "values": {"type": "object"},
+    },
+}
+LCM_LINKS_SCHEMA = {
+    "title": "dlo_drake.LcmLinks",
+    "description": "The messages used and ignored so far on each LCM link, by channel.",
+    "type": "object",
+    "properties": {
+        "time_s": _NUMBER,
+        "links": {
+            "type": "object",
+            "additionalProperties": {
+                "type": "object",
+                "properties": {"used": {"type": "integer"}, "ignored": {"type": "integer"}},
+            },
+        },
+    },
+}
+
+
+def arm_joints_topic(arm_name: str) -> str:
+    """The joints topic of an arm model instance: ``iiwa_left`` -> ``/arms/left/joints``."""
+    return f"/arms/{arm_name.removeprefix('iiwa_')}/joints"
 
 
 def file_descriptor_set(file: FileDescriptor) -> bytes:

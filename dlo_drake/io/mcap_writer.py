@@ -39,19 +39,29 @@ from foxglove_schemas_protobuf.PointsAnnotation_pb2 import PointsAnnotation
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from mcap.writer import CompressionType, Writer
 
+from dlo_drake.io.arm_scene import LinkGeometry, link_transforms, links_scene
 from dlo_drake.io.mcap_encoder import SceneEncoder, set_color, set_time
 from dlo_drake.io.mcap_schemas import (
     ANNOTATIONS_TOPIC,
+    ARM_JOINT_FIELDS,
+    ARM_JOINTS_SCHEMA,
+    ARM_SCENE_TOPIC,
+    ARM_TRANSFORMS_TOPIC,
     CAMERA_TOPIC,
     COMMAND_SCHEMA,
     COMMAND_TOPIC,
     FORMAT,
     GRIPPERS_TOPIC,
+    LCM_LINKS_SCHEMA,
+    LCM_LINKS_TOPIC,
     METRICS_SCHEMA,
     METRICS_TOPIC,
     PLAN_TOPIC,
+    SAFETY_EVENT_SCHEMA,
+    SAFETY_EVENTS_TOPIC,
     SCENE_TOPIC,
     AnnotatedFrame,
+    arm_joints_topic,
     file_descriptor_set,
 )
 from dlo_drake.metrics import iteration_metrics
@@ -253,11 +263,86 @@ class RunLogWriter:
                 self._add(topic, time_ns, data)
             self._last_time_ns = time_ns
         self._sequence += 1
+        self._flush_if_due()
+
+    def _flush_if_due(self) -> None:
         if (
             self._pending_bytes >= self._chunk_bytes
             or time.perf_counter() - self._last_flush >= self._flush_interval_s
         ):
             self.flush()
+
+    def write_arm_scene(
+        self, time_s: float, links: list[LinkGeometry], arms: Mapping[str, Mapping]
+    ) -> None:
+        """Write the arms' links' geometry on ``/arms/scene`` (once, before the first arm
+        sample) and metadata ``arms`` {rate_hz, arms: {name: {topic, limits}}}.
+
+        Args:
+            time_s: the stamp, s.
+            links: every link's frame id and shapes.
+            arms: {arm name: {"rate_hz": ..., "position_lower", "position_upper" (7, rad),
+                "velocity_limit" (7, rad/s)}}; the topics are added here.
+        """
+        self._register_once(ARM_SCENE_TOPIC, SceneUpdate.DESCRIPTOR)
+        self._register_once(ARM_TRANSFORMS_TOPIC, FrameTransforms.DESCRIPTOR)
+        time_ns = round(time_s * 1e9)
+        with _signals_deferred():
+            self._add(ARM_SCENE_TOPIC, time_ns, links_scene(time_ns, links))
+        self.write_json_metadata(
+            "arms", {name: {"topic": arm_joints_topic(name), **info} for name, info in arms.items()}
+        )
+
+    def write_arm_sample(
+        self,
+        time_s: float,
+        joints: Mapping[str, np.ndarray],
+        frame_ids: list[str],
+        link_poses: np.ndarray,
+    ) -> None:
+        """Write one sample of the arms: each arm's joints on ``/arms/<side>/joints`` and the
+        links' poses on ``/arms/transforms``, stamped `time_s` (s).
+
+        Args:
+            joints: {arm name: (5, 7) rows in the order of ARM_JOINT_FIELDS (rad, rad/s, N m)}.
+            frame_ids: the links' frame ids, as in the scene.
+            link_poses: (L, 7) [x, y, z, qw, qx, qy, qz] of each link in ``world``, m.
+        """
+        if self._closed:
+            raise ValueError(f"{self._path}: the run log is closed")
+        time_ns = round(time_s * 1e9)
+        messages = []
+        for name, values in joints.items():
+            topic = arm_joints_topic(name)
+            self._register_json_once(topic, ARM_JOINTS_SCHEMA)
+            rows = np.asarray(values, dtype=float).reshape(len(ARM_JOINT_FIELDS), 7).tolist()
+            message = {"time_s": float(time_s), **dict(zip(ARM_JOINT_FIELDS, rows, strict=True))}
+            messages.append((topic, _json_bytes(message)))
+        self._register_once(ARM_TRANSFORMS_TOPIC, FrameTransforms.DESCRIPTOR)
+        messages.append((ARM_TRANSFORMS_TOPIC, link_transforms(time_ns, frame_ids, link_poses)))
+        with _signals_deferred():
+            for topic, data in messages:
+                self._add(topic, time_ns, data)
+        self._sequence += 1
+        self._flush_if_due()
+
+    def write_safety_events(self, events: list[Mapping]) -> None:
+        """Write safety events on ``/safety/events``, each stamped with its ``time_s`` (s); see
+        dlo_drake.io.mcap_schemas for the fields."""
+        if not events:
+            return
+        self._register_json_once(SAFETY_EVENTS_TOPIC, SAFETY_EVENT_SCHEMA)
+        with _signals_deferred():
+            for event in events:
+                data = json.dumps(dict(event), default=_json_default).encode()
+                self._add(SAFETY_EVENTS_TOPIC, round(event["time_s"] * 1e9), data)
+
+    def write_lcm_links(self, time_s: float, links: Mapping[str, Mapping[str, int]]) -> None:
+        """Write the LCM links' counts {channel: {"used": n, "ignored": m}} on ``/lcm/links``."""
+        self._register_json_once(LCM_LINKS_TOPIC, LCM_LINKS_SCHEMA)
+        message = {"time_s": float(time_s), "links": {k: dict(v) for k, v in links.items()}}
+        with _signals_deferred():
+            self._add(LCM_LINKS_TOPIC, round(time_s * 1e9), _json_bytes(message))
 
     def write_image(self, time_s: float, image_bgr: np.ndarray, frame_id: str = "camera") -> None:
         """Write a camera frame (H x W x 3 BGR, uint8) on ``/camera/color`` as a JPEG
@@ -326,6 +411,14 @@ class RunLogWriter:
                 descriptor.full_name, "protobuf", file_descriptor_set(descriptor.file)
             )
             self._channels[topic] = self._writer.register_channel(topic, "protobuf", schema)
+
+    def _register_json_once(self, topic: str, schema_json: dict) -> None:
+        """A JSON channel for `topic`, registered with its JSON schema on first use."""
+        if topic not in self._channels:
+            schema = self._writer.register_schema(
+                schema_json["title"], "jsonschema", json.dumps(schema_json).encode()
+            )
+            self._channels[topic] = self._writer.register_channel(topic, "json", schema)
 
     def _add(self, topic: str, time_ns: int, data: bytes) -> None:
         self._writer.add_message(

@@ -8,7 +8,9 @@ quasi-static mass-spring DLO, which is also SceneGraph geometry (a chain of caps
 
 The station exports the same ports as the mass-spring plant (`gripper_velocity_command` in,
 `dlo_points` and `gripper_poses` out), so the controller cannot tell them apart, plus
-`desired_gripper_poses`, `joint_limit_status`, `query_object` and each arm's `*.state`. With a
+`desired_gripper_poses`, `joint_limit_status`, `query_object`, each arm's `*.state` and each
+arm's `*.joints` (35: the driver's position measured and commanded, velocity estimated, torque
+measured and external, 7 each, rad, rad/s, N m; what the real arms' status reports). With a
 camera it also exports `color_image`: the station's whole scene (arms, tools, table, gantry and
 the DLO) rendered by a `TopCamera` (dlo_drake.perception.camera); the red jaw of gripper 1's tool
 is the VFP's marker. `camera_calibration()` maps its pixels to the DLO plane (z =
@@ -27,6 +29,7 @@ from pydrake.geometry import SceneGraph
 from pydrake.manipulation import IiwaDriver, SimIiwaDriver
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
+from pydrake.systems.primitives import Multiplexer
 
 from dlo_drake.dlo import DloParams
 from dlo_drake.dlo_geometry import add_dlo_geometry
@@ -46,6 +49,15 @@ from dlo_drake.plants.joint_limit_monitor import JointLimitMonitor
 from dlo_drake.plants.mass_spring import MassSpringModel, gripper_poses_from_points
 
 __all__ = ["CLAMP_HIDDEN_LENGTH", "FRONT_CAMERA", "IiwaStation", "StationError", "add_arms_and_dlo"]
+
+# The driver's outputs in an arm's `*.joints` port, in order (the lcmt_iiwa_status fields).
+DRIVER_JOINT_OUTPUTS = (
+    "position_measured",
+    "position_commanded",
+    "velocity_estimated",
+    "torque_measured",
+    "torque_external",
+)
 
 # The cable's length inside a tool's jaw, from the clamp point c_1 to the jaw's face the cable
 # leaves through, m: half the jaw's 0.04 m along the heading (models/tools/*.sdf).
@@ -116,11 +128,16 @@ class IiwaStation:
             )
             driver.set_name(f"{arm.name}.driver")
             builder.Connect(self._path.joint_positions(index), driver.GetInputPort("position"))
+            joints = builder.AddNamedSystem(f"{arm.name}.joints", Multiplexer([7] * 5))
+            for port, name in enumerate(DRIVER_JOINT_OUTPUTS):
+                builder.Connect(driver.GetOutputPort(name), joints.get_input_port(port))
+            builder.ExportOutput(joints.get_output_port(), f"{arm.name}.joints")
         builder.ExportOutput(
             self._path.command.GetOutputPort("desired_gripper_poses"), "desired_gripper_poses"
         )
         self.diagram: Diagram = builder.Build()
         self.diagram.set_name("iiwa_station")
+        self.arm_names = [arm.name for arm in self._arms]
 
     def set_initial_state(self, station_context) -> None:
         """Start the differential-IK integrators at the arms' initial configurations."""

@@ -88,13 +88,13 @@ def test_a_fault_holds_the_last_command():
     safety_context = safety.GetMyMutableContextFromRoot(context)
     safety.start(safety_context, np.zeros(2))
     simulator.AdvanceTo(0.0)  # The update at t = 0: one step of 0.9 x 2 x 0.005 rad.
-    np.testing.assert_allclose(safety.get_output_port().Eval(safety_context), [0.009, 0.009])
+    np.testing.assert_allclose(safety.GetOutputPort("position_command").Eval(safety_context), [0.009, 0.009])
     simulator.AdvanceTo(1.0)
-    np.testing.assert_allclose(safety.get_output_port().Eval(safety_context), [0.5, 0.9])
+    np.testing.assert_allclose(safety.GetOutputPort("position_command").Eval(safety_context), [0.5, 0.9])
     fault.get_mutable_source_value(fault.GetMyMutableContextFromRoot(context)).SetFromVector([1.0])
     safety.start(safety_context, [0.2, 0.3])
     simulator.AdvanceTo(2.0)
-    np.testing.assert_array_equal(safety.get_output_port().Eval(safety_context), [0.2, 0.3])
+    np.testing.assert_array_equal(safety.GetOutputPort("position_command").Eval(safety_context), [0.2, 0.3])
 
 
 def test_the_watchdog_names_the_link_its_silence_and_what_came_instead():
@@ -114,10 +114,10 @@ def test_the_watchdog_names_the_link_its_silence_and_what_came_instead():
     simulator = Simulator(diagram)
     watchdog_context = watchdog.GetMyContextFromRoot(simulator.get_context())
     simulator.AdvanceTo(0.1)
-    assert watchdog.get_output_port().Eval(watchdog_context)[0] == 0.0
+    assert watchdog.GetOutputPort("fault").Eval(watchdog_context)[0] == 0.0
     assert watchdog.fault_message(watchdog_context) is None
     simulator.AdvanceTo(0.2)
-    assert watchdog.get_output_port().Eval(watchdog_context)[0] == 1.0
+    assert watchdog.GetOutputPort("fault").Eval(watchdog_context)[0] == 1.0
     assert watchdog.fault_message(watchdog_context) == (
         "no valid message on B for 105 ms (timeout 100 ms); 20 messages arrived since, all "
         "ignored, the latest: wrong size (...)"
