@@ -24,16 +24,19 @@ from mcap.stream_reader import StreamReader
 
 from dlo_drake.io.mcap_schemas import (
     ANNOTATIONS_TOPIC,
+    ARM_JOINT_FIELDS,
     CAMERA_TOPIC,
     COMMAND_TOPIC,
+    LCM_LINKS_TOPIC,
     MCAP_MAGIC,
     METRICS_TOPIC,
     PLAN_TOPIC,
+    SAFETY_EVENTS_TOPIC,
     SAMPLE_TOPICS,
     SCENE_TOPIC,
     AnnotatedFrame,
 )
-from dlo_drake.io.run_record import RunRecord
+from dlo_drake.io.run_record import ArmSamples, RunRecord
 from dlo_drake.io.run_summary import RunSummary
 
 __all__ = ["AnnotatedFrame", "last_camera_frame", "read_run", "schema_names"]
@@ -195,9 +198,17 @@ def read_run(path: str | Path) -> RunRecord:
     pending: dict[int, dict[str, bytes]] = {}  # Stamps whose sample is not whole yet.
     samples: dict[int, tuple] = {}  # Stamp -> (points, target, poses, command, metrics).
     last_plan = []
+    arm_messages: dict[str, list[bytes]] = {}  # Joints topic -> messages.
+    safety_events, lcm_links = [], []
 
     def take(topic: str, message: Message) -> None:
-        if topic == PLAN_TOPIC:
+        if topic.startswith("/arms/") and topic.endswith("/joints"):
+            arm_messages.setdefault(topic, []).append(message.data)
+        elif topic == SAFETY_EVENTS_TOPIC:
+            safety_events.append(json.loads(message.data))
+        elif topic == LCM_LINKS_TOPIC:
+            lcm_links.append(json.loads(message.data))
+        elif topic == PLAN_TOPIC:
             last_plan[:] = [message.data]
         elif topic in SAMPLE_TOPICS:
             sample = pending.setdefault(message.log_time, {})
@@ -229,6 +240,7 @@ def read_run(path: str | Path) -> RunRecord:
     else:
         scenario_yaml = ""
     summary = records.metadata.get("summary")
+    arms_info = records.metadata.get("arms")
     return RunRecord(
         times=np.array([sample["time_s"] for sample in metrics], dtype=float),
         points=np.array(points, dtype=float).reshape(len(stamps), num_points, 2),
@@ -244,7 +256,40 @@ def read_run(path: str | Path) -> RunRecord:
             if summary is not None
             else None
         ),
+        arms=(
+            _arm_samples(json.loads(arms_info["json"]), arm_messages)
+            if arms_info is not None
+            else None
+        ),
+        safety_events=sorted(safety_events, key=lambda event: event["time_s"]),
+        lcm_links=lcm_links,
     )
+
+
+def _arm_samples(info: dict, messages: dict[str, list[bytes]]) -> dict[str, ArmSamples]:
+    """{arm: its samples} from metadata ``arms`` and the joints topics' messages (null, a
+    non-finite number in the log, reads as NaN)."""
+    arms = {}
+    for name, arm in info.items():
+        decoded = sorted(
+            (json.loads(data) for data in messages.get(arm["topic"], [])),
+            key=lambda sample: sample["time_s"],
+        )
+        fields = {
+            field: np.array(
+                [[np.nan if v is None else v for v in sample[field]] for sample in decoded],
+                dtype=float,
+            ).reshape(-1, 7)
+            for field in ARM_JOINT_FIELDS
+        }
+        arms[name] = ArmSamples(
+            times=np.array([sample["time_s"] for sample in decoded], dtype=float),
+            **fields,
+            position_lower=np.asarray(arm["position_lower"], dtype=float),
+            position_upper=np.asarray(arm["position_upper"], dtype=float),
+            velocity_limit=np.asarray(arm["velocity_limit"], dtype=float),
+        )
+    return arms
 
 
 def read_json_metadata(path: str | Path, name: str) -> dict | None:

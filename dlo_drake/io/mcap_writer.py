@@ -286,6 +286,7 @@ class RunLogWriter:
         """
         self._register_once(ARM_SCENE_TOPIC, SceneUpdate.DESCRIPTOR)
         self._register_once(ARM_TRANSFORMS_TOPIC, FrameTransforms.DESCRIPTOR)
+        self._register_json_once(SAFETY_EVENTS_TOPIC, SAFETY_EVENT_SCHEMA)  # Even if none come.
         time_ns = round(time_s * 1e9)
         with _signals_deferred():
             self._add(ARM_SCENE_TOPIC, time_ns, links_scene(time_ns, links))

@@ -69,6 +69,35 @@ def plot_error(record: RunRecord, path: Path) -> None:
     plt.close(figure)
 
 
+def plot_joints(record: RunRecord, path: Path) -> None:
+    """Per arm (one column each): the 7 measured joint positions within their limits (0 the
+    lower limit, 1 the upper), and the tracking error, commanded minus measured (mrad)."""
+    arms = record.arms or {}
+    figure, axes = plt.subplots(2, len(arms), figsize=(6 * len(arms), 7), squeeze=False)
+    for column, (name, arm) in enumerate(arms.items()):
+        span = arm.position_upper - arm.position_lower
+        fraction = (arm.position_measured - arm.position_lower) / span
+        error = (arm.position_commanded - arm.position_measured) * 1e3
+        top, bottom = axes[0, column], axes[1, column]
+        for joint in range(7):
+            top.plot(arm.times, fraction[:, joint], lw=1.0, label=f"joint {joint + 1}")
+            bottom.plot(arm.times, error[:, joint], lw=0.8, label=f"joint {joint + 1}")
+        for limit in (0.0, 1.0):
+            top.axhline(limit, color="red", lw=1.0, ls="--")
+        top.set_ylim(-0.05, 1.05)
+        closest = np.nanmin(np.minimum(fraction, 1 - fraction)) if len(arm.times) else np.nan
+        top.set_title(f"{name}: joint positions in their limits (margin >= {closest:.0%})")
+        top.set_ylabel("(q - lower) / (upper - lower)")
+        worst = np.nanmax(np.abs(error)) if len(arm.times) else np.nan
+        bottom.set_title(f"{name}: commanded - measured (max |e| {worst:.2f} mrad)")
+        bottom.set_ylabel("error (mrad)")
+        bottom.set_xlabel("time (s)")
+        top.legend(loc="best", fontsize=7, ncol=4)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
 def report_markdown(record: RunRecord) -> str:
     """A small markdown table of the run's outcome."""
     final = record.metrics[-1]
@@ -92,12 +121,16 @@ def report_markdown(record: RunRecord) -> str:
 
 
 def write_report(record: RunRecord, out: Path) -> list[Path]:
-    """Write shapes.png, error.png and report.md into `out`; returns their paths."""
+    """Write shapes.png, error.png, report.md and, for a run on arms, joints.png into `out`;
+    returns their paths."""
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / "shapes.png", out / "error.png", out / "report.md"]
     plot_shapes(record, paths[0])
     plot_error(record, paths[1])
     paths[2].write_text(report_markdown(record))
+    if record.arms:
+        paths.append(out / "joints.png")
+        plot_joints(record, paths[-1])
     return paths
 
 

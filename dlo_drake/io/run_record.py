@@ -8,6 +8,30 @@ from dlo_drake.io.run_summary import RunSummary
 
 
 @dataclasses.dataclass(frozen=True)
+class ArmSamples:
+    """One arm's logged joints (SI units: rad, rad/s, N m), sampled at the arms' rate.
+
+    Attributes:
+        times: (S,) simulation time of each sample, s.
+        position_measured, position_commanded: (S, 7) rad.
+        velocity_estimated: (S, 7) rad/s.
+        torque_measured, torque_external: (S, 7) N m.
+        position_lower, position_upper: (7,) the joint position limits, rad.
+        velocity_limit: (7,) rad/s.
+    """
+
+    times: np.ndarray
+    position_measured: np.ndarray
+    position_commanded: np.ndarray
+    velocity_estimated: np.ndarray
+    torque_measured: np.ndarray
+    torque_external: np.ndarray
+    position_lower: np.ndarray
+    position_upper: np.ndarray
+    velocity_limit: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
 class RunRecord:
     """One closed-loop run, sampled at every control tick (SI units: m, rad, s).
 
@@ -22,6 +46,10 @@ class RunRecord:
         metrics: one dict per control iteration (see dlo_drake.io.mcap_log).
         scenario_yaml: the resolved scenario, as YAML text.
         summary: the run's summary, when the log holds it (else None).
+        arms: {arm model instance name: its samples} of a run on arms (else None).
+        safety_events: the safety events, in time order (dlo_drake.io.mcap_schemas).
+        lcm_links: the LCM links' counts once a second: {time_s, links: {channel: {used,
+            ignored}}}.
     """
 
     times: np.ndarray
@@ -34,3 +62,6 @@ class RunRecord:
     metrics: list[dict]
     scenario_yaml: str
     summary: RunSummary | None = None
+    arms: dict[str, ArmSamples] | None = None
+    safety_events: list[dict] = dataclasses.field(default_factory=list)
+    lcm_links: list[dict] = dataclasses.field(default_factory=list)

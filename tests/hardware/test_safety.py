@@ -88,13 +88,19 @@ def test_a_fault_holds_the_last_command():
     safety_context = safety.GetMyMutableContextFromRoot(context)
     safety.start(safety_context, np.zeros(2))
     simulator.AdvanceTo(0.0)  # The update at t = 0: one step of 0.9 x 2 x 0.005 rad.
-    np.testing.assert_allclose(safety.GetOutputPort("position_command").Eval(safety_context), [0.009, 0.009])
+    np.testing.assert_allclose(
+        safety.GetOutputPort("position_command").Eval(safety_context), [0.009, 0.009]
+    )
     simulator.AdvanceTo(1.0)
-    np.testing.assert_allclose(safety.GetOutputPort("position_command").Eval(safety_context), [0.5, 0.9])
+    np.testing.assert_allclose(
+        safety.GetOutputPort("position_command").Eval(safety_context), [0.5, 0.9]
+    )
     fault.get_mutable_source_value(fault.GetMyMutableContextFromRoot(context)).SetFromVector([1.0])
     safety.start(safety_context, [0.2, 0.3])
     simulator.AdvanceTo(2.0)
-    np.testing.assert_array_equal(safety.GetOutputPort("position_command").Eval(safety_context), [0.2, 0.3])
+    np.testing.assert_array_equal(
+        safety.GetOutputPort("position_command").Eval(safety_context), [0.2, 0.3]
+    )
 
 
 def test_the_watchdog_names_the_link_its_silence_and_what_came_instead():

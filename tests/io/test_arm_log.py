@@ -1,0 +1,257 @@
+"""The arms in the run log: joints, links for Foxglove's 3D panel, safety events, LCM links."""
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+from mcap.reader import make_reader
+from pydrake.common.value import AbstractValue
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource, LogVectorOutput
+
+from dlo_drake.diagram import build_diagram
+from dlo_drake.hardware.lcm_io import LinkState, ignored_tallies
+from dlo_drake.hardware.message_stream import Problem
+from dlo_drake.hardware.safety import JointCommandSafety, LinkWatchdog
+from dlo_drake.io.arm_logger import ArmLogger
+from dlo_drake.io.mcap_reader import read_run, schema_names
+from dlo_drake.io.mcap_schemas import ARM_JOINT_FIELDS, ARM_LOG_PERIOD
+from dlo_drake.io.mcap_writer import RunLogWriter
+from dlo_drake.io.report import write_report
+from dlo_drake.plants.iiwa_station import IiwaStation
+from dlo_drake.scenario import load_scenario
+from dlo_drake.task import task_shapes
+
+ROOT = Path(__file__).parents[2]
+IIWA_SIM = ROOT / "diagrams" / "iiwa_sim.yaml"
+DIRECTIVES = "package://dlo_drake_models/dual_iiwa_table.dmd.yaml"
+DURATION = 2.0  # s of simulated time: two control ticks.
+TOOL_CLAMP = np.array([0.0, 0.0, 0.15])  # The clamp frame in tool_body (models/tools/*.sdf).
+
+
+@dataclasses.dataclass
+class ArmRun:
+    path: Path
+    scenario: object
+
+
+@pytest.fixture(scope="module")
+def arm_run(tmp_path_factory) -> ArmRun:
+    """U1 on the simulated arms for DURATION s, logged."""
+    scenario = load_scenario(IIWA_SIM, "U1")
+    path = tmp_path_factory.mktemp("arms") / "run.mcap"
+    loop = build_diagram(scenario, *task_shapes(scenario), log_path=path)
+    simulator = Simulator(loop.diagram)
+    loop.set_initial_state(simulator.get_mutable_context())
+    simulator.AdvanceTo(DURATION)
+    loop.logger.close()
+    return ArmRun(path, scenario)
+
+
+def _messages(path: Path, topic: str) -> list:
+    with open(path, "rb") as stream:
+        return [
+            (message.log_time, message.data)
+            for _, _, message in make_reader(stream).iter_messages(topics=[topic])
+        ]
+
+
+def test_the_arm_topics_have_their_schemas_and_rate(arm_run):
+    names = schema_names(arm_run.path)
+    assert names["/arms/left/joints"] == names["/arms/right/joints"] == "dlo_drake.ArmJoints"
+    assert names["/arms/transforms"] == "foxglove.FrameTransforms"
+    assert names["/arms/scene"] == "foxglove.SceneUpdate"
+    assert names["/safety/events"] == "dlo_drake.SafetyEvent"
+    stamps = np.array([stamp for stamp, _ in _messages(arm_run.path, "/arms/left/joints")])
+    expected = np.arange(0, round(DURATION / ARM_LOG_PERIOD) + 1) * ARM_LOG_PERIOD
+    np.testing.assert_allclose(stamps * 1e-9, expected, atol=1e-9)
+    assert 1 / ARM_LOG_PERIOD >= 20
+    for _, data in _messages(arm_run.path, "/arms/right/joints"):
+        sample = json.loads(data)
+        assert set(sample) == {"time_s", *ARM_JOINT_FIELDS}
+        assert all(len(sample[field]) == 7 for field in ARM_JOINT_FIELDS)
+    assert len(_messages(arm_run.path, "/arms/transforms")) == len(stamps)
+
+
+def test_the_reader_returns_what_the_station_output(arm_run, tmp_path):
+    """Every sample read back is the station's `<arm>.joints` output that a vector log sink
+    sampled at the same times, bit for bit (the arms moved by a constant command)."""
+    scenario = arm_run.scenario
+    initial, _ = task_shapes(scenario)
+    station = IiwaStation(scenario.plant, scenario.plant_dlo_params(), initial)
+    builder = DiagramBuilder()
+    system = builder.AddSystem(station.diagram)
+    command = builder.AddSystem(ConstantVectorSource([0.02, 0.01, 0.1, -0.02, 0.0, 0.0]))
+    builder.Connect(command.get_output_port(), system.GetInputPort("gripper_velocity_command"))
+    writer = RunLogWriter(tmp_path / "station.mcap", num_points=2, scenario_yaml="")
+    logger = builder.AddSystem(ArmLogger(writer, scenario.plant.directives, station.arm_names))
+    sinks = {}
+    for name in station.arm_names:
+        port = system.GetOutputPort(f"{name}.joints")
+        builder.Connect(port, logger.GetInputPort(f"{name}.joints"))
+        sinks[name] = LogVectorOutput(port, builder, ARM_LOG_PERIOD)
+    simulator = Simulator(builder.Build())
+    context = simulator.get_mutable_context()
+    station.set_initial_state(system.GetMyMutableContextFromRoot(context))
+    simulator.AdvanceTo(0.5)
+    writer.close()
+    record = read_run(tmp_path / "station.mcap")
+    assert set(record.arms) == {"iiwa_left", "iiwa_right"}
+    for name, sink in sinks.items():
+        log, arm = sink.FindLog(context), record.arms[name]
+        np.testing.assert_array_equal(arm.times, log.sample_times())
+        logged = np.concatenate([getattr(arm, field) for field in ARM_JOINT_FIELDS], axis=1)
+        np.testing.assert_array_equal(logged, log.data().T)
+        assert np.ptp(arm.position_measured, axis=0).max() > 1e-3  # The arm moved.
+        assert np.all(arm.position_lower < arm.position_measured)
+        assert np.all(arm.position_measured < arm.position_upper)
+        np.testing.assert_allclose(arm.position_upper, [2.96706, 2.0944] * 3 + [3.05433])
+        assert np.any(arm.torque_measured != 0) and np.all(np.isfinite(arm.torque_external))
+
+
+def test_the_links_are_drawn_where_the_arms_hold_the_cable(arm_run):
+    """Foxglove's view: every link's frame has a transform from world, the scene's entities are
+    locked to those frames, and each tool's clamp (from its transform) is at the gripper pose
+    of /dlo/grippers at the same stamp, at the clamp height."""
+    ((_, scene_data),) = _messages(arm_run.path, "/arms/scene")
+    scene = SceneUpdate.FromString(scene_data)
+    entities = {entity.id: entity for entity in scene.entities}
+    links = [f"{arm}::iiwa_link_{i}" for arm in ("iiwa_left", "iiwa_right") for i in range(8)]
+    assert set(links) | {"tool_left::tool_body", "tool_right::tool_body"} <= set(entities)
+    for link in links:
+        entity = entities[link]
+        assert entity.frame_id == link and entity.frame_locked
+        assert len(entity.cylinders) >= 1
+    # The model's shapes (models/iiwa14/iiwa14.sdf): link 0's base, link 1's body and shoulder.
+    (base,) = entities["iiwa_left::iiwa_link_0"].cylinders
+    assert (base.size.x, base.size.y, base.size.z) == pytest.approx((0.2, 0.2, 0.1575))
+    assert base.pose.position.z == pytest.approx(0.07875)
+    link_1 = entities["iiwa_right::iiwa_link_1"]
+    assert link_1.cylinders[0].size.z == pytest.approx(0.18)
+    assert link_1.spheres[0].size.x == pytest.approx(0.14)
+    assert link_1.spheres[0].pose.position.z == pytest.approx(0.2025)
+    (jaw,) = entities["tool_left::tool_body"].cubes
+    assert (jaw.size.x, jaw.size.y, jaw.size.z) == pytest.approx((0.04, 0.03, 0.03))
+    transforms = {
+        stamp: {t.child_frame_id: t for t in FrameTransforms.FromString(data).transforms}
+        for stamp, data in _messages(arm_run.path, "/arms/transforms")
+    }
+    grippers = _messages(arm_run.path, "/dlo/grippers")
+    assert len(grippers) == round(DURATION) + 1
+    height = arm_run.scenario.plant.clamp_height
+    for stamp, data in grippers:
+        frames = transforms[stamp]
+        assert all(frames[link].parent_frame_id == "world" for link in links)
+        for transform in FrameTransforms.FromString(data).transforms:
+            tool = {"gripper_1": "tool_left", "gripper_2": "tool_right"}[transform.child_frame_id]
+            clamp = _apply(frames[f"{tool}::tool_body"], TOOL_CLAMP)
+            gripper = transform.translation
+            np.testing.assert_allclose(clamp, [gripper.x, gripper.y, height], atol=2e-3)
+    first, last = min(transforms), max(transforms)
+    moved = _position(transforms[last]["iiwa_right::iiwa_link_7"]) - _position(
+        transforms[first]["iiwa_right::iiwa_link_7"]
+    )
+    assert np.linalg.norm(moved) > 1e-3
+
+
+def _position(transform) -> np.ndarray:
+    return np.array([transform.translation.x, transform.translation.y, transform.translation.z])
+
+
+def _apply(transform, point: np.ndarray) -> np.ndarray:
+    """The point (in the child frame) in the parent frame."""
+    q = transform.rotation
+    w, u = q.w, np.array([q.x, q.y, q.z])
+    rotated = point + 2.0 * np.cross(u, np.cross(u, point) + w * point)
+    return _position(transform) + rotated
+
+
+def test_the_report_draws_the_joints(arm_run, tmp_path):
+    paths = write_report(read_run(arm_run.path), tmp_path)
+    assert tmp_path / "joints.png" in paths
+    assert (tmp_path / "joints.png").stat().st_size > 10_000
+
+
+def test_a_clip_a_hold_and_a_trip_are_logged(tmp_path):
+    """A target past the limits is clipped at every update (one event a sample, counting the
+    updates), a fault then holds; the watchdog's trip is one event with its reason; the LCM
+    links' counts are written once a second."""
+    builder = DiagramBuilder()
+    period = 0.005
+    safety = builder.AddNamedSystem(
+        "iiwa_left.joint_safety",
+        JointCommandSafety(-np.ones(7), np.ones(7), np.full(7, 2.0), period, margin=0.1),
+    )
+    desired = builder.AddSystem(ConstantVectorSource([5.0] + [0.0] * 6))  # Joint 1 past.
+    builder.Connect(desired.get_output_port(), safety.GetInputPort("position_desired"))
+    watchdog = builder.AddNamedSystem("watchdog", LinkWatchdog([("IIWA_STATUS", 0.5)], period))
+    received = builder.AddSystem(ConstantVectorSource([0.0]))
+    builder.Connect(received.get_output_port(), watchdog.GetInputPort("IIWA_STATUS.received_at"))
+    text = builder.AddSystem(ConstantValueSource(AbstractValue.Make("nothing arrived since")))
+    builder.Connect(text.get_output_port(), watchdog.GetInputPort("IIWA_STATUS.since_used"))
+    builder.Connect(watchdog.GetOutputPort("fault"), safety.GetInputPort("fault"))
+    path = tmp_path / "events.mcap"
+    writer = RunLogWriter(path, num_points=2, scenario_yaml="")
+    logger = builder.AddSystem(
+        ArmLogger(
+            writer,
+            DIRECTIVES,
+            ["iiwa_left", "iiwa_right"],
+            num_safety_sources=2,
+            link_channels=("IIWA_STATUS",),
+        )
+    )
+    for index, system in enumerate((safety, watchdog)):
+        builder.Connect(
+            system.GetOutputPort("safety_events"), logger.GetInputPort(f"safety_events_{index}")
+        )
+    counts = builder.AddSystem(ConstantVectorSource([40.0, 3.0]))
+    builder.Connect(counts.get_output_port(), logger.GetInputPort("IIWA_STATUS.counts"))
+    for name in ("iiwa_left", "iiwa_right"):
+        joints = builder.AddSystem(ConstantVectorSource(np.zeros(35)))
+        builder.Connect(joints.get_output_port(), logger.GetInputPort(f"{name}.joints"))
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(1.0)
+    writer.close()
+
+    events = read_run(path).safety_events
+    clips = [e for e in events if e["kind"] == "clip"]
+    holds = [e for e in events if e["kind"] == "hold"]
+    (trip,) = [e for e in events if e["kind"] == "watchdog trip"]
+    # Updates at 0, 5, ..., 500 ms clip; at 505 ms the watchdog trips (its unrestricted update
+    # comes before the discrete ones) and the joint layer holds from then to 995 ms.
+    assert sum(e["count"] for e in clips) == clips[-1]["total"] == 101
+    assert clips[0]["source"] == "iiwa_left.joint_safety"
+    assert clips[0]["values"]["joint"] == 1 and clips[0]["values"]["target_rad"] == 5.0
+    assert all(
+        e["reason"] == "the target was outside the position limits less the margin" for e in clips
+    )
+    # The first event, at the 20 ms sample: the updates at 0, 5, 10 and 15 ms, the latest's
+    # command four steps of 0.9 x the velocity limit x period from 0.
+    assert clips[0]["count"] == 4 and math.isclose(clips[0]["time_s"], 0.015)
+    assert clips[0]["values"]["command_rad"] == pytest.approx(4 * 0.9 * 2.0 * period)
+    assert clips[-1]["values"]["command_rad"] == pytest.approx(0.9)  # The limit less the margin.
+    assert sum(e["count"] for e in holds) == holds[-1]["total"] == 99
+    assert trip["source"] == "watchdog" and trip["total"] == 1
+    assert math.isclose(trip["time_s"], 0.505)
+    assert trip["reason"].startswith("no valid message on IIWA_STATUS for 505 ms")
+    assert trip["values"] == {"link": "IIWA_STATUS", "silence_s": pytest.approx(0.505)}
+    links = read_run(path).lcm_links
+    assert [entry["time_s"] for entry in links] == [0.0, 1.0]
+    assert links[0]["links"] == {"IIWA_STATUS": {"used": 40, "ignored": 3}}
+
+
+def test_ignored_messages_are_tallied_by_kind():
+    link = LinkState(
+        ignored={"jump": 2, "wrong size": 1}, latest_problem=Problem("jump", "joint 3 moved")
+    )
+    jump, size = ignored_tallies("IIWA_STATUS", link)
+    assert (jump.kind, jump.total, jump.reason) == ("ignored: jump", 2, "jump (joint 3 moved)")
+    assert (size.kind, size.total, size.reason) == ("ignored: wrong size", 1, "")
+    assert math.isnan(jump.time_s)
