@@ -17,7 +17,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem
 
-from dlo_drake.io.arm_scene import LinkGeometry, LinkShape
+from dlo_drake.io.arm_scene import LinkGeometry, LinkShape, LinkTransformsEncoder, quaternions_wxyz
 from dlo_drake.io.mcap_schemas import ARM_LOG_PERIOD
 from dlo_drake.io.mcap_writer import RunLogWriter
 from dlo_drake.plants.arm_rig import load_directives
@@ -135,6 +135,7 @@ class ArmLogger(LeafSystem):
         self._instances = [plant.GetModelInstanceByName(name) for name in arm_names]
         self._bodies = self._moving_bodies_and_arms()
         self._frame_ids = [_frame_id(plant, body) for body in self._bodies]
+        self._transforms = LinkTransformsEncoder(self._frame_ids)
         self._plant_context = plant.CreateDefaultContext()
         self._joints = [self.DeclareVectorInputPort(f"{name}.joints", 35) for name in arm_names]
         self._names = list(arm_names)
@@ -172,12 +173,13 @@ class ArmLogger(LeafSystem):
         """(L, 7) [x, y, z, qw, qx, qy, qz] of every link for the arms' joint positions (rad)."""
         for instance, q in zip(self._instances, positions, strict=True):
             self._plant.SetPositions(self._plant_context, instance, q)
-        return np.array(
+        matrices = np.array(
             [
-                _pose_row(self._plant.EvalBodyPoseInWorld(self._plant_context, body))
+                self._plant.EvalBodyPoseInWorld(self._plant_context, body).GetAsMatrix34()
                 for body in self._bodies
             ]
         )
+        return np.concatenate([matrices[:, :, 3], quaternions_wxyz(matrices[:, :, :3])], axis=1)
 
     def _moving_bodies_and_arms(self) -> list:
         """Every body of the arms' instances, then the other bodies the arms carry (the
@@ -200,9 +202,9 @@ class ArmLogger(LeafSystem):
         measured = [values[:7] for values in joints.values()]
         poses = self.link_poses(measured) if np.all(np.isfinite(measured)) else None
         if poses is not None:
-            self._writer.write_arm_sample(time_s, joints, self._frame_ids, poses)
+            self._writer.write_arm_sample(time_s, joints, self._transforms, poses)
         else:  # No kinematics without measured positions: the joints alone.
-            self._writer.write_arm_sample(time_s, joints, [], np.zeros((0, 7)))
+            self._writer.write_arm_sample(time_s, joints)
         self._writer.write_safety_events(self._new_events(context, time_s))
 
     def _new_events(self, context, time_s: float) -> list[dict]:

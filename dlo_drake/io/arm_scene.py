@@ -6,12 +6,20 @@ model and hands them here as plain numbers."""
 import dataclasses
 
 import numpy as np
+from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 
-from dlo_drake.io.mcap_encoder import set_color, set_time
+from dlo_drake.io.mcap_encoder import _Sentinels, _StampedElements, _timestamp, set_color, set_time
 
-__all__ = ["LinkGeometry", "LinkShape", "link_transforms", "links_scene"]
+__all__ = [
+    "LinkGeometry",
+    "LinkShape",
+    "LinkTransformsEncoder",
+    "link_transforms",
+    "links_scene",
+    "quaternions_wxyz",
+]
 
 SHAPE_KINDS = ("cylinder", "sphere", "box")
 
@@ -86,3 +94,50 @@ def link_transforms(
         rotation = transform.rotation
         rotation.w, rotation.x, rotation.y, rotation.z = row[3:7]
     return message.SerializeToString()
+
+
+class LinkTransformsEncoder:
+    """Serializes ``/arms/transforms`` for a fixed list of frames: the same bytes as
+    `link_transforms`, written into a template (mcap_encoder's stamped elements), a few
+    microseconds a sample rather than a protobuf message built field by field."""
+
+    def __init__(self, frame_ids: list[str], parent: str = "world"):
+        self.frame_ids = list(frame_ids)
+        sentinel = _Sentinels()
+        transforms = []
+        for frame_id in self.frame_ids:
+            transform = FrameTransform(parent_frame_id=parent, child_frame_id=frame_id)
+            for vector, names in ((transform.translation, "xyz"), (transform.rotation, "wxyz")):
+                for name in names:
+                    setattr(vector, name, sentinel())
+            transforms.append(transform)
+        self._elements = _StampedElements(
+            FrameTransforms.DESCRIPTOR.fields_by_name["transforms"], transforms, sentinel.values
+        )
+
+    def encode(self, time_ns: int, poses: np.ndarray) -> bytes:
+        """The serialized FrameTransforms for `poses` (L, 7) [x, y, z, qw, qx, qy, qz]."""
+        values = np.asarray(poses, dtype=float).reshape(-1)  # The sentinels' order.
+        return self._elements.encode(_timestamp(time_ns), values)
+
+
+def quaternions_wxyz(rotations: np.ndarray) -> np.ndarray:
+    """(L, 4) unit quaternions (w, x, y, z) of (L, 3, 3) rotation matrices.
+
+    Each row of `candidates` is 4 q_i q for i = w, x, y, z; the one with the largest q_i^2 (its
+    own i-th entry) is normalized, which is accurate for every rotation (Shepperd's method)."""
+    R = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
+    r00, r01, r02 = R[:, 0, 0], R[:, 0, 1], R[:, 0, 2]
+    r10, r11, r12 = R[:, 1, 0], R[:, 1, 1], R[:, 1, 2]
+    r20, r21, r22 = R[:, 2, 0], R[:, 2, 1], R[:, 2, 2]
+    candidates = np.stack(
+        [
+            [1 + r00 + r11 + r22, r21 - r12, r02 - r20, r10 - r01],
+            [r21 - r12, 1 + r00 - r11 - r22, r01 + r10, r02 + r20],
+            [r02 - r20, r01 + r10, 1 - r00 + r11 - r22, r12 + r21],
+            [r10 - r01, r02 + r20, r12 + r21, 1 - r00 - r11 + r22],
+        ]
+    ).transpose(2, 0, 1)  # (L, candidate, component)
+    rows = np.arange(len(R))
+    best = candidates[rows, np.argmax(candidates[:, [0, 1, 2, 3], [0, 1, 2, 3]], axis=1)]
+    return best / np.linalg.norm(best, axis=1, keepdims=True)

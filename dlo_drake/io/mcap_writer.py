@@ -39,7 +39,7 @@ from foxglove_schemas_protobuf.PointsAnnotation_pb2 import PointsAnnotation
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from mcap.writer import CompressionType, Writer
 
-from dlo_drake.io.arm_scene import LinkGeometry, link_transforms, links_scene
+from dlo_drake.io.arm_scene import LinkGeometry, LinkTransformsEncoder, links_scene
 from dlo_drake.io.mcap_encoder import SceneEncoder, set_color, set_time
 from dlo_drake.io.mcap_schemas import (
     ANNOTATIONS_TOPIC,
@@ -298,16 +298,17 @@ class RunLogWriter:
         self,
         time_s: float,
         joints: Mapping[str, np.ndarray],
-        frame_ids: list[str],
-        link_poses: np.ndarray,
+        links: LinkTransformsEncoder | None = None,
+        link_poses: np.ndarray | None = None,
     ) -> None:
         """Write one sample of the arms: each arm's joints on ``/arms/<side>/joints`` and the
         links' poses on ``/arms/transforms``, stamped `time_s` (s).
 
         Args:
             joints: {arm name: (5, 7) rows in the order of ARM_JOINT_FIELDS (rad, rad/s, N m)}.
-            frame_ids: the links' frame ids, as in the scene.
-            link_poses: (L, 7) [x, y, z, qw, qx, qy, qz] of each link in ``world``, m.
+            links: the encoder of the links' transforms (their frame ids, as in the scene).
+            link_poses: (L, 7) [x, y, z, qw, qx, qy, qz] of each link in ``world``, m; with
+                None (no measured positions yet), no transforms are written.
         """
         if self._closed:
             raise ValueError(f"{self._path}: the run log is closed")
@@ -319,8 +320,9 @@ class RunLogWriter:
             rows = np.asarray(values, dtype=float).reshape(len(ARM_JOINT_FIELDS), 7).tolist()
             message = {"time_s": float(time_s), **dict(zip(ARM_JOINT_FIELDS, rows, strict=True))}
             messages.append((topic, _json_bytes(message)))
-        self._register_once(ARM_TRANSFORMS_TOPIC, FrameTransforms.DESCRIPTOR)
-        messages.append((ARM_TRANSFORMS_TOPIC, link_transforms(time_ns, frame_ids, link_poses)))
+        if links is not None and link_poses is not None:
+            self._register_once(ARM_TRANSFORMS_TOPIC, FrameTransforms.DESCRIPTOR)
+            messages.append((ARM_TRANSFORMS_TOPIC, links.encode(time_ns, link_poses)))
         with _signals_deferred():
             for topic, data in messages:
                 self._add(topic, time_ns, data)

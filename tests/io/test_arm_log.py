@@ -11,6 +11,7 @@ from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from mcap.reader import make_reader
 from pydrake.common.value import AbstractValue
+from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource, LogVectorOutput
@@ -20,6 +21,7 @@ from dlo_drake.hardware.lcm_io import LinkState, ignored_tallies
 from dlo_drake.hardware.message_stream import Problem
 from dlo_drake.hardware.safety import JointCommandSafety, LinkWatchdog
 from dlo_drake.io.arm_logger import ArmLogger
+from dlo_drake.io.arm_scene import LinkTransformsEncoder, link_transforms, quaternions_wxyz
 from dlo_drake.io.mcap_reader import read_run, schema_names
 from dlo_drake.io.mcap_schemas import ARM_JOINT_FIELDS, ARM_LOG_PERIOD
 from dlo_drake.io.mcap_writer import RunLogWriter
@@ -255,3 +257,23 @@ def test_ignored_messages_are_tallied_by_kind():
     assert (jump.kind, jump.total, jump.reason) == ("ignored: jump", 2, "jump (joint 3 moved)")
     assert (size.kind, size.total, size.reason) == ("ignored: wrong size", 1, "")
     assert math.isnan(jump.time_s)
+
+
+def test_quaternions_and_the_transforms_template_match_drakes():
+    """The vectorized rotation-to-quaternion equals Drake's (up to sign) for random rotations
+    and the half-turns where the trace vanishes; the template-written FrameTransforms parse as
+    the message built field by field."""
+    rng = np.random.default_rng(3)
+    rotations = [RotationMatrix(RollPitchYaw(*rng.uniform(-np.pi, np.pi, 3))) for _ in range(50)]
+    rotations += [RotationMatrix.MakeXRotation(np.pi), RotationMatrix.MakeZRotation(np.pi)]
+    rotations += [RotationMatrix(RollPitchYaw(np.pi, 0.0, np.pi / 2)), RotationMatrix()]
+    ours = quaternions_wxyz(np.array([r.matrix() for r in rotations]))
+    drakes = np.array([r.ToQuaternion().wxyz() for r in rotations])
+    np.testing.assert_allclose(np.abs(np.sum(ours * drakes, axis=1)), 1.0, atol=1e-12)
+    frames = [f"link_{i}" for i in range(len(rotations))]
+    poses = np.concatenate([rng.normal(size=(len(rotations), 3)), ours], axis=1)
+    poses[0, :3] = 0.0  # Zeros are written explicitly into the template, and still parse.
+    encoded = LinkTransformsEncoder(frames).encode(1_234_567_890, poses)
+    assert FrameTransforms.FromString(encoded) == FrameTransforms.FromString(
+        link_transforms(1_234_567_890, frames, poses)
+    )
