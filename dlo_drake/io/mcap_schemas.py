@@ -117,7 +117,7 @@ ARM_TRANSFORMS_TOPIC = "/arms/transforms"
 ARM_SCENE_TOPIC = "/arms/scene"
 SAFETY_EVENTS_TOPIC = "/safety/events"
 LCM_LINKS_TOPIC = "/lcm/links"
-ARM_LOG_PERIOD = 0.02  # s: the arms' samples at 50 Hz.
+ARM_LOG_PERIOD = 0.04  # s: the arms' samples at 25 Hz.
 FORMAT = "dlo_drake.mcap_log/1"
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"  # The first and last bytes of an MCAP file.

@@ -234,10 +234,12 @@ def test_a_clip_a_hold_and_a_trip_are_logged(tmp_path):
     assert all(
         e["reason"] == "the target was outside the position limits less the margin" for e in clips
     )
-    # The first event, at the 20 ms sample: the updates at 0, 5, 10 and 15 ms, the latest's
-    # command four steps of 0.9 x the velocity limit x period from 0.
-    assert clips[0]["count"] == 4 and math.isclose(clips[0]["time_s"], 0.015)
-    assert clips[0]["values"]["command_rad"] == pytest.approx(4 * 0.9 * 2.0 * period)
+    # The first event, at the first sample after t = 0: the updates before it, the latest's
+    # command that many steps of 0.9 x the velocity limit x period from 0.
+    steps = round(ARM_LOG_PERIOD / period)
+    assert clips[0]["count"] == steps
+    assert math.isclose(clips[0]["time_s"], ARM_LOG_PERIOD - period)
+    assert clips[0]["values"]["command_rad"] == pytest.approx(steps * 0.9 * 2.0 * period)
     assert clips[-1]["values"]["command_rad"] == pytest.approx(0.9)  # The limit less the margin.
     assert sum(e["count"] for e in holds) == holds[-1]["total"] == 99
     assert trip["source"] == "watchdog" and trip["total"] == 1
