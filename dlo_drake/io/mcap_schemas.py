@@ -43,16 +43,19 @@ Runs on arms (`plant: !IiwaSim` or `!IiwaLcm`) add, written by `dlo_drake.io.arm
   link's frame (frame-locked), holding the link's illustration geometry as primitives
   (cylinders, spheres, cubes) in its own colour. With the transforms, Foxglove's 3D panel draws
   the arms moving, with no configuration.
-- ``/safety/events``, JSON (schema ``dlo_drake.SafetyEvent``): one message per new safety
-  event seen at a joints sample: {time_s, source, kind, count (new since the last message of
-  this source and kind), total, reason, values}; kinds: ``clip`` (a joint step or position
-  limited), ``hold`` (the joint command held on a fault), ``ignored: <problem kind>`` (an LCM
-  message ignored) and ``watchdog trip``.
+- ``/safety/events``, JSON (schema ``dlo_drake.SafetyEvent``): at each joints sample, one
+  message per source and kind that had new events since the last sample: {time_s (of the
+  latest, or the sample's when unknown), source, kind, count (new since the last message of
+  this source and kind), total, reason, values (the latest's)}; kinds: ``clip`` (a joint step
+  or position limited), ``hold`` (the joint command held on a fault), ``ignored: <problem
+  kind>`` (an LCM message ignored) and ``watchdog trip``. The safety layer is on the real arms'
+  side (dlo_drake.hardware.safety): a simulated-arms log has the topic, with no messages.
 - ``/lcm/links`` (real arms only), JSON (schema ``dlo_drake.LcmLinks``), once a second:
   {time_s, links: {channel: {used, ignored}}}, the messages of each LCM link so far.
 
-Metadata ``arms`` {"json": {rate_hz, arms: {name: {topic, position_lower, position_upper,
-velocity_limit}}}} gives the joint limits (rad, rad/s) the report plots against.
+Metadata ``arms`` {"json": {arm name: {topic, rate_hz, position_lower, position_upper,
+velocity_limit}}} gives each arm's topic, sampling rate and joint limits (rad, rad/s), which the
+report plots against.
 
 The file also holds the resolved scenario (attachment ``scenario.yaml``, media type
 application/yaml, and metadata ``scenario`` {"yaml": text}), metadata ``dlo_drake``

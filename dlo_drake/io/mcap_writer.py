@@ -276,7 +276,7 @@ class RunLogWriter:
         self, time_s: float, links: list[LinkGeometry], arms: Mapping[str, Mapping]
     ) -> None:
         """Write the arms' links' geometry on ``/arms/scene`` (once, before the first arm
-        sample) and metadata ``arms`` {rate_hz, arms: {name: {topic, limits}}}.
+        sample) and metadata ``arms`` {name: {topic, rate_hz, limits}}.
 
         Args:
             time_s: the stamp, s.
