@@ -1,4 +1,4 @@
-# Closed-loop shape control on the quasi-static mass-spring plant (REFERENCE.md sections 1-8).
+# Closed-loop shape control on the quasi-static mass-spring plant (docs/method.md).
 #
 # Every scenario: DLO1 (L = 0.7 m, d = 7 mm, E = 126 MPa), N = 10, ISG with lambda = 10 mm,
 # 0.030 m/s and 0.080 rad/s, 20 K iteration budget, e_mean < 0.01 L (the paper's defaults, set

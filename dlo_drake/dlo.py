@@ -1,4 +1,4 @@
-"""Physical parameters of a deformable linear object (REFERENCE.md sections 1, 5, 6).
+"""Physical parameters of a deformable linear object (docs/method.md, Plant and Parameters).
 
 A DLO of length L and circular cross-section of diameter d, Young's modulus E, is represented by
 N points spaced `segment_length = L / (N - 1)` apart. The mass-spring stiffnesses follow

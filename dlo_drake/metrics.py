@@ -1,4 +1,4 @@
-"""Shape error metrics (REFERENCE.md section 4, paper eq. 18-21).
+"""Shape error metrics (docs/method.md, Metrics; paper eq. 18-21).
 
 `e_n = ||s_n - c_n||` in m for each point; `e_mean` its mean; `e_std` its sample standard
 deviation (the paper's eq. 21 lost its square). A run converges when `e_mean < threshold`,

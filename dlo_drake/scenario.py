@@ -123,7 +123,7 @@ class IsgConfig:
 
 @dataclasses.dataclass
 class ControllerConfig:
-    """The OCP shape controller and its iteration scheme (REFERENCE.md section 3)."""
+    """The OCP shape controller and its iteration scheme (docs/method.md, Controller)."""
 
     period: float = 1.0  # Control period dt, s: one OCP solve per period.
     max_linear_speed: float = 0.030  # v_lin, m/s.

@@ -1,9 +1,9 @@
-"""Planar shapes of a deformable linear object (REFERENCE.md sections 1 and 7).
+"""Planar shapes of a deformable linear object (docs/method.md, Conventions and Shapes).
 
 A DLO shape is an `(N, 2)` array of points in the table plane, spaced `l_s = L / (N - 1)` apart
-(REFERENCE.md section 1). This module provides:
+(docs/method.md, Conventions). This module provides:
 
-- the named shape families of the authors' MATLAB prototype (`des_profile.m`): a dense curve per
+- the shape families of the authors' MATLAB prototype (docs/method.md, Shapes): a dense curve per
   family (`family_curve`), sampled to N points at chord `l_s` (`sample_at_chord`) and placed in
   the plane (`family_shape`);
 - rigid transforms of point lists (`translate`, `rotate`, `mirror`, `reverse`);
@@ -158,7 +158,7 @@ def _check_family(family) -> str:
 def family_curve(family: str, length: float, samples: int = 4000) -> np.ndarray:
     """Dense curve of a shape family for a DLO of length L, before placement.
 
-    The families (REFERENCE.md section 7, from the authors' prototype `des_profile.m`), with
+    The families (docs/method.md, Shapes, from the authors' MATLAB prototype), with
     `L = length` and `r` a scale ratio:
 
     - ``I``: `y = 0`, x in [0, L]. (The prototype's x in [0, 1] only serves L <= 1 m.)

@@ -1,4 +1,4 @@
-"""Diminishing-rigidity Jacobian of the DLO points w.r.t. the gripper poses (REFERENCE.md s. 3).
+"""Diminishing-rigidity Jacobian of the DLO points w.r.t. the grippers (docs/method.md, Controller).
 
 Each point c_n is guided by ONE gripper, the nearest along the DLO (paper eq. 16): gripper 1
 guides points with eta^1_n = n - 1 < eta^2_n = N - n segments to it, gripper 2 the others (the

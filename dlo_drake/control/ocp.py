@@ -1,4 +1,4 @@
-"""The shape controller's optimization control problem (REFERENCE.md section 3, paper eq. 13).
+"""The shape controller's optimization control problem (docs/method.md, Controller; paper eq. 13).
 
 Each control iteration, with current points c, target shape c^kappa and Jacobian J:
 

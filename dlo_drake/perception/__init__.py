@@ -1,4 +1,4 @@
-"""Perception: the DLO's points from a top-view camera (REFERENCE.md section 9).
+"""Perception: the DLO's points from a top-view camera (docs/method.md, Perception).
 
 - `vfp`: virtual feature points, the pure OpenCV detector (`detect`, `VfpConfig`, `VfpResult`,
   the typed `VfpError`s, `debug_image`, and `vfp_command` for the CLI).

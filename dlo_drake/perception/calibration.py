@@ -1,4 +1,4 @@
-"""Table-plane calibration: pixels <-> metres on the table (REFERENCE.md section 9).
+"""Table-plane calibration: pixels <-> metres on the table (docs/method.md, Perception).
 
 The DLO lies on the table, the plane z = `plane_height` of the world frame, so a top-view camera
 maps table points to pixels by a plane homography `H` (3x3, metres -> pixels):

@@ -1,4 +1,4 @@
-"""Intermediary Shapes Generation (ISG) and its baselines (REFERENCE.md section 2).
+"""Intermediary Shapes Generation (ISG) and its baselines (docs/method.md, Planning).
 
 ISG plans a sequence of K shapes from the initial shape `c0` to the desired shape `s`: the point
 that moves most (sigma) travels on a straight line in steps of `lambda` (m), and every other
@@ -101,7 +101,7 @@ def generate_intermediary_shapes(
 def _isg(
     initial: np.ndarray, desired: np.ndarray, step: float, num_shapes: int, pivot: str
 ) -> np.ndarray:
-    """The ISG recursion of REFERENCE.md section 2, steps 1-6."""
+    """The ISG recursion of docs/method.md, Planning, steps 1-6."""
     sigma = pivot_index(initial, desired, pivot)
     delta = desired[sigma] - initial[sigma]
     shapes = np.empty((num_shapes,) + initial.shape)

@@ -1,4 +1,4 @@
-"""Quasi-static mass-spring model of a deformable linear object (REFERENCE.md sections 1 and 5).
+"""Quasi-static mass-spring model of a deformable linear object (docs/method.md, Plant).
 
 Model. The DLO lies in the table plane and is represented by N points ``c = [c_1 .. c_N]`` (an
 ``(N, 2)`` array, m) joined by N - 1 linear springs of rest length ``l_s = L / (N - 1)`` (m) and
@@ -120,7 +120,7 @@ def _as_points(points, name: str, num_points: int | None = None) -> np.ndarray:
 
 
 def clamp_points(gripper_poses: np.ndarray, segment_length: float) -> np.ndarray:
-    """The four points the grippers clamp (REFERENCE.md section 1).
+    """The four points the grippers clamp (docs/method.md, Conventions).
 
     Args:
         gripper_poses: ``[x1, y1, phi1, x2, y2, phi2]`` (m, m, rad, m, m, rad); ``(x_m, y_m)`` is
@@ -275,7 +275,7 @@ def _assembly_indices(n: int):
 
 
 class MassSpringModel:
-    """The quasi-static mass-spring DLO of REFERENCE.md section 5.
+    """The quasi-static mass-spring DLO of docs/method.md, Plant.
 
     Args:
         params: the DLO; uses ``num_points`` N, ``segment_length`` l_s (m), ``ks`` (N/m) and

@@ -1,4 +1,4 @@
-"""Tests of the quasi-static mass-spring DLO model (REFERENCE.md sections 1 and 5)."""
+"""Tests of the quasi-static mass-spring DLO model (docs/method.md, Conventions and Plant)."""
 
 import math
 
