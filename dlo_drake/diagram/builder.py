@@ -69,6 +69,7 @@ def build_diagram(
         np.asarray(plant_initial_points, dtype=float),
         camera,
         lcm=_add_lcm_bus(builder, scenario) if plant_type.lcm else None,
+        desired_points=np.asarray(desired_points, dtype=float),
     )
     plant = registry.adder(plant_type)(builder, request)
     true_points = _add_true_points(builder, scenario, plant)

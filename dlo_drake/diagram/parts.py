@@ -27,12 +27,15 @@ class PlantRequest:
             the shape source renders one from the plant's ports); None without a camera.
         lcm: the LCM bus the plant's config names (one DrakeLcm per bus), for plants
             registered with `lcm`; else None.
+        desired_points: the desired shape at the controller's N, (N, 2) in m (plants with
+            arms check that it is within their reach).
     """
 
     scenario: "Scenario"
     initial_points: np.ndarray
     camera: TopCamera | None
     lcm: DrakeLcmInterface | None = None
+    desired_points: np.ndarray | None = None
 
 
 @dataclasses.dataclass(frozen=True)

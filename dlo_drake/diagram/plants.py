@@ -6,6 +6,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from dlo_drake.diagram.parts import ArmPorts, Plant, PlantCamera, PlantRequest
 from dlo_drake.hardware.lcm_iiwa import IiwaLcmInterface
+from dlo_drake.plants.arm_rig import require_reachable
 from dlo_drake.plants.gripper_slip import Slip
 from dlo_drake.plants.iiwa_station import CLAMP_HIDDEN_LENGTH, IiwaStation
 from dlo_drake.plants.mass_spring import gripper_poses_from_points
@@ -61,6 +62,7 @@ def add_multibody_cable(builder: DiagramBuilder, request: PlantRequest) -> Plant
 def add_iiwa_sim(builder: DiagramBuilder, request: PlantRequest) -> Plant:
     """`!IiwaSim`: the two simulated iiwa arms' station, rendering the camera if there is one."""
     config = request.scenario.plant
+    _require_desired_reach(request)
     station = IiwaStation(
         config, request.scenario.plant_dlo_params(), request.initial_points, request.camera
     )
@@ -94,6 +96,7 @@ def add_iiwa_lcm(builder: DiagramBuilder, request: PlantRequest) -> Plant:
     """`!IiwaLcm`: the LCM interface to the two real arms (or the fake station). Its `connect`
     waits for both arms, a settled status clock, the drivers' start guard and the shape."""
     scenario = request.scenario
+    _require_desired_reach(request)
     interface = IiwaLcmInterface(
         scenario.plant,
         scenario.dlo_params(),
@@ -123,3 +126,16 @@ def add_iiwa_lcm(builder: DiagramBuilder, request: PlantRequest) -> Plant:
             },
         ),
     )
+
+
+def _require_desired_reach(request: PlantRequest) -> None:
+    """The arms must reach the desired shape's clamp poses: else a StationError now, not a run
+    that tries for its whole budget."""
+    if request.desired_points is not None:
+        config = request.scenario.plant
+        require_reachable(
+            config.directives,
+            gripper_poses_from_points(request.desired_points),
+            config.clamp_height,
+            "desired pose",
+        )

@@ -116,9 +116,17 @@ def _arm_model(plant: MultibodyPlant, arm_name: str, tool_name: str) -> ArmModel
     )
 
 
-def initial_configuration(arm: ArmModel, planar: np.ndarray, height: float) -> np.ndarray:
+def initial_configuration(
+    arm: ArmModel, planar: np.ndarray, height: float, what: str = "initial pose"
+) -> np.ndarray:
     """Joint positions (rad) that put the clamp at the planar pose (x, y, phi) at `height`
     with the tool vertical, within the joint limits' margin.
+
+    Args:
+        arm: the arm.
+        planar: the clamp's planar pose [x m, y m, phi rad].
+        height: the clamp's height above the table, m.
+        what: the pose's name in the error ("initial pose", "desired pose", ...).
 
     Raises:
         StationError: no seed reaches it.
@@ -147,9 +155,23 @@ def initial_configuration(arm: ArmModel, planar: np.ndarray, height: float) -> n
         if result.is_success():
             return result.GetSolution(q)
     raise StationError(
-        f"the initial pose of {arm.name}'s clamp (x={planar[0]:.3f} m, y={planar[1]:.3f} m, "
+        f"the {what} of {arm.name}'s clamp (x={planar[0]:.3f} m, y={planar[1]:.3f} m, "
         f"phi={planar[2]:.3f} rad) is out of its reach with the tool vertical"
     )
+
+
+def require_reachable(directives: str, poses: np.ndarray, height: float, what: str) -> None:
+    """Check that both arms of `directives` can put their clamps at `poses` ([x1, y1, phi1,
+    x2, y2, phi2], m and rad) at `height` (m) with the tool vertical.
+
+    Raises:
+        StationError: naming the arm and the pose out of its reach (`what`, e.g. "desired
+            pose").
+    """
+    plant = MultibodyPlant(0.0)
+    load_directives(plant, directives)
+    for index, arm in enumerate(arm_models(plant)):
+        initial_configuration(arm, poses[3 * index : 3 * index + 3], height, what)
 
 
 def differential_ik(

@@ -177,6 +177,12 @@ CASES = [
         override="{plant: !IiwaSim {}, task: {initial: {position: [3.0, 0.0]}}}",
     ),
     Case(
+        "desired shape out of the arms' reach",
+        "desired shape 3 m away on the arms",
+        "desired pose of iiwa_left's clamp",
+        override="{plant: !IiwaSim {}, task: {desired: {position: [3.0, 0.0]}}}",
+    ),
+    Case(
         "negative true DLO length",
         "plant_dlo: {length: -0.7}",
         "plant_dlo.length",
