@@ -2,25 +2,18 @@
 DLO) seen by a `TopCamera` (by default the iiwa station's FRONT_CAMERA), published on LCM as
 JPEG drake.lcmt_image_array, as a camera driver would (`dlo-drake fake-station --camera`).
 
-The frames are rendered in a process of their own. A 640x480 frame of the station takes 60 to
-130 ms to render with VTK on a CPU, and the render holds Python's GIL throughout: rendered in the
-station's process, it stopped the arms' 200 Hz status for that long (measured: status gaps up
-to 1.2 s and 0.6 x real time at 5 frames/s on a loaded 2-core machine), past the controller's
-100 ms status watchdog. So the station only writes a snapshot of what the camera sees (its
-time, the plant's joint positions and the DLO points) into shared memory every frame period
+The frames are rendered in a process of their own. A render of the station with VTK on a CPU
+takes far longer than the arms' 5 ms status period and holds Python's GIL throughout: rendered
+in the station's process, it would stop the arms' status past the controller's 100 ms status
+watchdog. So the station only writes a snapshot of what the camera sees (its time, the plant's
+joint positions and the DLO points) into shared memory every frame period
 (`SceneSnapshotWriter`); the camera process poses a copy of the scene (`StationScene`) from
 the newest snapshot, renders it, stamps the frame with the snapshot's time (µs, the station's
 clock) and publishes it. A snapshot that arrives while a frame renders replaces the waiting one:
-a slow render lowers the frame rate, never the station's pace. Frames arrive 60 to 130 ms after
-the instant they show, like a real camera's.
-
-Measured on 2 cores (`dlo-drake fake-station ... --camera`, 12 s): the station keeps 1.000 x
-real time and its status gaps stay within 15 ms at 5 and at 10 frames/s. The default 5
-frames/s costs the camera process about a third of a core, what a 2-core machine can spare
-beside the station (half a core), the controller (0.4) and camera-shapes (0.1). The camera
-process runs at a lower priority (nice +5): on a busy machine the arms' status comes first and
-the frames come later or fewer (at +10 a busy machine starved it of frames for over a second;
-at +5, 4 of 4 U1 runs through it converged with a load of 3 to 6 on 2 cores).
+a slow render lowers the frame rate, never the station's pace; frames arrive a render's time
+after the instant they show, like a real camera's. The camera process runs at a lower priority
+(nice +5): on a busy machine the arms' status comes first and the frames come later or fewer.
+The frame rate and render cost are measured by `benchmarks/frame_sources.py`.
 
 The camera process ignores SIGINT (a terminal's Ctrl-C goes to the station, which stops it) and
 ends when the station closes it or exits.

@@ -52,8 +52,8 @@ grippers by the tangent predictor: the first-order motion of the equilibrium for
 Hessian factor is reused when the guess is that call's result). For large gripper motions, or
 when the guess's Hessian is indefinite, the guess moved rigidly with each gripper (blended
 linearly along the DLO) is also tried, and the lower-energy candidate wins. The four clamped
-points are then set exactly. Warm-started from the previous equilibrium after a gripper step of
-3 mm / 8 mrad, a call takes about 2 Newton iterations and 0.2-0.3 ms (N = 10 to 80).
+points are then set exactly. Warm-started from the previous equilibrium after a control step, a
+call takes a few Newton iterations (its cost: `benchmarks/plant_equilibrium.py`).
 
 Accuracy. A clamped segment's heading is the tangent at its midpoint, so the discrete rod behaves
 like a continuous one clamped half a segment inside each end: its shape converges to the
