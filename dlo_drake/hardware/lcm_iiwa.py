@@ -44,6 +44,7 @@ from pydrake.systems.lcm import LcmPublisherSystem
 from pydrake.systems.primitives import Multiplexer
 
 from dlo_drake.dlo import DloParams
+from dlo_drake.hardware.command_timing import CommandTimingRecorder
 from dlo_drake.hardware.lcm_io import (
     LcmMessageInput,
     dlo_points_problem,
@@ -150,6 +151,7 @@ class IiwaLcmInterface:
         measured_poses: the planar gripper poses (6) at `connect()`, m and rad.
         settled_initial_points: (N, 2) m, the first shape received: NaN until `connect()`
             fills this same array.
+        command_timing: the CommandTimingRecorder of every command sent (its `samples()`).
 
     Args:
         config: the scenario's IiwaLcm settings.
@@ -300,6 +302,19 @@ class IiwaLcmInterface:
                 ),
             )
             builder.Connect(sender.get_output_port(), publisher.get_input_port())
+        self.command_timing = builder.AddNamedSystem(
+            "command_timing",
+            CommandTimingRecorder([link.channel for link in self._status_inputs], period),
+        )
+        for link in self._status_inputs:
+            builder.Connect(
+                link.GetOutputPort("used_arrival"),
+                self.command_timing.GetInputPort(f"{link.channel}.used_arrival"),
+            )
+        builder.Connect(
+            gripper_safety.get_output_port(),
+            self.command_timing.GetInputPort("gripper_velocity_command"),
+        )
         builder.ExportInput(
             gripper_safety.GetInputPort("gripper_velocity_command"), "gripper_velocity_command"
         )

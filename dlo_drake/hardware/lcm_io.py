@@ -163,10 +163,13 @@ class LcmMessageInput(LeafSystem):
         - received_at
         - counts
         - since_used
+        - used_arrival
 
     ``message`` (abstract) is the latest used message; ``received_at`` the time (s, on this
     diagram's clock) it was handled, -1 before any; ``counts`` [used, ignored];
-    ``since_used`` (abstract str) what arrived since the latest used message (LinkState).
+    ``since_used`` (abstract str) what arrived since the latest used message (LinkState);
+    ``used_arrival`` [received_by, utime] of the latest used message: when this process's LCM
+    handler got it (s, `time.monotonic()`) and its sender's stamp (us), NaN before any.
 
     Args:
         lcm_url: the LCM URL.
@@ -226,6 +229,9 @@ class LcmMessageInput(LeafSystem):
             lambda: AbstractValue.Make(""),
             lambda context, output: output.set_value(self._link(context).since_used()),
             prerequisites_of_calc=ticket,
+        )
+        self.DeclareVectorOutputPort(
+            "used_arrival", 2, self._calc_used_arrival, prerequisites_of_calc=ticket
         )
 
     def wait_for_stream(self, timeout: float, hold_off: float = 0.0) -> LinkState:
@@ -289,6 +295,10 @@ class LcmMessageInput(LeafSystem):
     def _calc_message(self, context, output):
         used = self._link(context).stream.used
         output.set_value(used.message if used is not None else self._type())
+
+    def _calc_used_arrival(self, context, output):
+        used = self._link(context).stream.used
+        output.SetFromVector([np.nan, np.nan] if used is None else [used.received_by, used.utime])
 
     def _take_inbox(self, link: LinkState) -> LinkState:
         """The link's state after judging every pending message."""
