@@ -115,29 +115,33 @@ def status_ages(samples, columns, listener, side) -> dict:
     """The age of the status behind each command, on the wire and inside the controller."""
     channel = f"IIWA_STATUS_{side}"
     wall = samples[:, columns.index("wall_s")]
+    diagram_us = samples[:, columns.index("time_s")] * 1e6
     received = samples[:, columns.index(f"{channel}.received_by_s")]
     utime = samples[:, columns.index(f"{channel}.utime_us")]
     status_at, status_utime, _ = listener.arrays("status", side)
-    command_at, _, _ = listener.arrays("command", side)
-    arrival_of = dict(zip(status_utime.tolist(), status_at.tolist(), strict=True))
-    # Each recorded command is the one on the wire nearest in time (the same dispatch).
-    index = np.clip(np.searchsorted(command_at, wall), 1, len(command_at) - 1)
-    index -= np.abs(command_at[index - 1] - wall) < np.abs(command_at[index] - wall)
-    offset = command_at[index] - wall
-    matched = np.isfinite(utime) & (np.abs(offset) < PERIOD / 2)
-    wire_age = [
-        command_at[i] - arrival_of[int(u)]
-        for i, u, ok in zip(index, utime, matched, strict=True)
-        if ok and int(u) in arrival_of
-    ]
+    command_at, command_utime, _ = listener.arrays("command", side)
+    status_arrival = dict(zip(status_utime.tolist(), status_at.tolist(), strict=True))
+    # A command's utime is its diagram time (IiwaCommandSender), truncated to us.
+    command_arrival = dict(zip(command_utime.tolist(), command_at.tolist(), strict=True))
+    wire_age, offset = [], []
+    for at_us, wall_s, used_us in zip(diagram_us, wall, utime, strict=True):
+        sent = next(
+            (command_arrival[k] for k in (round(at_us), round(at_us) - 1) if k in command_arrival),
+            None,
+        )
+        if sent is None or not np.isfinite(used_us):
+            continue
+        offset.append(sent - wall_s)
+        if int(used_us) in status_arrival:
+            wire_age.append(sent - status_arrival[int(used_us)])
     used = np.unique(utime[np.isfinite(utime)])
     sent = (status_at >= wall[0]) & (status_at <= wall[-1])
     return {
         "commands_recorded": int(len(wall)),
-        "commands_matched_on_wire": int(matched.sum()),
+        "commands_matched_on_wire": len(offset),
         "wire": stats_ms(wire_age),
         "in_controller": stats_ms((wall - received)[np.isfinite(received)]),
-        "record_to_wire_offset": stats_ms(np.abs(offset[matched])),
+        "record_to_wire_offset": stats_ms(offset),
         "statuses_on_wire": int(sent.sum()),
         "statuses_used": int(len(used)),
     }
@@ -358,6 +362,15 @@ def markdown(result: dict) -> str:
             f"{inside['p99_ms']:.2f} | {inside['max_ms']:.2f} | "
             f"{age['statuses_used']} / {age['statuses_on_wire']} |"
         )
+    offsets = [arm["status_age"]["record_to_wire_offset"] for arm in timing["arms"].values()]
+    lines += [
+        "",
+        "From the recorder's time of a command to its arrival at the listener: p50 "
+        + ", ".join(f"{o['p50_ms']:.2f}" for o in offsets)
+        + " ms, p99 "
+        + ", ".join(f"{o['p99_ms']:.2f}" for o in offsets)
+        + " ms (left, right arm); the commands counted are those heard on the wire.",
+    ]
     lines += [
         "",
         "Command period on the wire (intervals between consecutive commands):",

@@ -50,8 +50,22 @@ def _names(rows) -> str:
     return ", ".join(row["scenario"] for row in rows)
 
 
-def _table_command(file: str, out: str, override: str = "") -> str:
+def _file_scenarios(root: Path, file: str) -> list[str]:
+    """The scenario names of a scenario file: its top-level keys not starting with _."""
+    path = root / "diagrams" / file
+    if not path.is_file():
+        return []
+    return re.findall(r"^([A-Za-z0-9][^\s:]*):", path.read_text(), flags=re.MULTILINE)
+
+
+def _table_command(file: str, out: str, override: str = "", root: Path = ROOT) -> str:
+    """The `dlo-drake table` command that wrote TABLES/out (with --scenario when the table holds
+    only some of the file's scenarios)."""
     extra = f" {override}" if override else ""
+    rows = _json(root, f"{TABLES}/{out}/summaries.json") or []
+    names = [row["scenario"] for row in rows]
+    if names and names != _file_scenarios(root, file):
+        extra += " --scenario " + " ".join(names)
     return f"`dlo-drake table diagrams/{file}{extra} --out {TABLES}/{out}`"
 
 
@@ -89,7 +103,7 @@ def _paired(root: Path, name: str, file: str) -> list[str]:
     if paper is not None:
         lines.append(
             "  The paper's controller (no online Jacobian correction, "
-            f"{_table_command(file, name + '_paper', PAPER)}): {_outcomes(paper)}."
+            f"{_table_command(file, name + '_paper', PAPER, root)}): {_outcomes(paper)}."
         )
     return lines
 
@@ -99,8 +113,8 @@ def mass_spring(root: Path) -> list[str]:
     if not lines:
         return []
     return [
-        f"- {_table_command('mass_spring.yaml', 'mass_spring')}, the quasi-static mass-spring "
-        "plant:",
+        f"- {_table_command('mass_spring.yaml', 'mass_spring', root=root)}, the quasi-static "
+        "mass-spring plant:",
         *lines,
         "  `docs/method.md` says why the online Jacobian correction exists.",
     ]
@@ -111,8 +125,8 @@ def camera_loop(root: Path) -> list[str]:
     if rows is None:
         return []
     lines = [
-        f"- {_table_command('camera_loop.yaml', 'camera_loop')}, the loop closed through "
-        "rendered frames and the VFP (true e_mean):",
+        f"- {_table_command('camera_loop.yaml', 'camera_loop', root=root)}, the loop closed "
+        "through rendered frames and the VFP (true e_mean):",
         *_paired(root, "camera_loop", "camera_loop.yaml"),
     ]
     ground = {r["scenario"]: r for r in _json(root, f"{TABLES}/mass_spring/summaries.json") or []}
@@ -155,7 +169,7 @@ def iiwa_camera(root: Path) -> list[str]:
     if rows is None:
         return []
     lines = [
-        f"- {_table_command('iiwa_camera.yaml', 'iiwa_camera')}, through pixels on the "
+        f"- {_table_command('iiwa_camera.yaml', 'iiwa_camera', root=root)}, through pixels on the "
         "simulated arms (true e_mean):",
         *_paired(root, "iiwa_camera", "iiwa_camera.yaml"),
     ]
@@ -177,7 +191,7 @@ def iiwa_sim(root: Path) -> list[str]:
     speed = max(r.get("max_joint_speed_fraction") or 0.0 for r in rows)
     pace = [r["realtime_factor"] for r in rows]
     return [
-        f"- {_table_command('iiwa_sim.yaml', 'iiwa_sim')}, the simulated arms:",
+        f"- {_table_command('iiwa_sim.yaml', 'iiwa_sim', root=root)}, the simulated arms:",
         *_paired(root, "iiwa_sim", "iiwa_sim.yaml"),
         f"  {violations} joint-limit violations, joint speeds at most {100 * speed:.0f} % of the "
         f"limits, {_span(pace, ' x', 1)} real time.",

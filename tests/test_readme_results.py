@@ -97,3 +97,18 @@ def test_reliability_counts_come_from_its_table(tmp_path):
 def test_a_readme_without_one_well_formed_block_is_an_error(readme):
     with pytest.raises(readme_results.ResultsError, match="expected one"):
         readme_results.replace_block(readme, "block")
+
+
+def test_a_table_of_some_of_the_files_scenarios_names_them_in_its_command(tmp_path):
+    (tmp_path / "diagrams").mkdir()
+    text = "_arms: &arms\n  plant: {}\nU1:\n  <<: *arms\nL1: {}\n"
+    (tmp_path / "diagrams/s.yaml").write_text(text)
+    write_table(tmp_path, "all", [summary("U1", "converged", 0.001), summary("L1", "converged", 0)])
+    write_table(tmp_path, "some", [summary("L1", "converged", 0.001)])
+    command = readme_results._table_command
+    assert command("s.yaml", "all", root=tmp_path) == (
+        "`dlo-drake table diagrams/s.yaml --out docs/results/tables/all`"
+    )
+    assert command("s.yaml", "some", root=tmp_path) == (
+        "`dlo-drake table diagrams/s.yaml --scenario L1 --out docs/results/tables/some`"
+    )
