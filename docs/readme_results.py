@@ -86,7 +86,7 @@ def _outcomes(rows, threshold: bool = True) -> str:
             others.setdefault(row["outcome"], []).append(row)
     for outcome, group in sorted(others.items()):
         text += (
-            f"; {_names(group)} end `{outcome}` at e_mean "
+            f"; {_names(group)} end{'s' if len(group) == 1 else ''} `{outcome}` at e_mean "
             f"{_span([r['e_mean_m'] * 1e3 for r in group])}"
         )
     return text
@@ -283,7 +283,7 @@ def reliability(root: Path) -> list[str]:
     sections = re.findall(r"^## (.+?): (\d+) of (\d+) as expected$", text, flags=re.MULTILINE)
     if total is None:
         return []
-    parts = "; ".join(f"{name.lower()} {good} of {count}" for name, good, count in sections)
+    parts = "; ".join(f"{name} {good} of {count}" for name, good, count in sections)
     return [
         f"- Reliability: [docs/reliability.md](docs/reliability.md), {total[1]} of {total[2]} "
         f"fault-injection and bad-input cases behave as expected ({parts}), {total[3]} known "

@@ -47,7 +47,7 @@ def test_a_table_is_summarized_by_outcome_and_paired_with_the_papers_controller(
     assert "ours: 2 of 2 converge (e_mean 1.35 to 6.97 mm against a 7.0 mm threshold)." in text
     assert (
         "--out docs/results/tables/mass_spring_paper`): 1 of 2 converge (e_mean 6.97 mm against "
-        "a 7.0 mm threshold); L1 end `budget_exhausted` at e_mean 8.55 mm." in text
+        "a 7.0 mm threshold); L1 ends `budget_exhausted` at e_mean 8.55 mm." in text
     )
 
 
@@ -81,7 +81,7 @@ def test_reliability_counts_come_from_its_table(tmp_path):
     )
     text = " ".join(readme_results.reliability(tmp_path))
     assert (
-        "9 of 10 fault-injection and bad-input cases behave as expected (scenario input 4 of 4; "
+        "9 of 10 fault-injection and bad-input cases behave as expected (Scenario input 4 of 4; "
         "lcm 5 of 6), 1 known limit;" in text
     )
 
