@@ -82,7 +82,7 @@ def test_reliability_counts_come_from_its_table(tmp_path):
     text = " ".join(readme_results.reliability(tmp_path))
     assert (
         "9 of 10 fault-injection and bad-input cases behave as expected (Scenario input 4 of 4; "
-        "lcm 5 of 6), 1 known limit;" in text
+        "LCM 5 of 6), 1 known limit;" in text
     )
 
 
