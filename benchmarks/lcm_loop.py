@@ -143,7 +143,7 @@ def status_ages(samples, columns, listener, side) -> dict:
         "in_controller": stats_ms((wall - received)[np.isfinite(received)]),
         "record_to_wire_offset": stats_ms(offset),
         "statuses_on_wire": int(sent.sum()),
-        "statuses_used": int(len(used)),
+        "statuses_behind_commands": int(len(used)),
     }
 
 
@@ -350,7 +350,7 @@ def markdown(result: dict) -> str:
         "controller (its publish minus when its LCM handler got the status).",
         "",
         "| arm | commands | wire p50 | p99 | max | controller p50 | p99 | max "
-        "| statuses used / sent |",
+        "| statuses behind commands / sent |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for side, arm in timing["arms"].items():
@@ -360,7 +360,7 @@ def markdown(result: dict) -> str:
             f"| {side} | {age['commands_matched_on_wire']} | {wire['p50_ms']:.2f} | "
             f"{wire['p99_ms']:.2f} | {wire['max_ms']:.2f} | {inside['p50_ms']:.2f} | "
             f"{inside['p99_ms']:.2f} | {inside['max_ms']:.2f} | "
-            f"{age['statuses_used']} / {age['statuses_on_wire']} |"
+            f"{age['statuses_behind_commands']} / {age['statuses_on_wire']} |"
         )
     offsets = [arm["status_age"]["record_to_wire_offset"] for arm in timing["arms"].values()]
     lines += [

@@ -98,7 +98,11 @@ def _paired(root: Path, name: str, file: str) -> list[str]:
     ours = _json(root, f"{TABLES}/{name}/summaries.json")
     if ours is None:
         return []
-    lines = [f"  ours: {_outcomes(ours)}."]
+    every = _file_scenarios(root, file)
+    subset = ""
+    if len(ours) < len(every):
+        subset = f" ({len(ours)} of the file's {len(every)} scenarios)"
+    lines = [f"  ours{subset}: {_outcomes(ours)}."]
     paper = _json(root, f"{TABLES}/{name}_paper/summaries.json")
     if paper is not None:
         lines.append(
