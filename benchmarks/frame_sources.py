@@ -443,8 +443,10 @@ def print_tables(result: dict) -> None:
     table(
         ["frame", "compression", "transport", "publish -> held p50", "p99", "lost"],
         [
-            [row["size"], row["compression"], row["transport"]]
-            + [
+            [
+                row["size"],
+                row["compression"],
+                row["transport"],
                 ms(row["held"], "median_ms"),
                 ms(row["held"], "p99_ms"),
                 f"{row['lost']}/{row['sent']}",
@@ -466,15 +468,21 @@ def print_tables(result: dict) -> None:
     )
 
     table(
-        ["diagram thread beside", "loop rate / alone", "on-CPU share / alone"]
-        + ["other threads' CPU, % of a core, alone / with"],
         [
-            [what, spread(reader[key]["loop_rate_ratio"]), spread(reader[key]["on_cpu_ratio"])]
-            + [
+            "diagram thread beside",
+            "loop rate / alone",
+            "on-CPU share / alone",
+            "other threads' CPU, % of a core, alone / with",
+        ],
+        [
+            [
+                what,
+                spread(reader[key]["loop_rate_ratio"]),
+                spread(reader[key]["on_cpu_ratio"]),
                 " / ".join(
                     f"{reader[key]['other_threads_cpu'][side]['median'] * 100:.1f}"
                     for side in SIDES
-                )
+                ),
             ]
             for key, what in (("idle", "an idle reader"), ("stream", f"a {stream}'s reader"))
         ],
@@ -482,8 +490,14 @@ def print_tables(result: dict) -> None:
     table(
         ["frame", "color_image of", "eval p50", "p99", "vfp.detect p50", "eval / detect"],
         [
-            [row["size"], row["source"], ms(row["eval"], "median_ms"), ms(row["eval"], "p99_ms")]
-            + [ms(row["vfp_detect"], "median_ms"), spread(row["eval_over_detect"])]
+            [
+                row["size"],
+                row["source"],
+                ms(row["eval"], "median_ms"),
+                ms(row["eval"], "p99_ms"),
+                ms(row["vfp_detect"], "median_ms"),
+                spread(row["eval_over_detect"]),
+            ]
             for row in result["ports"]
         ],
     )

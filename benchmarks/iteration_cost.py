@@ -51,7 +51,7 @@ class _GatedSimulator:
     def __getattr__(self, name):
         return getattr(self._simulator, name)
 
-    def AdvanceTo(self, time):  # noqa: N802 (Drake's name)
+    def AdvanceTo(self, time):
         self._gate[0] = True
         try:
             return self._simulator.AdvanceTo(time)

@@ -264,8 +264,18 @@ def stop_run(args, work: Path) -> dict:
     with open(work / "station_stop.log", "w") as station_log:
         station = start_station(url, args.scenario, station_log, listener)
         run = subprocess.Popen(
-            [*COMMAND, "run", str(LCM_FILE), "--scenario", args.scenario, "--lcm-url", url]
-            + ["--out", str(work / "stop_run"), "--quiet"],
+            [
+                *COMMAND,
+                "run",
+                str(LCM_FILE),
+                "--scenario",
+                args.scenario,
+                "--lcm-url",
+                url,
+                "--out",
+                str(work / "stop_run"),
+                "--quiet",
+            ],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE,
             text=True,

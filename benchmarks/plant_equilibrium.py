@@ -27,6 +27,7 @@ measured here too: between passes the same scenario runs closed loop (no logging
 """
 
 import argparse
+import itertools
 import json
 import os
 import time
@@ -108,7 +109,7 @@ class DrakeSymbolic:
         energy = 0.0
         for ex, ey in segments:
             energy += 0.5 * params.ks * (sym.sqrt(ex * ex + ey * ey) - ls) ** 2
-        for (ax, ay), (bx, by) in zip(segments[:-1], segments[1:], strict=True):
+        for (ax, ay), (bx, by) in itertools.pairwise(segments):
             energy += 0.5 * params.kb * sym.atan2(ax * by - ay * bx, ax * bx + ay * by) ** 2
         prog.AddCost(energy)
         prog.SetInitialGuess(x, np.asarray(guess)[2:-2].reshape(-1))

@@ -15,17 +15,17 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import argparse  # noqa: E402
-import json  # noqa: E402
-import math  # noqa: E402
-import platform  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
+import argparse
+import json
+import math
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
 
-import numpy as np  # noqa: E402
-from common import ROOT, fmt, load, log, profile, summarize  # noqa: E402
+import numpy as np
+from common import ROOT, fmt, load, log, profile, summarize
 
 HERE = Path(__file__).resolve().parent
 SECTIONS = [
@@ -570,7 +570,7 @@ def _md_plant(plant, blas) -> list[str]:
 def _md_vfp(vfp) -> list[str]:
     lines = ["## 4. VFP per frame", ""]
     if not vfp:
-        return lines + ["Not run.", ""]
+        return [*lines, "Not run.", ""]
     lines += [
         f"`vfp_cost.py`: 8 synthetic frames per size (U, S, L, M; clean and noise sigma 5), "
         f"{vfp['repeats']} calls each; OpenCV {vfp['opencv']}, {vfp['threads']} threads. "
@@ -590,7 +590,7 @@ def _md_vfp(vfp) -> list[str]:
                 f"| {size} | {pipeline} | " + " | ".join(cells) + f" | {1e3 / total:.0f} | "
                 f"{skimage / total:.2f}x | {row['error_px'][0]:.2f} / {row['error_px'][1]:.2f} |"
             )
-    return lines + [""]
+    return [*lines, ""]
 
 
 def _md_logging(logging) -> list[str]:
@@ -656,8 +656,14 @@ def _md_misses(results: dict) -> list[str]:
         total = row["total"]["median"]
         parts = ", ".join(
             f"{s.replace('_', ' ')} {row[s]['median'] * 1e6:.0f}"
-            for s in ("plant_equilibrium", "ocp_solve", "jacobian", "jacobian_correction")
-            + ("planner_scheme", "diagram_overhead")
+            for s in (
+                "plant_equilibrium",
+                "ocp_solve",
+                "jacobian",
+                "jacobian_correction",
+                "planner_scheme",
+                "diagram_overhead",
+            )
         )
         lines += [
             f"- Iteration at N = 10: {total * 1e6:.0f} us ({parts} us). The 200x target needs "

@@ -283,7 +283,7 @@ def _yaml_problem(error: yaml.YAMLError) -> str:
 
 
 def _yaml_load(text: str):
-    return yaml.load(text, Loader=_TagLoader)  # noqa: S506  (a safe loader plus tags)
+    return yaml.load(text, Loader=_TagLoader)
 
 
 def _read_raw(path: Path) -> dict:
@@ -335,7 +335,7 @@ def _field_types(schema) -> dict | None:
     return None
 
 
-def _find_type_problem(schema, value, field: str) -> str | None:
+def _find_type_problem(schema, value, field: str) -> str | None:  # noqa: C901  (one branch per YAML type)
     """Walk raw YAML data against the schema; describe the first mismatch, or None."""
     name = field or "the scenario"
     field_types = _field_types(schema)
@@ -408,7 +408,7 @@ def _parses(kind, value) -> bool:
     return True
 
 
-def validate(scenario: Scenario, where: str = "scenario") -> None:
+def validate(scenario: Scenario, where: str = "scenario") -> None:  # noqa: C901  (a flat list of checks)
     """Check values that the types alone do not (signs, ranges, names, finiteness).
 
     Raises:

@@ -142,7 +142,7 @@ def test_interrupted_run_exits_130_and_leaves_its_summary(tmp_path, signum):
         time.sleep(0.05)
     assert _logged_samples(log) >= 2
     process.send_signal(signum)
-    stdout, stderr = process.communicate(timeout=60)
+    _stdout, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr
     assert "Traceback" not in stderr
     summary = json.loads((tmp_path / "summary.json").read_text())

@@ -43,7 +43,7 @@ def test_the_log_holds_the_same_summary_as_summary_json(u1_outputs):
     """One in-memory summary is written to both the log and summary.json."""
     from dlo_drake.io.mcap_log import read_run
 
-    result, out = u1_outputs
+    _result, out = u1_outputs
     assert read_run(out / "run.mcap").summary == RunSummary.load(out / "summary.json")
     assert {p.name for p in out.iterdir()} >= {
         "run.mcap",

@@ -48,7 +48,7 @@ def read_log(path: Path):
         raise UserError(f"{path}: no such log file")
     try:
         record = read_run(path)
-    except Exception as error:  # noqa: BLE001  (the reader's errors are many: magic, CRC, schema)
+    except Exception as error:
         raise UserError(f"{path}: not a readable dlo-drake MCAP log: {error}") from None
     if len(record.times) == 0:
         raise UserError(f"{path}: the log holds no samples")

@@ -51,7 +51,7 @@ class CommandTimingRecorder(LeafSystem):
         names = ["wall_s", "time_s"]
         for channel in self.channels:
             names += [f"{channel}.received_by_s", f"{channel}.utime_us"]
-        return names + ["gripper1_moving", "gripper2_moving"]
+        return [*names, "gripper1_moving", "gripper2_moving"]
 
     def samples(self) -> np.ndarray:
         """(rows, columns) of the recorded commands: the wall time (s, time.monotonic()), the

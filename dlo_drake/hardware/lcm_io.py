@@ -131,7 +131,7 @@ class LinkState:
         reported_at: when that was, s on the diagram's clock.
     """
 
-    stream: StreamState = StreamState()
+    stream: StreamState = dataclasses.field(default_factory=StreamState)
     used: int = 0
     ignored: dict[str, int] = dataclasses.field(default_factory=dict)
     ignored_since_used: int = 0
@@ -338,7 +338,7 @@ class LcmMessageInput(LeafSystem):
             arrival = None
             try:
                 message = self._type.decode(data)
-            except Exception as error:  # noqa: BLE001  (any decoding failure is a bad message)
+            except Exception as error:
                 problem = Problem("does not decode", f"{type(error).__name__}: {error}")
             else:
                 problem = self._problem(message)

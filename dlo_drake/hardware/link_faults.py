@@ -126,7 +126,7 @@ def rewrite_num_joints(data: bytes, num_joints: int) -> bytes | None:
     None when `data` is not a status."""
     try:
         message = lcmt_iiwa_status.decode(data)
-    except Exception:  # noqa: BLE001  (not a status: any decoding failure)
+    except Exception:
         return None
     for field in lcmt_iiwa_status.__slots__:
         if field not in ("utime", "num_joints"):

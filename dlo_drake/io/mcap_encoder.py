@@ -101,7 +101,7 @@ class _StampedElements:
         self._blob = np.frombuffer(blob, dtype=np.uint8).copy()
         self._index = (np.asarray(offsets)[:, np.newaxis] + np.arange(8)).reshape(-1)
         ends = np.cumsum([len(body) for body in bodies]).tolist()
-        self._bounds = list(zip([0] + ends[:-1], ends, strict=True))
+        self._bounds = list(zip([0, *ends[:-1]], ends, strict=True))
         self._prefixes: dict[int, list[bytes]] = {}
 
     def encode(self, stamp: bytes, values: np.ndarray) -> bytes:

@@ -88,7 +88,6 @@ __all__ = [
     "ARM_LOG_PERIOD",
     "ARM_SCENE_TOPIC",
     "ARM_TRANSFORMS_TOPIC",
-    "AnnotatedFrame",
     "CAMERA_TOPIC",
     "COMMAND_SCHEMA",
     "COMMAND_TOPIC",
@@ -104,6 +103,7 @@ __all__ = [
     "SAFETY_EVENT_SCHEMA",
     "SAMPLE_TOPICS",
     "SCENE_TOPIC",
+    "AnnotatedFrame",
     "arm_joints_topic",
     "file_descriptor_set",
 ]

@@ -5,11 +5,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")  # Headless: reports are written to files, never shown.
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
 from dlo_drake.io.mcap_schemas import AnnotatedFrame
-from dlo_drake.io.run_record import RunRecord  # noqa: E402
+from dlo_drake.io.run_record import RunRecord
 
 
 def plot_shapes(record: RunRecord, path: Path) -> None:

@@ -354,7 +354,7 @@ def _read_frames(reader, latest: _LatestFrame, stop: threading.Event, name: str)
     except _SourceLost as error:
         latest.fail(str(error))
         _log.warning("%s: %s; its frames are empty from now on", name, error)
-    except Exception as error:  # noqa: BLE001  (a driver's failure must not pass silently)
+    except Exception as error:
         latest.fail(f"the reader failed: {type(error).__name__}: {error}")
         _log.warning("%s: the reader failed: %s", name, error)
     finally:

@@ -154,7 +154,7 @@ def decode_color_image(data: bytes) -> tuple[np.ndarray, int]:
     """
     try:
         message = lcmt_image_array.decode(data)
-    except Exception as error:  # noqa: BLE001  (lcm's decoder raises ValueError or struct.error)
+    except Exception as error:
         raise LcmImageError(f"not an lcmt_image_array message: {error}") from None
     colour = [image for image in message.images if image.pixel_format in _TO_RGBA]
     if not colour:

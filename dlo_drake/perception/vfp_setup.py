@@ -179,8 +179,11 @@ def draw_setup(image_bgr: np.ndarray, setup: Setup) -> np.ndarray:
         cv2.drawContours(image, [candidate.contour], 0, colour, 2)
         u, v = (int(round(c)) for c in candidate.centroid_px)
         cv2.putText(image, str(k + 1), (u + 10, v - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.5, colour, 2)
-    lines = [f"cable contrast {setup.cable_contrast or 0:.2f}, table p99 "
-             f"{setup.table_contrast_p99:.2f}"] + setup.notes  # fmt: skip
+    contrast = setup.cable_contrast or 0
+    lines = [
+        f"cable contrast {contrast:.2f}, table p99 {setup.table_contrast_p99:.2f}",
+        *setup.notes,
+    ]
     cv2.rectangle(image, (0, 0), (image.shape[1], 18 * len(lines) + 4), (0, 0, 0), -1)
     for k, line in enumerate(lines):
         cv2.putText(

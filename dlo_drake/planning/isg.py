@@ -104,7 +104,7 @@ def _isg(
     """The ISG recursion of docs/method.md, Planning, steps 1-6."""
     sigma = pivot_index(initial, desired, pivot)
     delta = desired[sigma] - initial[sigma]
-    shapes = np.empty((num_shapes,) + initial.shape)
+    shapes = np.empty((num_shapes, *initial.shape))
     shapes[-1] = desired
     if num_shapes == 1:
         return shapes

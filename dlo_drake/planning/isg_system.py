@@ -142,7 +142,7 @@ class IntermediaryShapePlanner(LeafSystem):
         )
         self.DeclareAbstractOutputPort(
             "planned_shapes",
-            lambda: AbstractValue.Make(np.zeros((1,) + self._desired.shape)),
+            lambda: AbstractValue.Make(np.zeros((1, *self._desired.shape))),
             lambda context, output: output.set_value(self.plan(context).shapes),
             prerequisites_of_calc={self.abstract_state_ticket(self._plan_index)},
         )

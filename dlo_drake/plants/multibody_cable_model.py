@@ -154,7 +154,7 @@ class CableModel:
         """``(k (N - 1) + 1, 3)`` the chain's link ends in world, m, from c_1 to c_N (the clamp
         point of tool 2)."""
         pose = self.plant.EvalBodyPoseInWorld
-        bodies = [self.tool_bodies[0]] + self.first_halves + [self.last_clamp, self.tool_bodies[1]]
+        bodies = [self.tool_bodies[0], *self.first_halves, self.last_clamp, self.tool_bodies[1]]
         points = [pose(plant_context, body).translation() for body in bodies]
         return np.array(points)
 
@@ -162,7 +162,7 @@ class CableModel:
         """``(2 M + 3, 3)`` the chain's centreline in world, m: c_1, every half link's start
         (link ends and middles), then c_N."""
         pose = self.plant.EvalBodyPoseInWorld
-        bodies = [self.tool_bodies[0]] + self.half_links + [self.last_clamp, self.tool_bodies[1]]
+        bodies = [self.tool_bodies[0], *self.half_links, self.last_clamp, self.tool_bodies[1]]
         return np.array([pose(plant_context, body).translation() for body in bodies])
 
     def clamp_gap(self, plant_context) -> float:

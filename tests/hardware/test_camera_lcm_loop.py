@@ -182,9 +182,21 @@ def camera_pipeline(out: Path, offset: int):
     station = Process(
         "fake-station",
         out / "station.log",
-        ("fake-station", LCM_FILE, "--scenario", "U1", "--lcm-url", url, "--camera")
-        + ("--camera-rate", CAMERA_RATE, "--camera-calibration", calibration)
-        + ("--truth-channel", TRUTH_CHANNEL),
+        (
+            "fake-station",
+            LCM_FILE,
+            "--scenario",
+            "U1",
+            "--lcm-url",
+            url,
+            "--camera",
+            "--camera-rate",
+            CAMERA_RATE,
+            "--camera-calibration",
+            calibration,
+            "--truth-channel",
+            TRUTH_CHANNEL,
+        ),
     )
     processes = [station]
     try:
@@ -193,9 +205,22 @@ def camera_pipeline(out: Path, offset: int):
         shapes = Process(
             "camera-shapes",
             out / "shapes.log",
-            ("camera-shapes", LCM_FILE, "--scenario", "U1", "--lcm-url", url)
-            + ("--source", f"lcm:{CAMERA_CHANNEL}", "--calibration", calibration)
-            + ("--clamp-offset", CLAMP_OFFSET, "--rate", CAMERA_RATE),
+            (
+                "camera-shapes",
+                LCM_FILE,
+                "--scenario",
+                "U1",
+                "--lcm-url",
+                url,
+                "--source",
+                f"lcm:{CAMERA_CHANNEL}",
+                "--calibration",
+                calibration,
+                "--clamp-offset",
+                CLAMP_OFFSET,
+                "--rate",
+                CAMERA_RATE,
+            ),
         )
         processes.append(shapes)
         bus.wait(lambda: "shapes from" in shapes.output(), STARTUP_TIMEOUT_S, "start", shapes)

@@ -49,7 +49,7 @@ def test_u1_converges_over_lcm(tmp_path, station_factory):
     url = free_udpm_url()
     station_factory(url)
     run = dlo_drake("run", LCM_FILE, "--scenario", "U1", "--lcm-url", url, "--out", tmp_path)
-    stdout, stderr = run.communicate(timeout=180)
+    _stdout, stderr = run.communicate(timeout=180)
     assert run.returncode == 0, stderr
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["converged"], summary["e_mean_m"]
@@ -115,7 +115,7 @@ def test_start_up_commands_the_measured_positions_and_a_dead_station_stops_the_r
     assert moving(), run.stderr.read() if run.poll() else "the arms never moved"
     station.kill()
     killed_at = time.monotonic()
-    stdout, stderr = run.communicate(timeout=30)
+    _stdout, stderr = run.communicate(timeout=30)
     stopped_after = time.monotonic() - killed_at
     assert run.returncode == 3, stderr
     assert "no valid message on IIWA_STATUS_" in stderr
@@ -138,6 +138,6 @@ def test_a_silent_arm_at_start_up_is_named(tmp_path):
         "--override",
         "{plant: !IiwaLcm {startup_timeout: 0.5}}",
     )
-    stdout, stderr = run.communicate(timeout=60)
+    _stdout, stderr = run.communicate(timeout=60)
     assert run.returncode == 2
     assert "IIWA_STATUS_LEFT" in stderr and "Traceback" not in stderr

@@ -85,5 +85,5 @@ def test_camera_shapes_command_runs_a_folder_and_names_bad_input(tmp_path, capsy
     frames = ["--source", f"folder:{tmp_path}", "--rate", "10", "--duration", "0.25"]
     assert main(common + frames) == 0
     assert "1 shapes published, 2 held back" in capsys.readouterr().err
-    assert main(common + ["--source", "camera:0"]) == 2
+    assert main([*common, "--source", "camera:0"]) == 2
     assert "frame source 'camera:0'" in capsys.readouterr().err

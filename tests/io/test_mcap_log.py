@@ -103,7 +103,7 @@ def logged_loop(path, name="U1", **logger_options) -> LoggedLoop:
             **logger_options,
         )
     )
-    for port in McapLogger.VECTOR_INPUTS + ("planned_shapes",):
+    for port in (*McapLogger.VECTOR_INPUTS, "planned_shapes"):
         builder.Connect(closed_loop.GetOutputPort(port), logger.GetInputPort(port))
     sinks = {
         port: LogVectorOutput(closed_loop.GetOutputPort(port), builder, period) for port in SINKS
@@ -387,7 +387,7 @@ def test_truncated_copies_read_every_whole_chunk(finished_run, tmp_path):
     data = finished_run.path.read_bytes()
     stamps = np.round(full.times * 1e9).astype(int)
     cuts = []
-    for before, chunk in zip([None] + chunks[:-1], chunks, strict=True):
+    for before, chunk in zip([None, *chunks[:-1]], chunks, strict=True):
         end = chunk.chunk_start_offset + chunk.chunk_length
         cuts.append((end, int(np.sum(stamps <= chunk.message_end_time))))
         in_earlier = 0 if before is None else int(np.sum(stamps <= before.message_end_time))

@@ -169,7 +169,9 @@ def test_sdf_parses_offline_with_drakes_names(arm):
 
 def test_every_model_parses_strictly_offline():
     """Every shipped SDF and the directives parse with strict parsing (warnings are errors)."""
-    for url in [IIWA_URL, *TOOL_URLS.values()] + [
+    for url in [
+        IIWA_URL,
+        *TOOL_URLS.values(),
         "package://dlo_drake_models/table.sdf",
         "package://dlo_drake_models/gantry.sdf",
     ]:
@@ -223,7 +225,7 @@ def test_forward_kinematics_matches_independent_chain(arm):
 
 def test_no_self_contact_at_zero_configuration():
     """At q = 0 no two geometries of the arm and its tool touch (after Drake's adjacency filter)."""
-    diagram, plant, scene_graph = _scene(tool="dlo_tool")
+    diagram, _plant, scene_graph = _scene(tool="dlo_tool")
     context = diagram.CreateDefaultContext()
     query = scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(context))
     assert query.ComputePointPairPenetration() == []

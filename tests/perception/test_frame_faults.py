@@ -1,6 +1,7 @@
 """Tests of dlo_drake.perception.frame_faults: the faults' geometry and statistics, their
 determinism, the field checks and the LeafSystem."""
 
+import itertools
 import math
 
 import cv2
@@ -143,7 +144,7 @@ def test_second_marker_is_placed_off_the_cable():
     same seed gives the same spot, and no room gives None."""
     cable = np.array([[40.0, 120.0], [160.0, 60.0], [280.0, 120.0]])
     centre = second_marker_centre(cable, (320, 240), 6.0, seed=2)
-    dense = np.vstack([np.linspace(a, b, 200) for a, b in zip(cable, cable[1:], strict=False)])
+    dense = np.vstack([np.linspace(a, b, 200) for a, b in itertools.pairwise(cable)])
     assert np.min(np.linalg.norm(dense - centre, axis=1)) >= 34.0 - 1e-9
     assert 14 <= centre[0] <= 306 and 14 <= centre[1] <= 226
     np.testing.assert_array_equal(centre, second_marker_centre(cable, (320, 240), 6.0, seed=2))

@@ -1,5 +1,6 @@
 """Tests of the quasi-static mass-spring DLO model (docs/method.md, Conventions and Plant)."""
 
+import itertools
 import math
 
 import numpy as np
@@ -199,7 +200,7 @@ def test_equilibrium_is_accurate_in_position():
 
 def test_equilibrium_is_invariant_under_rigid_motion(u_equilibrium):
     """Rotating and translating both gripper poses rotates and translates the equilibrium."""
-    model, poses, result = u_equilibrium
+    _model, poses, result = u_equilibrium
     angle, offset = 0.7, np.array([0.25, -0.4])
     rotation = np.array([[math.cos(angle), -math.sin(angle)], [math.sin(angle), math.cos(angle)]])
     moved = poses.copy()
@@ -290,7 +291,7 @@ def test_buckled_rod_approaches_elastica(m, sizes):
     for n in sizes:
         height, exact, _ = _elastica_mid_height(m, n)
         errors.append(abs(height - exact) / exact)
-    assert all(later < earlier for earlier, later in zip(errors, errors[1:], strict=False))
+    assert all(later < earlier for earlier, later in itertools.pairwise(errors))
     assert errors[-1] < 0.02
     # First order in l_s: doubling N halves the error.
     ratios = np.array(errors[:-1]) / np.array(errors[1:])

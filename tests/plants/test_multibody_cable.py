@@ -143,7 +143,7 @@ def test_friction_leaves_a_hysteresis_after_a_there_and_back_motion(u_plant):
     _, points, _ = _run(u_plant, motion)
     assert np.max(np.linalg.norm(points - u_plant.settled_initial_points(), axis=1)) > 0.3e-3
     frictionless = MultibodyCablePlant(_frictionless(2), DLO1, _u_shape(), period=1.0)
-    _, points, _ = _run(frictionless, motion + [[0] * 6])
+    _, points, _ = _run(frictionless, [*motion, [0] * 6])
     distances = np.linalg.norm(points - frictionless.settled_initial_points(), axis=1)
     assert np.max(distances) < 0.05e-3
 

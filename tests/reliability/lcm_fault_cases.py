@@ -282,7 +282,7 @@ def run_case(case: LcmFaultCase, station_url: str, out: Path, offset: int) -> Ob
     log_samples, log_error = None, ""
     try:
         log_samples = len(read_run(out / "run.mcap").times)
-    except Exception as error:  # noqa: BLE001  (any reader failure means the log is lost)
+    except Exception as error:
         log_error = f"{type(error).__name__}: {error}"
     relay_path = out / "relay.json"
     return Observation(
@@ -375,7 +375,7 @@ def trip_figures(case: LcmFaultCase, observation: Observation) -> dict:
     }
 
 
-def problems(case: LcmFaultCase, observation: Observation) -> list[str]:
+def problems(case: LcmFaultCase, observation: Observation) -> list[str]:  # noqa: C901  (one check per expectation)
     """Everything in the observation that differs from the case's expectation."""
     found = []
     summary = observation.summary

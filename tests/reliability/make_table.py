@@ -15,14 +15,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parents[1]))
 
-from reliability.lcm_fault_cases import lcm_fault_rows  # noqa: E402
-from reliability.model_mismatch_cases import mismatch_rows  # noqa: E402
-from reliability.perception_fault_cases import perception_fault_rows  # noqa: E402
-from reliability.perception_loop_cases import perception_loop_rows  # noqa: E402
-from reliability.scenario_input_cases import CASES  # noqa: E402
-from reliability.soak import soak_row  # noqa: E402
-from reliability.solver_failure_case import solver_failure_row  # noqa: E402
-from reliability.test_scenario_input import run_case  # noqa: E402
+from reliability.lcm_fault_cases import lcm_fault_rows
+from reliability.model_mismatch_cases import mismatch_rows
+from reliability.perception_fault_cases import perception_fault_rows
+from reliability.perception_loop_cases import perception_loop_rows
+from reliability.scenario_input_cases import CASES
+from reliability.soak import soak_row
+from reliability.solver_failure_case import solver_failure_row
+from reliability.test_scenario_input import run_case
 
 ROOT = Path(__file__).parents[2]
 
@@ -99,7 +99,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--soak-iterations", type=int, default=100_000)
     args = parser.parse_args()
-    sections = SECTIONS + [
+    sections = [
+        *SECTIONS,
         (
             "Soak",
             f"{args.soak_iterations:,} control iterations, looping targets",
@@ -126,7 +127,7 @@ def main() -> None:
         note = f", {limits} known limit{'s' if limits != 1 else ''}" if limits else ""
         heading = f"## {title}: {passed} of {len(rows)} as expected{note}"
         text += [heading, "", what[0].upper() + what[1:] + ".", ""]
-        text += table(rows) + [""]
+        text += [*table(rows), ""]
         print(f"{title}: {passed}/{len(rows)} ({time.perf_counter() - start:.0f} s)", flush=True)
     passed, limits, total = (sum(column) for column in zip(*totals, strict=True))
     limits_text = f"{limits} known limit{'s' if limits != 1 else ''}"

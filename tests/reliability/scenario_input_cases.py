@@ -24,7 +24,7 @@ class Case:
 
 
 POINTS_9 = [[0.7 / 9 * i, 0.0] for i in range(9)]
-POINTS_10_BAD_SEGMENT = POINTS_9 + [[0.9, 0.0]]
+POINTS_10_BAD_SEGMENT = [*POINTS_9, [0.9, 0.0]]
 _LS = 0.7 / 9
 # A square loop closing through its own first point, then a straight tail: it crosses itself.
 LOOP = [[0.0, 0.0], [_LS, 0.0], [_LS, _LS], [0.0, _LS], [0.0, 0.0]] + [

@@ -109,7 +109,7 @@ class SoakResult:
     def rss_growth_kib(self) -> int:
         """The highest VmRSS sampled after the warm-up (the end included) minus the start."""
         return (
-            max(kib for _, kib in self.rss_samples + [(0, self.rss_end_kib)]) - self.rss_start_kib
+            max(kib for _, kib in [*self.rss_samples, (0, self.rss_end_kib)]) - self.rss_start_kib
         )
 
     def line(self) -> str:
