@@ -18,7 +18,12 @@ The algorithm of Almaghout & Klimchik (2022b), as summarised in the paper's sect
    shortest path from there (Dijkstra), which leaves spurs and distractors out and orders the
    pixels. It is resampled at 1 px, smoothed, and each sample is moved across the cable to the
    midpoint of its two edges in the grey image: sub-pixel accuracy (a one-pixel skeleton alone
-   is off-centre by half a pixel on an even-width cable).
+   is off-centre by half a pixel on an even-width cable). At the far end the path is cut
+   before an object that segments with the cable (a colour or width change along it: a
+   ferrule, a connector's boot), and otherwise pulled back to half the cable's width inside
+   its visible end, where the centreline (the medial axis of the cable's outline) ends; the
+   widths are read across the cable in the image, so a shadow or halo that widens or
+   lengthens the mask does not move the end.
 5. Start point (point 1): the tool covers the cable near its clamp, so c_1 itself is not
    visible. Point 1 is where the visible centreline, continued along its tangent, meets the
    marker's boundary: the point where the cable leaves the tool. The clamp point c_1 lies

@@ -101,6 +101,10 @@ class VfpConfig:
     # Cut the centreline where the colour along it stops being the cable's (a ferrule, a
     # connector, a tool at the far end; `vfp_path.cut_at_cable_end`). Never with a given mask.
     cut_at_cable_end: bool = True
+    # Pull the far end back to half a cable width inside the cable's visible end, where the
+    # centreline (the outline's medial axis) ends (`vfp_path.place_far_end`); not after a cut
+    # before an object, never with a given mask.
+    place_far_end: bool = True
     # How far back from the path's far end an object there is looked for, px (at least 8 half
     # widths + 10 px); a branch there is not a touching object.
     end_object_px: float = 40.0

@@ -2,6 +2,7 @@
 sub-pixel refinement and its two ends (see `dlo_drake.perception.vfp`, steps 3 to 5)."""
 
 import math
+import warnings
 
 import cv2
 import numpy as np
@@ -14,7 +15,6 @@ from dlo_drake.perception.vfp_debug import canvas
 from dlo_drake.perception.vfp_doubts import end_jumps, find_doubt
 from dlo_drake.perception.vfp_errors import AmbiguousStartError, NoDloError
 from dlo_drake.perception.vfp_segmentation import Marker
-from dlo_drake.perception.vfp_widths import mask_half_widths
 
 # Ring of the 8 neighbours (dv, du) in circular order, for the skeleton-end test.
 _RING = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
@@ -153,11 +153,17 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
         raw = raw[keep]
     gaps = int(sum(on_bridge))
     path = _smooth(_resample(raw, 1.0), config.path_smoothing_px)
+    cut = False
     if table is not None and config.cut_at_cable_end:
-        path = cut_at_cable_end(path, image, table, dlo_mask, half_width, config.end_object_px)
+        whole = len(path)
+        path = cut_at_cable_end(path, image, table, gray, half_width, config.end_object_px)
+        cut = len(path) < whole
     if config.refine_centreline:
         path = _refine_centreline(path, half_width, gray, config)
     path = straighten_end(path, config)
+    # Cut before an object, the path ends where the cable meets it, not the table.
+    if table is not None and config.place_far_end and not cut:
+        path = place_far_end(path, image, table, half_width)
     path = _attach_start(path, marker, image, half_width, config)
     return path, gaps
 
@@ -234,15 +240,46 @@ def _refine_centreline(path, half_width, gray, config: VfpConfig) -> np.ndarray:
 
     A one-pixel skeleton cannot be centred on a cable of even pixel width. The grey profile
     along the path's normal (over the cable's half width `half_width` plus a margin) locates
-    both edges to a fraction of a pixel: where the darkness below the table level falls to
-    half its value at the centre. Where one edge is missing within reach (a spur, an object
-    touching the cable) the other edge and the cable's median width place the centre; where
-    both are, the point stays where the skeleton put it.
+    both edges to a fraction of a pixel (`cable_edges`). Where one edge is missing within
+    reach (a spur, an object touching the cable) the other edge and the cable's median width
+    place the centre; where both are, the point stays where the skeleton put it.
     """
     if len(path) < 5:
         return path
+    left_edge, right_edge, has_left, has_right, normal = cable_edges(path, half_width + 2.5, gray)
+    both = has_left & has_right
+    shift = np.zeros(len(path))
+    shift[both] = 0.5 * (left_edge + right_edge)[both]
+    if both.sum() >= 5:
+        # Where one edge is hidden (a spur, an object touching the cable) the other one and the
+        # cable's median width place the centre.
+        width = float(np.median((right_edge - left_edge)[both]))
+        only_left, only_right = has_left & ~has_right, has_right & ~has_left
+        shift[only_left] = left_edge[only_left] + 0.5 * width
+        shift[only_right] = right_edge[only_right] - 0.5 * width
+    shift = np.where(np.isfinite(shift), np.clip(shift, -1.5, 1.5), 0.0)
+    return _smooth(path + shift[:, None] * normal, config.path_smoothing_px)
+
+
+def cable_edges(path: np.ndarray, reach: float, gray: np.ndarray):
+    """The cable's two edges across each path point, from the grey profile along the normal.
+
+    An edge is where the darkness below the table level (the profile's mean over its outer
+    1.5 px on the lighter side) falls to half its value at the centre, found outward from
+    the centre and interpolated linearly between samples 0.5 px apart. A shadow or a halo
+    fainter than half the cable's contrast does not move it, unlike a mask's border.
+
+    Args:
+        path: (M, 2) the path (u, v), px.
+        reach: how far to look on each side of the path, px.
+        gray: (H, W) the cable-dark image (the cable darker than the table).
+
+    Returns:
+        (left, right, has_left, has_right, normal): the signed offsets of the two edges along
+        the unit normals `normal` (M, 2), px, and whether each was found (the centre at least
+        4 grey levels darker than the table, the edge within `reach`).
+    """
     step = 0.5
-    reach = half_width + 2.5
     offsets = np.arange(-reach, reach + 1e-9, step)
     tangent = np.gradient(path, axis=0)
     tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
@@ -279,18 +316,7 @@ def _refine_centreline(path, half_width, gray, config: VfpConfig) -> np.ndarray:
 
     left_edge = crossing(left, np.minimum(left + 1, middle))
     right_edge = crossing(right, np.maximum(right - 1, middle))
-    both = has_left & has_right
-    shift = np.zeros(len(path))
-    shift[both] = 0.5 * (left_edge + right_edge)[both]
-    if both.sum() >= 5:
-        # Where one edge is hidden (a spur, an object touching the cable) the other one and the
-        # cable's median width place the centre.
-        width = float(np.median((right_edge - left_edge)[both]))
-        only_left, only_right = has_left & ~has_right, has_right & ~has_left
-        shift[only_left] = left_edge[only_left] + 0.5 * width
-        shift[only_right] = right_edge[only_right] - 0.5 * width
-    shift = np.where(np.isfinite(shift), np.clip(shift, -1.5, 1.5), 0.0)
-    return _smooth(path + shift[:, None] * normal, config.path_smoothing_px)
+    return left_edge, right_edge, has_left, has_right, normal
 
 
 def _resample(path: np.ndarray, step: float) -> np.ndarray:
@@ -314,20 +340,24 @@ def _smooth(path: np.ndarray, half_width: float) -> np.ndarray:
     return (cumulative[i + half + 1] - cumulative[i - half]) / (2 * half + 1)[:, None]
 
 
-def cut_at_cable_end(path, image, table, dlo_mask, half_width: float, zone_px: float):
+def cut_at_cable_end(path, image, table, gray, half_width: float, zone_px: float):
     """The path up to where the cable ends, before an object at its far end (a ferrule, a
-    connector, a tool) that segments with it.
+    connector's boot, bare wire, a tool) that segments with it.
 
     In the path's last `zone_px` (at least `8 * half_width + 10`) px, the colour along it (a
-    running median over 2 half widths + 3 px of arc) and the mask's width are compared with
-    the cable's just before that stretch (medians over the 30 px before it): the path is cut
-    where the colour first differs by over 0.4 of the cable-table contrast, or the width by
-    over a third (and 1 px), over 3 px in a row, except in the last half width + 2 px, where
-    the cable's own end fades into the table.
+    running median over 2 half widths + 3 px of arc) and the cable's width in the image
+    (`cable_edges` on the cable-dark image `gray`: a shadow or halo beside the cable, which a
+    mask's border follows, leaves it alone) are compared with the cable's just before that
+    stretch (medians over the 30 px before it): the path is cut where the colour first
+    differs by over 0.4 of the cable-table contrast and 6 times the colour's median spread
+    along that stretch, or the width by over a third (and 1 px),
+    over 3 px in a row. The path's last pixel is spared: a mask's skeleton ends about half
+    a width inside the mask, so the path's own end still lies on the cable, and an object
+    there as short as a cable's width (a ferrule) is still seen.
     """
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
     zone_start = arc[-1] - max(8.0 * half_width + 10.0, zone_px)
-    fade_start = arc[-1] - (half_width + 2.0)
+    fade_start = arc[-1] - 1.0
     before = (arc >= zone_start - 30.0) & (arc < zone_start)
     if zone_start < 20.0 or before.sum() < 10:
         return path
@@ -337,10 +367,25 @@ def cut_at_cable_end(path, image, table, dlo_mask, half_width: float, zone_px: f
     contrast = float(np.linalg.norm(cable - np.median(tables[before], axis=0)))
     if contrast < 10.0:
         return path
-    change = np.linalg.norm(colours - cable, axis=1) / contrast
-    widths = _running_median(mask_half_widths(dlo_mask, path)[:, None], 5)[:, 0]
-    width = max(float(np.median(widths[before])), 1.0)
-    other = (change > 0.4) | (np.abs(widths - width) > max(width / 3.0, 1.0))
+    # A colour change counts when it exceeds 0.4 of the contrast and 6 times the colour's own
+    # spread along the cable before (its median distance from the cable's colour: shading and
+    # highlights on a cable about as light as the table).
+    distance = np.linalg.norm(colours - cable, axis=1)
+    limit = max(0.4 * contrast, 6.0 * float(np.median(distance[before])))
+    left, right, has_left, has_right, _ = cable_edges(path, 2.0 * half_width + 3.0, gray)
+    widths = np.where(has_left & has_right, 0.5 * (right - left), np.nan)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # All-NaN windows stay NaN.
+        widths = np.nanmedian(
+            np.lib.stride_tricks.sliding_window_view(np.pad(widths, 2, mode="edge"), 5), axis=1
+        )
+    measured = before & np.isfinite(widths)
+    if measured.sum() < 5:
+        return path
+    width = max(float(np.median(widths[measured])), 1.0)
+    with np.errstate(invalid="ignore"):
+        wider = np.abs(widths - width) > max(width / 3.0, 1.0)
+    other = (distance > limit) | wider
     bad = other & (arc >= zone_start) & (arc < fade_start)
     run = np.convolve(bad, np.ones(3, int), mode="valid") == 3
     if not run.any():
@@ -378,6 +423,65 @@ def straighten_end(path: np.ndarray, config: VfpConfig) -> np.ndarray:
         np.arange(1.0, arc[-1] - arc[len(kept) - 1], 1.0), arc[-1] - arc[len(kept) - 1]
     )
     return np.vstack([kept, kept[-1] + steps[:, None] * direction])
+
+
+def place_far_end(path, image, table, half_width: float) -> np.ndarray:
+    """The path shortened along its end's line to the end of the centreline: one half width
+    of the cable inside the cable's visible end, where the medial axis of the cable's outline
+    ends (the centre of the end's inscribed circle; a drawn cable's last point, at the centre
+    of its round cap).
+
+    The visible end is where the cable's share of the colour along that line (the colour
+    less the `table` estimate's, projected on the cable's median colour over the path's last
+    20 px less the table's) falls to one half, searched from `3 * half_width + 3` px back
+    from the path's end to as far beyond it (sub-pixel, linear between samples 0.25 px
+    apart). The half width is the image's own there (`cable_edges` on those shares across
+    the path), so a mask grown by blur, a halo or a shadow does not set it. The path is never
+    extended (a skeleton of the mask cannot end short of the cable but on an object as dark
+    as it); without a clear crossing, or with too faint a cable, it is kept.
+    """
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    reach = 3.0 * half_width + 3.0
+    stretch = (arc >= arc[-1] - reach - 20.0) & (arc < arc[-1] - reach)
+    if arc[-1] < 2.0 * reach + 20.0 or stretch.sum() < 10:
+        return path
+    fit = path[arc >= arc[-1] - reach]
+    direction = fit[-1] - fit[0]
+    norm = np.linalg.norm(direction)
+    if norm < 1.0:
+        return path
+    direction /= norm
+    table_bgr = np.median(_colours_at(table, path[stretch]), axis=0)
+    to_cable = np.median(_colours_at(image, path[stretch]), axis=0) - table_bgr
+    if to_cable @ to_cable < 20.0**2:
+        return path
+    steps = np.arange(-reach, reach, 0.25)
+    line = path[-1] + steps[:, None] * direction
+    share = (_colours_at(image, line) - _colours_at(table, line)) @ to_cable / (to_cable @ to_cable)
+    if np.median(share[steps < -reach + half_width]) < 0.5:
+        return path  # Not on the cable where the search starts.
+    below = np.flatnonzero(share < 0.5)
+    if below.size == 0 or below[0] == 0:
+        return path
+    k = int(below[0])
+    s0, s1 = share[k - 1], share[k]
+    visible_end = steps[k - 1] + (s0 - 0.5) / (s0 - s1) * (steps[k] - steps[k - 1])
+    # The cable's width from the same shares across it (the cable-dark image is smoothed).
+    shares = cv2.transform(
+        cv2.subtract(image.astype(np.float32), table.astype(np.float32)),
+        (to_cable / (to_cable @ to_cable))[None, :].astype(np.float32),
+    )
+    left, right, has_left, has_right, _ = cable_edges(
+        path[stretch], 2.0 * half_width + 3.0, 100.0 * (1.0 - shares)
+    )
+    both = has_left & has_right
+    if both.sum() < 5:
+        return path
+    end = visible_end - 0.5 * float(np.median((right - left)[both]))
+    if end >= 0.0:
+        return path
+    kept = path[arc < arc[-1] + end]
+    return np.vstack([kept, path[-1] + end * direction])
 
 
 def _attach_start(

@@ -1,0 +1,73 @@
+"""The far end of the VFP's centreline on frames drawn here: half a cable width inside the
+cable's visible end (where the outline's medial axis ends), and a cable's width read from the
+image, not from a mask that a shadow widens."""
+
+import cv2
+import numpy as np
+
+from dlo_drake.perception import vfp_path
+from dlo_drake.perception.vfp_config import VfpConfig
+from dlo_drake.perception.vfp_segmentation import table_contrast, table_estimate
+
+TABLE = 210
+CABLE_BGR = (45, 40, 40)
+WIDTH_PX = 7
+
+
+def straight_cable(end_u: float = 400.0):
+    """(image, table, cable-dark image) of a horizontal cable from u = 100 to `end_u` at
+    v = 240 (round caps: the visible end is half a width beyond `end_u`)."""
+    image = np.full((480, 640, 3), TABLE, np.uint8)
+    half = WIDTH_PX / 2
+    body = np.array([(100, 240 - half), (end_u, 240 - half), (end_u, 240 + half),
+                     (100, 240 + half)])  # fmt: skip
+    cv2.fillPoly(image, [np.round(body * 16).astype(np.int32)], CABLE_BGR, cv2.LINE_AA, shift=4)
+    cv2.circle(image, (int(end_u * 16), 240 * 16), int(half * 16), CABLE_BGR, -1, cv2.LINE_AA,
+               shift=4)  # fmt: skip
+    image = cv2.GaussianBlur(image, (0, 0), 0.8)
+    table = table_estimate(image, VfpConfig().background_kernel_px)
+    dark = 255 - cv2.convertScaleAbs(table_contrast(image, table, VfpConfig()), alpha=255.0)
+    return image, table, dark
+
+
+def path_to(end_u: float) -> np.ndarray:
+    u = np.append(np.arange(120.0, end_u, 1.0), end_u)
+    return np.column_stack([u, np.full(len(u), 240.0)])
+
+
+def test_an_overshooting_far_end_is_pulled_back_to_half_a_width_inside_the_cable():
+    """A path running past the cable onto its halo (a mask grown by blur) ends where the
+    drawn centreline ends, within half a pixel."""
+    image, table, _ = straight_cable()
+    for overshoot in (0.0, 4.0, 8.0):
+        path = vfp_path.place_far_end(path_to(400.0 + overshoot), image, table, 3.5)
+        assert abs(path[-1, 0] - 400.0) < 0.5, overshoot
+        assert np.allclose(path[:, 1], 240.0)
+        assert np.all(np.diff(path[:, 0]) > 0)
+
+
+def test_a_far_end_short_of_the_cable_is_kept():
+    """The path is never extended: a skeleton ends short of the cable only at an object."""
+    image, table, _ = straight_cable()
+    path = path_to(390.0)
+    assert np.array_equal(vfp_path.place_far_end(path, image, table, 3.5), path)
+
+
+def test_the_width_across_a_cable_ignores_a_faint_shadow_beside_it():
+    """`cable_edges` finds the cable's edges at half its contrast: a shadow of a fifth of
+    its contrast along one side, which a hysteresis mask takes in, leaves the width alone."""
+    image, _, plain_dark = straight_cable()
+    path = path_to(380.0)
+    left, right, *_ = vfp_path.cable_edges(path, 10.0, plain_dark)
+    plain = right - left
+    shadowed = image.copy()
+    cv2.rectangle(shadowed, (200, 243), (300, 250), (175, 175, 175), -1)
+    shadowed = np.where(image < TABLE - 1, image, shadowed)
+    table = table_estimate(shadowed, VfpConfig().background_kernel_px)
+    dark = 255 - cv2.convertScaleAbs(table_contrast(shadowed, table, VfpConfig()), alpha=255.0)
+    left, right, has_left, has_right, _ = vfp_path.cable_edges(path, 10.0, dark)
+    assert np.all(has_left & has_right)
+    assert np.all(np.abs((right - left) - plain) < 0.5)
+    # The mask's width there (the hysteresis's weak level) does grow by the shadow.
+    weak = table_contrast(shadowed, table, VfpConfig()) >= VfpConfig().table_contrast_low
+    assert weak[230:256, 250].sum() >= weak[230:256, 350].sum() + 3
