@@ -17,6 +17,8 @@ line K is `k u0 v0 ... u(k-1) v(k-1)`, cable K's centreline in px from one end t
 - N = 10 points, spacing free. Good: N points, mean distance to the annotated polyline
   <= 2.5 px, max <= 6 px, point N within 12 px of the far end. Confidently wrong: points
   returned with a max distance > 15 px (a raised `VfpError` is a miss, not wrong).
+- the rates are also given over the even- and over the odd-numbered photos: develop on one
+  half, check on the other.
 
     .venv/bin/python benchmarks/vfp_real.py DIR [--out OUT.json] [--sheet MISSES.png] [--mask]
         [--config VFP.yaml]
@@ -126,6 +128,12 @@ def marker_ranges(bgr) -> list[list[int]]:
     if hi > 179:
         return [[lo, 180, 180, 179, 255, 255], [0, 180, 180, hi - 180, 255, 255]]
     return [[lo, 180, 180, hi, 255, 255]]
+
+
+def _photo_number(name: str) -> int:
+    """The number in a photo's file name (`00007.jpg`: 7), or 0 without one."""
+    digits = "".join(c for c in Path(name).stem if c.isdigit())
+    return int(digits) if digits else 0
 
 
 def run_case(image, polyline, mask, config, given_mask):
@@ -239,6 +247,17 @@ def main():
             "max_px_good": float(np.max([r["max_px"] for r in good])) if good else None,
             "errors": sorted({r["error"] for r in rows if r["outcome"] == "error"}),
         }
+        # The development split: tune on the even-numbered photos, check on the odd ones.
+        for parity, name in ((0, "even_photos"), (1, "odd_photos")):
+            part = [r for r in rows if _photo_number(r["image"]) % 2 == parity]
+            summary[mode][name] = {
+                "cases": len(part),
+                **{
+                    f"{outcome}_rate": sum(r["outcome"] == outcome for r in part)
+                    / max(len(part), 1)
+                    for outcome in ("good", "wrong", "error")
+                },
+            }
     summary["ms_per_stage_median"] = {
         stage: float(np.median(times) * 1e3) for stage, times in stage_times.items()
     }
