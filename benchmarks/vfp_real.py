@@ -141,7 +141,7 @@ def run_case(image, polyline, mask, config, given_mask):
     tangent = polyline[0] - polyline[1]
     tangent /= np.linalg.norm(tangent)
     centre = polyline[0] + MARKER_BEYOND_PX * tangent
-    name, bgr = marker_colour(image, mask)
+    _name, bgr = marker_colour(image, mask)
     framed = image.copy()
     cv2.circle(
         framed, tuple(int(round(c * 16)) for c in centre), MARKER_RADIUS_PX * 16, bgr, -1,
@@ -170,7 +170,7 @@ def run_case(image, polyline, mask, config, given_mask):
     return outcome, errors, framed, result
 
 
-def main():
+def main():  # noqa: C901  (the protocol of the photos README, step by step)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("folder", type=Path, help="a folder of annotated photos")
     parser.add_argument(

@@ -1,6 +1,7 @@
 """The VFP's centreline: thinning, the path through the skeleton from the marker, its
 sub-pixel refinement and its two ends (see `dlo_drake.perception.vfp`, steps 3 to 5)."""
 
+import itertools
 import math
 import warnings
 
@@ -123,7 +124,7 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
     near = near[component[near] == piece]
     start = int(near[np.argmin(distance[near])])
     order = _longest_path(graph, start)
-    on_bridge = [frozenset(pair) in bridge_set for pair in zip(order, order[1:], strict=False)]
+    on_bridge = [frozenset(pair) in bridge_set for pair in itertools.pairwise(order)]
     first, stop = end_jumps(order, on_bridge, pixels, dlo_mask, image, half_width, config)
     order, on_bridge = order[first:stop], on_bridge[first : stop - 1]
     raw = pixels[order].astype(float)

@@ -85,7 +85,7 @@ def look_down_at(meshcat: Meshcat, points, *, height: float = 0.0, margin: float
     tan_half = math.tan(math.radians(37.5))
     distance = margin * max(half[1] / tan_half, half[0] / (tan_half * 4.0 / 3.0), 0.05)
     target = np.array([center[0], center[1], height])
-    meshcat.SetCameraPose([*target, 0.0, -0.1 * distance, distance], target)
+    meshcat.SetCameraPose(target + np.array([0.0, -0.1 * distance, distance]), target)
 
 
 class _Scene:

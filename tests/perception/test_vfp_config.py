@@ -112,7 +112,7 @@ def test_vfp_setup_writes_a_config_that_works(tmp_path, blue_frame, capsys):
     assert main(["vfp-setup", str(image), "--out", str(out), "--debug-image", str(drawing)]) == 0
     assert "the VFP finds 10 points" in capsys.readouterr().out
     fields = yaml.safe_load(out.read_text())
-    (h_lo, s_lo, v_lo, h_hi, _, _), *_ = fields["marker_hsv_ranges"]
+    (h_lo, _s_lo, _v_lo, h_hi, _, _), *_ = fields["marker_hsv_ranges"]
     blue_hue = cv2.cvtColor(np.uint8([[BLUE_MARKER]]), cv2.COLOR_BGR2HSV)[0, 0, 0]
     assert h_lo <= blue_hue <= h_hi
     assert 0 < fields["table_contrast_low"] <= fields["table_contrast"]
