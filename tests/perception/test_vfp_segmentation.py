@@ -48,7 +48,7 @@ def test_table_segmentation_without_tuning(name, changes, config):
     kind of table, under uneven light, a shadow, by the table's edge and among other objects,
     is sampled to within a pixel."""
     scene = Scene(**{"family": "U", **changes})
-    errors, result = point_errors(scene, vfp.VfpConfig(**config))
+    errors, _result = point_errors(scene, vfp.VfpConfig(**config))
     assert errors.mean() < 0.5, name
     assert errors.max() < 1.0, name
 
@@ -97,7 +97,7 @@ def test_a_second_cable_touching_is_a_touching_object_error():
     frame = render(Scene(family="U"))
     image = frame.image.copy()
     middle = frame.visible_px[len(frame.visible_px) // 2]
-    cv2.line(image, tuple(np.int32(middle + (-80, -80))), tuple(np.int32(middle + (80, 80))),
+    cv2.line(image, tuple(np.int32(middle + np.array((-80, -80)))), tuple(np.int32(middle + np.array((80, 80)))),
              (40, 40, 45), 7, cv2.LINE_AA)  # fmt: skip
     with pytest.raises(vfp.TouchingObjectError, match="branch leaves the centreline") as caught:
         vfp.detect(image, NUM_POINTS)
