@@ -97,7 +97,8 @@ def test_a_second_cable_touching_is_a_touching_object_error():
     frame = render(Scene(family="U"))
     image = frame.image.copy()
     middle = frame.visible_px[len(frame.visible_px) // 2]
-    cv2.line(image, tuple(np.int32(middle + np.array((-80, -80)))), tuple(np.int32(middle + np.array((80, 80)))),
+    offset = np.array((80, 80))
+    cv2.line(image, tuple(np.int32(middle - offset)), tuple(np.int32(middle + offset)),
              (40, 40, 45), 7, cv2.LINE_AA)  # fmt: skip
     with pytest.raises(vfp.TouchingObjectError, match="branch leaves the centreline") as caught:
         vfp.detect(image, NUM_POINTS)
