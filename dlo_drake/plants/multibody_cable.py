@@ -4,7 +4,8 @@
 (rigid capsule links on a table under gravity, Coulomb friction, implicit bending springs, two
 PD-driven tools) one control period at a time with its own Simulator; the whole physical state
 lives in the plant's discrete state, so a context can be copied, reset or rerun as any other.
-`add_multibody_cable` adds it to a DiagramBuilder. Equations: docs/multibody_cable.md.
+`add_multibody_cable` adds it to a DiagramBuilder. Equations: docs/method.md, "5.1 The
+MultibodyPlant cable".
 """
 
 import math

@@ -1,7 +1,7 @@
 """`plant: !MultibodyCable {...}`: the configuration of the MultibodyPlant cable.
 
 The cable is a chain of rigid capsule links lying on a table under gravity, with Coulomb friction
-and bending stiffness from E I (dlo_drake.plants.multibody_cable, docs/multibody_cable.md). This
+and bending stiffness from E I (dlo_drake.plants.multibody_cable, docs/method.md 5.1). This
 module holds only the schema and its validation, so that the scenario schema can import it
 without importing Drake's MultibodyPlant.
 """
@@ -33,7 +33,7 @@ class MultibodyCable:
     links_per_segment: int = 2
     time_step: float = 0.01  # MultibodyPlant discrete (SAP) time step, s, <= 0.02.
     # Coulomb friction coefficient cable-table (>= 0). Laminate tabletops give 0.2-0.4 to the
-    # plastics on them (docs/multibody_cable.md, Parameters); the middle of that range.
+    # plastics on them (docs/method.md 5.1, Parameters); the middle of that range.
     friction: float = 0.3
     density: float = 1400.0  # Mass density of the cable, kg/m^3 (PVC: 1300-1450).
     # Bending damping time tau, s: each joint's damping is tau times its stiffness E I / l.

@@ -3,7 +3,7 @@
 Builds the physics Diagram (MultibodyPlant with discrete SAP contact + SceneGraph + the tools'
 reference) that `dlo_drake.plants.multibody_cable.MultibodyCablePlant` steps one control period
 at a time. Chain geometry and mechanics: `dlo_drake.plants.multibody_cable_chain`; equations:
-docs/multibody_cable.md.
+docs/method.md, "5.1 The MultibodyPlant cable".
 
 Bodies and joints (frames: x along the cable, z up; table top at z = 0, the cable's centreline
 at z = d/2):

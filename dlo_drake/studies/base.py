@@ -7,7 +7,8 @@ A study module (`table6`, `num_points`, ...) defines:
 - `IN_ALL`: whether `--study all` runs it;
 - `PAPER`: whether its report compares with the paper (then the optimality search runs for its
   desired shapes and its report ends with the optimality gap and "What differs from the paper");
-- `make_runs(maker, **options) -> list[RunSpec]` (options: the command's `count` and `seed`);
+- `make_runs(maker, **options) -> list[RunSpec]` (options: the command's `count`, `seed` and
+  `initial_shapes`, see `initial_shapes_of`);
 - `report(summaries, limits, out, meta) -> (markdown, figure paths)`;
 - `headlines(summaries) -> list[str]`: the markdown bullets of the `all` index.
 - optionally `DROPPED_FIELDS`: summary fields left out of its JSON file.
@@ -17,7 +18,7 @@ import dataclasses
 import json
 from pathlib import Path
 
-from dlo_drake.scenario import load_scenario, scenario_names
+from dlo_drake.scenario import ScenarioError, load_scenario, scenario_names
 from dlo_drake.studies.pool import RunSpec
 
 # The project's scenario file (the studies' scenarios), beside the package in a checkout.
@@ -43,6 +44,46 @@ class Study:
     runs: tuple[RunSpec, ...]
 
 
+def plant_of(scenario_file: str | Path) -> str:
+    """The plant type (its scenario tag, e.g. "MultibodyCable") of the file's first scenario;
+    every study runs on the plant its scenario file names.
+
+    Raises:
+        ScenarioError: the file is missing, malformed or has no scenario.
+    """
+    names = scenario_names(Path(scenario_file))
+    if not names:
+        raise ScenarioError(f"{scenario_file}: the file has no scenario")
+    return type(load_scenario(Path(scenario_file), names[0]).plant).__name__
+
+
+def initial_shapes_of(options: dict) -> range:
+    """The initial shapes 1..K that the studies with five initial shapes per desired shape run
+    (option `initial_shapes`, K in 1..5; default all five): a smaller K is a subset of the study.
+
+    Raises:
+        ValueError: K out of range.
+    """
+    count, top = options.get("initial_shapes", NUM_INITIAL_SHAPES), NUM_INITIAL_SHAPES
+    if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= top:
+        raise ValueError(f"--initial-shapes must be an integer in 1..{top}, got {count!r}")
+    return range(1, count + 1)
+
+
+def is_named_initial_shape(scenario: str, shape_indices: range) -> bool:
+    """False for a scenario named "<U|L|S|M><i>" with initial shape i outside `shape_indices`
+    (left out of a subset); True for every other scenario."""
+    shape, index = scenario[:1], scenario[1:]
+    if shape not in SHAPES or not index.isdigit():
+        return True
+    return int(index) in shape_indices
+
+
+def controller_sections(rate: float | None) -> dict:
+    """The scenario override of controller `CONTROLLERS[name]`'s Broyden rate (none: ours)."""
+    return {} if rate is None else {"controller": {"broyden_rate": rate}}
+
+
 def override_string(sections: dict) -> str | None:
     """A scenario override (JSON, which YAML reads) from nested mappings; None when empty."""
     return json.dumps(sections, sort_keys=True) if sections else None
@@ -61,6 +102,11 @@ class RunMaker:
         self.text = self.path.read_text() if self.path.is_file() else None
         self.names = scenario_names(self.path)  # raises ScenarioError for a bad file
         self._families: dict[str, str] = {}
+
+    @property
+    def plant(self) -> str:
+        """The plant type of the file's first scenario (its tag: "MassSpring", ...)."""
+        return plant_of(self.path)
 
     def desired_family(self, scenario: str) -> str:
         """The named family of the scenario's desired shape ("points" for a point list)."""

@@ -1,15 +1,23 @@
 """`dlo-drake reproduce`: run the paper's simulation studies and write their reports.
 
-    dlo-drake reproduce --study STUDY [--out DIR] [--workers K] [--backend local|ray]
+    dlo-drake reproduce --study STUDY[,STUDY...] [--out DIR] [--workers K] [--backend local|ray]
+                        [--scenarios FILE] [--initial-shapes K] [--planners P,...]
                         [--count M] [--seed S]
 
 STUDY is one of table6, n, lambda, concavity, isg-vs-linear, random-targets or all (the first
-five: the paper's studies). random-targets draws M reachable targets with seed S on the plant
-of the scenario file's first scenario (dlo_drake.studies.random_targets). For each study, DIR gets
+five: the paper's studies), or several of them separated by commas. Every study runs on the
+scenarios of FILE (default diagrams/mass_spring.yaml) and so on the plant FILE names, e.g.
+`--scenarios diagrams/multibody.yaml` for the MultibodyPlant cable. `--initial-shapes K` runs
+a subset: table6 and isg-vs-linear take initial shapes 1..K of each desired shape (default all
+five), and `--planners` the planners isg-vs-linear compares (default isg,linear,none). A run
+that an earlier study of the same command made (the same scenario after its override) is not
+run again: its summary is reused. random-targets draws M reachable targets with seed S on the
+plant of the scenario file's first scenario (dlo_drake.studies.random_targets). For each study,
+DIR gets
 STUDY.json (the run summaries with the study's parameters), STUDY_meta.json (the sweep's
 timing and the reachable limit of each desired shape), STUDY*.png figures and STUDY.md (the
-report beside the paper's numbers); `all` also writes DIR/README.md, an index, and
-DIR/all_meta.json. `--report-only` rewrites the reports from those JSON files. Until
+report beside the paper's numbers); `all` or several studies also write DIR/README.md, an
+index, and DIR/all_meta.json. `--report-only` rewrites the reports from those JSON files. Until
 `reproduce` is wired into `dlo-drake`, the same command runs as
 `python -m dlo_drake.studies.cli --study STUDY ...`.
 
@@ -26,9 +34,35 @@ import sys
 import time
 from pathlib import Path
 
+from dlo_drake.planning.isg import METHODS
 from dlo_drake.scenario import ScenarioError
+from dlo_drake.studies.base import NUM_INITIAL_SHAPES
 from dlo_drake.studies.pool import BACKENDS, BackendError, Runner
+from dlo_drake.studies.run_cache import RunCache
 from dlo_drake.studies.studies import ALL_STUDIES, DEFAULT_SCENARIO_FILE, STUDY_NAMES
+
+
+def _planner_list(text: str) -> tuple[str, ...]:
+    """`--planners`: some of the planners (isg, linear, none) separated by commas."""
+    names = tuple(dict.fromkeys(name.strip() for name in text.split(",")))
+    if not names or any(name not in METHODS for name in names):
+        raise argparse.ArgumentTypeError(
+            f"expected some of {', '.join(METHODS)} separated by commas, got {text!r}"
+        )
+    return names
+
+
+def _study_list(text: str) -> tuple[str, ...]:
+    """`--study`: "all", one study or several separated by commas, as a tuple of names."""
+    if text == "all":
+        return ALL_STUDIES
+    names = tuple(dict.fromkeys(name.strip() for name in text.split(",")))
+    unknown = [name for name in names if name not in STUDY_NAMES]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(
+            f"expected all or some of {', '.join(STUDY_NAMES)} separated by commas, got {text!r}"
+        )
+    return names
 
 
 def add_reproduce_parser(subparsers) -> argparse.ArgumentParser:
@@ -41,8 +75,10 @@ def add_reproduce_parser(subparsers) -> argparse.ArgumentParser:
     parser.add_argument(
         "--study",
         required=True,
-        choices=(*STUDY_NAMES, "all"),
-        help="the study to run (all: the paper's studies, plus an index README.md)",
+        type=_study_list,
+        metavar="{" + ",".join((*STUDY_NAMES, "all")) + "}",
+        help="the study to run, or several separated by commas (all: the paper's studies); "
+        "more than one also writes an index README.md",
     )
     parser.add_argument("--out", type=Path, default=Path("runs/reproduce"), help="output directory")
     parser.add_argument(
@@ -62,6 +98,22 @@ def add_reproduce_parser(subparsers) -> argparse.ArgumentParser:
         type=Path,
         default=DEFAULT_SCENARIO_FILE,
         help="scenario file with U1..M5 and OC1..OC4 (default: diagrams/mass_spring.yaml)",
+    )
+    parser.add_argument(
+        "--initial-shapes",
+        type=int,
+        default=NUM_INITIAL_SHAPES,
+        metavar="K",
+        help="table6 and isg-vs-linear: run initial shapes 1..K of each desired shape only, a "
+        f"subset (default {NUM_INITIAL_SHAPES}: all)",
+    )
+    parser.add_argument(
+        "--planners",
+        type=_planner_list,
+        default=METHODS,
+        metavar="P[,P...]",
+        help=f"isg-vs-linear: the planners compared, a subset of {','.join(METHODS)} "
+        "(default: all three)",
     )
     parser.add_argument(
         "--no-limits",
@@ -90,39 +142,64 @@ def add_reproduce_parser(subparsers) -> argparse.ArgumentParser:
 def reproduce_command(args) -> int:
     """Run `args.study` and write its reports; the exit status (see the module docstring)."""
     # Imported here so that the command line answers quickly (and errors early) without Drake.
+    from dlo_drake.studies.base import initial_shapes_of, plant_of
     from dlo_drake.studies.studies import build_study, study_module
 
     try:
-        names = ALL_STUDIES if args.study == "all" else (args.study,)
+        names = _study_list(args.study) if isinstance(args.study, str) else tuple(args.study)
         if args.count < 1:
             raise ValueError(f"--count must be an integer >= 1, got {args.count}")
+        options = {
+            "count": args.count,
+            "seed": args.seed,
+            "initial_shapes": args.initial_shapes,
+            "planners": tuple(args.planners),
+        }
+        initial_shapes_of(options)  # raises ValueError for a bad --initial-shapes
         if args.report_only:
             studies = []
+            plant = None
         else:
-            options = {"count": args.count, "seed": args.seed}
             studies = [build_study(name, args.scenarios, **options) for name in names]
+            plant = plant_of(args.scenarios)
         runner = Runner(args.workers, args.backend, progress=not args.quiet)
         out = Path(args.out)
         try:
             out.mkdir(parents=True, exist_ok=True)
         except OSError as error:
             raise ScenarioError(f"--out {out}: cannot create the directory: {error}") from None
-    except (ScenarioError, BackendError, ValueError) as error:
+    except (ScenarioError, BackendError, ValueError, argparse.ArgumentTypeError) as error:
         print(f"dlo-drake: error: {error}", file=sys.stderr)
         return 2
 
     from dlo_drake.studies import optimality, report
 
+    index = len(names) > 1
     if args.report_only:
-        return _report_only(names, out, args.study == "all")
+        return _report_only(names, out, index)
 
+    scenarios = _shown_path(args.scenarios)
+    study_text = "all" if names == ALL_STUDIES else ",".join(names)
     command = (
-        f".venv/bin/dlo-drake reproduce --study {args.study} --out {args.out} "
+        f".venv/bin/dlo-drake reproduce --study {study_text} --out {args.out} "
         f"--workers {args.workers}"
         + (" --backend ray" if args.backend == "ray" else "")
-        + (f" --count {args.count} --seed {args.seed}" if args.study == "random-targets" else "")
+        + (
+            f" --scenarios {scenarios}"
+            if Path(args.scenarios).resolve() != DEFAULT_SCENARIO_FILE
+            else ""
+        )
+        + (
+            f" --initial-shapes {args.initial_shapes}"
+            if args.initial_shapes != NUM_INITIAL_SHAPES
+            else ""
+        )
+        + (f" --planners {','.join(args.planners)}" if tuple(args.planners) != METHODS else "")
+        + (" --no-limits" if args.no_limits else "")
+        + (f" --count {args.count} --seed {args.seed}" if "random-targets" in names else "")
     )
     results = {}
+    cache = RunCache()
     limits: dict[tuple, dict] = {}
     start_all = time.perf_counter()
     load_all = _load()
@@ -130,10 +207,17 @@ def reproduce_command(args) -> int:
         for study in studies:
             load_before = _load()
             start = time.perf_counter()
-            summaries = runner.run(study.runs, label=study.name)
+            summaries, reused = cache.run(
+                lambda specs, label=study.name: runner.run(specs, label=label), study.runs
+            )
             wall_time = time.perf_counter() - start
             meta = {
                 "command": command,
+                "scenarios": scenarios,
+                "plant": plant,
+                "initial_shapes": args.initial_shapes,
+                "planners": list(args.planners),
+                "reused_runs": reused,
                 "wall_time_s": wall_time,
                 "backend": runner.description,
                 "cpus": os.cpu_count(),
@@ -161,12 +245,14 @@ def reproduce_command(args) -> int:
             converged = sum(bool(s.get("converged")) for s in summaries)
             errors = sum(s.get("outcome") == "error" for s in summaries)
             print(
-                f"{study.name}: {len(summaries)} runs, {converged} converged, {errors} errors, "
-                f"{wall_time:.1f} s -> {paths[-1]}"
+                f"{study.name}: {len(summaries)} runs ({reused} reused), {converged} converged, "
+                f"{errors} errors, {wall_time:.1f} s -> {paths[-1]}"
             )
-    if args.study == "all":
+    if index:
         meta = {
             "command": command,
+            "scenarios": scenarios,
+            "plant": plant,
             "wall_time_s": time.perf_counter() - start_all,
             "backend": runner.description,
             "load_before": load_all,
@@ -200,6 +286,15 @@ def _report_only(names, out: Path, index: bool) -> int:
         )
         print(f"all: -> {report.write_index(results, out, side)}")
     return 0
+
+
+def _shown_path(path) -> str:
+    """`path` as the reports show it: relative to the working directory when inside it."""
+    path = Path(path).resolve()
+    try:
+        return str(path.relative_to(Path.cwd()))
+    except ValueError:
+        return str(path)
 
 
 def _load() -> str:

@@ -1,5 +1,5 @@
 """Opposite concavity: the scenarios OC1..OC4, each starting from its desired shape mirrored
-across its chord (4 runs with this project's controller)."""
+across its chord, with this project's controller and the paper's (8 runs)."""
 
 from pathlib import Path
 
@@ -7,15 +7,18 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from dlo_drake.planning.isg import generate_intermediary_shapes
-from dlo_drake.studies.base import RunMaker
+from dlo_drake.studies.base import CONTROLLERS, RunMaker, controller_sections
 from dlo_drake.studies.pool import RunSpec
 from dlo_drake.studies.reporting import (
+    CONTROLLER_LABELS,
+    controllers_of,
     count_converged,
     error_cell,
     first_match,
     has_result,
     limit_of,
     markdown_table,
+    matching,
     min_segment_ratio,
     mm,
     report_header,
@@ -30,9 +33,13 @@ CONCAVITY_SCENARIOS = ("OC1", "OC2", "OC3", "OC4")
 
 
 def make_runs(maker: RunMaker, **options) -> list[RunSpec]:
-    """One run per opposite-concavity scenario."""
+    """One run per opposite-concavity scenario and controller."""
     return [
-        maker.spec(scenario, {}, scenario, controller="ours") for scenario in CONCAVITY_SCENARIOS
+        maker.spec(
+            scenario, controller_sections(rate), f"{controller}/{scenario}", controller=controller
+        )
+        for controller, rate in CONTROLLERS.items()
+        for scenario in CONCAVITY_SCENARIOS
     ]
 
 
@@ -44,7 +51,8 @@ def report(summaries: list[dict], limits: dict, out: Path, meta: dict) -> tuple[
         "Each starts from its desired shape mirrored across its chord (U, S, L and a half sine "
         "wave), DLO1, N = 10, lambda = 10 mm. The paper shows one such case in simulation (its "
         "Fig. 12a) without a number, and reports hardware cases (its real cable, 10 mm "
-        "threshold) below 12.5 mm; there is no simulated figure to compare with.",
+        "threshold) below 12.5 mm; there is no simulated figure to compare with. Each runs with "
+        "this project's controller and the paper's; the figure shows ours.",
         "",
         "![shapes](concavity_shapes.png)",
         "",
@@ -56,6 +64,7 @@ def report(summaries: list[dict], limits: dict, out: Path, meta: dict) -> tuple[
         rows.append(
             [
                 s["scenario"],
+                CONTROLLER_LABELS.get(s.get("controller"), "?"),
                 s.get("desired_shape", "?"),
                 s["outcome"],
                 error_cell(s),
@@ -70,6 +79,7 @@ def report(summaries: list[dict], limits: dict, out: Path, meta: dict) -> tuple[
         markdown_table(
             [
                 "scenario",
+                "controller",
                 "desired",
                 "outcome",
                 "e_mean (mm)",
@@ -89,7 +99,7 @@ def report(summaries: list[dict], limits: dict, out: Path, meta: dict) -> tuple[
 def _concavity_figure(summaries, path: Path) -> Path:
     figure, grid = plt.subplots(2, 2, figsize=(10, 8))
     for axes, scenario in zip(grid.reshape(-1), CONCAVITY_SCENARIOS, strict=True):
-        s = first_match(summaries, scenario=scenario)
+        s = first_match(summaries, scenario=scenario, controller="ours")
         axes.set_title(scenario if s is None else f"{scenario}: {s['outcome']}", fontsize=9)
         if s is None or not has_result(s):
             continue
@@ -124,9 +134,13 @@ def _concavity_figure(summaries, path: Path) -> Path:
 
 def headlines(summaries: list[dict]) -> list[str]:
     """The study's bullets of the `all` index (markdown)."""
-    return [
-        f"- [concavity](concavity.md): {count_converged(summaries)} of {len(summaries)} "
-        "opposite-concavity runs converged: "
-        + ", ".join(f"{s['scenario']} {error_cell(s)} mm" for s in summaries)
-        + "."
-    ]
+    lines = []
+    for controller in controllers_of(summaries):
+        runs = matching(summaries, controller=controller)
+        lines.append(
+            f"- [concavity](concavity.md), {CONTROLLER_LABELS[controller]}: "
+            f"{count_converged(runs)} of {len(runs)} opposite-concavity runs converged: "
+            + ", ".join(f"{s['scenario']} {error_cell(s)} mm" for s in runs)
+            + "."
+        )
+    return lines

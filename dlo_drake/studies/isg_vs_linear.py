@@ -1,6 +1,7 @@
 """ISG against linear interpolation and no intermediary shapes: the planners isg, linear and
-none on every scenario of the scenario file (72 runs on `diagrams/mass_spring.yaml`), and the
-paper's claim (its Fig. 10) that linear interpolation compresses the DLO and ISG never does.
+none on every scenario of the scenario file with each controller (144 runs on
+`diagrams/mass_spring.yaml`), the paper's claim (its Fig. 10) that linear interpolation
+compresses the DLO and ISG never does, and where ISG changes the outcome against none.
 """
 
 import statistics
@@ -10,9 +11,17 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from dlo_drake.planning.isg import METHODS
-from dlo_drake.studies.base import RunMaker
+from dlo_drake.studies.base import (
+    CONTROLLERS,
+    RunMaker,
+    controller_sections,
+    initial_shapes_of,
+    is_named_initial_shape,
+)
 from dlo_drake.studies.pool import RunSpec
 from dlo_drake.studies.reporting import (
+    CONTROLLER_LABELS,
+    controllers_of,
     count_converged,
     error_cell,
     first_match,
@@ -23,6 +32,7 @@ from dlo_drake.studies.reporting import (
     mm,
     report_header,
     save_figure,
+    scenario_file_of,
 )
 
 NAME = "isg-vs-linear"
@@ -32,17 +42,25 @@ PAPER = True
 
 
 def make_runs(maker: RunMaker, **options) -> list[RunSpec]:
-    """Every scenario of the file with each planner."""
+    """Every scenario of the file (with `initial_shapes` K: those of U/L/S/M 1..K and every
+    other) with each planner (option `planners`, default all three) and each controller."""
+    indices = initial_shapes_of(options)
+    planners = tuple(options.get("planners", METHODS))
+    if not planners or any(method not in METHODS for method in planners):
+        raise ValueError(f"--planners must be some of {', '.join(METHODS)}, got {planners!r}")
     return [
         maker.spec(
             scenario,
-            {"isg": {"method": method}},
-            f"{scenario}/{method}",
-            controller="ours",
+            {"isg": {"method": method}} | controller_sections(rate),
+            f"{controller}/{scenario}/{method}",
+            controller=controller,
             planner=method,
         )
+        for controller, rate in CONTROLLERS.items()
         for scenario in maker.names
+        if is_named_initial_shape(scenario, indices)
         for method in METHODS
+        if method in planners
     ]
 
 
@@ -50,6 +68,7 @@ def report(summaries: list[dict], limits: dict, out: Path, meta: dict) -> tuple[
     """The markdown report and its figure (written to `out`)."""
     for s in summaries:
         s["min_segment_ratio"] = min_segment_ratio(s)
+    controllers = controllers_of(summaries)
     figures = [_isg_figure(summaries, out / "isg-vs-linear.png")]
     lines = report_header(
         "ISG against linear interpolation and no intermediary shapes",
@@ -58,35 +77,40 @@ def report(summaries: list[dict], limits: dict, out: Path, meta: dict) -> tuple[
         meta,
     )
     lines += [
-        "Every scenario of `diagrams/mass_spring.yaml` with `isg.method` isg, linear and none "
-        "(each with the same budget, 20 K of the ISG plan). The paper's claim (its Fig. 10): "
+        f"Every scenario of `{scenario_file_of(meta)}` with `isg.method` isg, linear and none "
+        "(each with the same budget, 20 K of the ISG plan), with this project's controller and "
+        "the paper's. The paper's claim (its Fig. 10): "
         "linear interpolation compresses the DLO, ISG never does. We measure it as the smallest "
         "segment length / l_s over the planned shapes (intermediary and desired), planned from "
-        "each run's settled initial shape; 1 means no segment is asked to shorten.",
+        "each run's settled initial shape; 1 means no segment is asked to shorten. The figure "
+        "shows the first controller's runs.",
         "",
         "![min segment ratio and outcome](isg-vs-linear.png)",
         "",
     ]
     rows = []
-    for method in METHODS:
-        runs = matching(summaries, method=method)
-        ratios = [s["min_segment_ratio"] for s in runs if s["min_segment_ratio"] is not None]
-        errors = [s["e_mean_m"] for s in runs if has_result(s)]
-        iterations = [s["iterations"] for s in runs if has_result(s)]
-        rows.append(
-            [
-                method,
-                f"{count_converged(runs)}/{len(runs)}",
-                mm(statistics.fmean(errors)) if errors else "-",
-                f"{statistics.fmean(iterations):.0f}" if iterations else "-",
-                f"{min(ratios):.3f}" if ratios else "-",
-                f"{statistics.median(ratios):.3f}" if ratios else "-",
-                sum(r < 0.999 for r in ratios),
-            ]
-        )
+    for controller in controllers:
+        for method in METHODS:
+            runs = matching(summaries, method=method, controller=controller)
+            ratios = [s["min_segment_ratio"] for s in runs if s["min_segment_ratio"] is not None]
+            errors = [s["e_mean_m"] for s in runs if has_result(s)]
+            iterations = [s["iterations"] for s in runs if has_result(s)]
+            rows.append(
+                [
+                    CONTROLLER_LABELS[controller],
+                    method,
+                    f"{count_converged(runs)}/{len(runs)}",
+                    mm(statistics.fmean(errors)) if errors else "-",
+                    f"{statistics.fmean(iterations):.0f}" if iterations else "-",
+                    f"{min(ratios):.3f}" if ratios else "-",
+                    f"{statistics.median(ratios):.3f}" if ratios else "-",
+                    sum(r < 0.999 for r in ratios),
+                ]
+            )
     lines += [
         markdown_table(
             [
+                "controller",
                 "method",
                 "converged",
                 "mean e_mean (mm)",
@@ -99,9 +123,18 @@ def report(summaries: list[dict], limits: dict, out: Path, meta: dict) -> tuple[
         ),
         "",
     ]
-    scenarios = list(dict.fromkeys(s["scenario"] for s in summaries))
+    for controller in controllers:
+        runs = matching(summaries, controller=controller)
+        lines += [f"### {CONTROLLER_LABELS[controller]}", ""]
+        lines += _isg_findings(runs)
+        lines += [_scenario_table(runs), ""]
+    return "\n".join(lines), figures
+
+
+def _scenario_table(summaries: list[dict]) -> str:
+    """One row per scenario: each planner's e_mean, iterations and min segment ratio."""
     rows = []
-    for scenario in scenarios:
+    for scenario in dict.fromkeys(s["scenario"] for s in summaries):
         row = [scenario]
         for method in METHODS:
             s = first_match(summaries, scenario=scenario, method=method)
@@ -117,9 +150,27 @@ def report(summaries: list[dict], limits: dict, out: Path, meta: dict) -> tuple[
     header = ["scenario"]
     for method in METHODS:
         header += [f"{method}: e_mean (mm)", f"{method}: min seg ratio"]
-    lines += _isg_findings(summaries)
-    lines += [markdown_table(header, rows), ""]
-    return "\n".join(lines), figures
+    return markdown_table(header, rows)
+
+
+def isg_against_none(summaries: list[dict]) -> dict[str, list[str]]:
+    """The scenarios sorted by what ISG did against no intermediary shapes ("none"), one
+    controller's runs: "needed" (ISG converged, none did not), "hurt" (none converged, ISG did
+    not), "both" and "neither"."""
+    verdicts = {"needed": [], "hurt": [], "both": [], "neither": []}
+    for scenario in dict.fromkeys(s["scenario"] for s in summaries):
+        isg = first_match(summaries, scenario=scenario, method="isg")
+        none = first_match(summaries, scenario=scenario, method="none")
+        if isg is None or none is None or not (has_result(isg) and has_result(none)):
+            continue
+        key = {
+            (True, False): "needed",
+            (False, True): "hurt",
+            (True, True): "both",
+            (False, False): "neither",
+        }[(bool(isg["converged"]), bool(none["converged"]))]
+        verdicts[key].append(scenario)
+    return verdicts
 
 
 def _isg_findings(summaries: list[dict]) -> list[str]:
@@ -127,16 +178,17 @@ def _isg_findings(summaries: list[dict]) -> list[str]:
         return [s for s in matching(summaries, method=method) if has_result(s)]
 
     isg, linear, none = (runs_of(m) for m in METHODS)
-    lines = ["### Findings", ""]
+    lines = []
     if linear:
         worst = min(linear, key=lambda s: s["min_segment_ratio"])
         compressing = sum(s["min_segment_ratio"] < 0.999 for s in linear)
         lines.append(
-            f"- The compression claim holds for the plans: {compressing} of {len(linear)} linear "
+            f"- Compression in the plans: {compressing} of {len(linear)} linear "
             f"plans ask some segment to shorten (worst {worst['min_segment_ratio']:.3f} l_s, "
             f"{worst['scenario']}); "
             + (
-                f"no ISG plan does (worst {min(s['min_segment_ratio'] for s in isg):.3f})."
+                f"the worst ISG plan's shortest segment is "
+                f"{min(s['min_segment_ratio'] for s in isg):.3f} l_s."
                 if isg
                 else "."
             )
@@ -147,15 +199,14 @@ def _isg_findings(summaries: list[dict]) -> list[str]:
         )
         capped = sum(s["iterations"] >= 0.9 * 20 * (s["num_shapes"] - 1) for s in linear)
         lines.append(
-            f"- On this plant the compression does not make linear interpolation fail: "
-            f"{count_converged(linear)} of {len(linear)} converge, but with {ratio:.1f} times the "
+            f"- Linear interpolation: {count_converged(linear)} of {len(linear)} converge "
+            f"(ISG: {count_converged(isg)} of {len(isg)}), with {ratio:.1f} times the "
             f"iterations of ISG on average. In {capped} of {len(linear)} linear runs the "
-            "iterations are at least 90 % of 20 (K - 1): the DLO cannot take the compressed "
-            "targets, the loop leaves nearly every one only at the 20-iteration cap, and then "
-            "converges on the desired shape itself (which is not compressed)."
+            "iterations are at least 90 % of 20 (K - 1): the loop leaves nearly every "
+            "compressed target only at its 20-iteration cap."
         )
-    failed = [s for s in none if not s["converged"]]
     if none:
+        failed = [s for s in none if not s["converged"]]
         text = (
             f"- Without intermediary shapes (none), {count_converged(none)} of {len(none)} converge"
         )
@@ -164,18 +215,35 @@ def _isg_findings(summaries: list[dict]) -> list[str]:
                 f"{s['scenario']} at {mm(s['e_mean_m'])} mm" for s in failed
             )
         lines.append(text + ".")
-    lines.append("")
-    return lines
+    verdicts = isg_against_none(summaries)
+    if any(verdicts.values()):
+        lines.append(
+            "- Where ISG matters (against none): "
+            + "; ".join(
+                f"{label}: {', '.join(verdicts[key]) or 'none'}"
+                for key, label in (
+                    ("needed", "ISG converges and none does not"),
+                    ("hurt", "none converges and ISG does not"),
+                    ("neither", "neither converges"),
+                )
+            )
+            + f"; both converge on the other {len(verdicts['both'])}."
+        )
+    return [*lines, ""]
 
 
 def _isg_figure(summaries, path: Path) -> Path:
     scenarios = list(dict.fromkeys(s["scenario"] for s in summaries))
+    controller = (controllers_of(summaries) or [None])[0]
     x = np.arange(len(scenarios))
     width = 0.8 / len(METHODS)
     colors = {"isg": "tab:blue", "linear": "tab:orange", "none": "0.5"}
     figure, (top, bottom) = plt.subplots(2, 1, figsize=(13, 6.5), sharex=True)
     for k, method in enumerate(METHODS):
-        runs = [first_match(summaries, scenario=name, method=method) for name in scenarios]
+        runs = [
+            first_match(summaries, scenario=name, method=method, controller=controller)
+            for name in scenarios
+        ]
         ratios = [s.get("min_segment_ratio") or 0.0 if s else 0.0 for s in runs]
         offsets = x - 0.4 + width * (k + 0.5)
         top.bar(offsets, ratios, width, color=colors[method], label=method)
@@ -202,11 +270,22 @@ def _isg_figure(summaries, path: Path) -> Path:
 
 def headlines(summaries: list[dict]) -> list[str]:
     """The study's bullets of the `all` index (markdown)."""
-    parts = []
-    for method in METHODS:
-        runs = matching(summaries, method=method)
-        ratios = [s.get("min_segment_ratio") for s in runs]
-        ratios = [r for r in ratios if r is not None]
-        worst = f"{min(ratios):.3f}" if ratios else "-"
-        parts.append(f"{method} {count_converged(runs)}/{len(runs)} (min segment ratio {worst})")
-    return ["- [isg-vs-linear](isg-vs-linear.md): converged " + ", ".join(parts) + "."]
+    lines = []
+    for controller in controllers_of(summaries):
+        parts = []
+        runs_of_controller = matching(summaries, controller=controller)
+        for method in METHODS:
+            runs = matching(runs_of_controller, method=method)
+            ratios = [min_segment_ratio(s) for s in runs]
+            ratios = [r for r in ratios if r is not None]
+            worst = f"{min(ratios):.3f}" if ratios else "-"
+            parts.append(
+                f"{method} {count_converged(runs)}/{len(runs)} (min segment ratio {worst})"
+            )
+        needed = isg_against_none(runs_of_controller)["needed"]
+        lines.append(
+            f"- [isg-vs-linear](isg-vs-linear.md), {CONTROLLER_LABELS[controller]}: converged "
+            + ", ".join(parts)
+            + f"; ISG converges where none does not: {', '.join(needed) or 'nowhere'}."
+        )
+    return lines

@@ -111,7 +111,7 @@ def execute(spec: RunSpec) -> dict:
     if summary["outcome"] == "interrupted":
         # The simulation turns Ctrl-C into a summary; a sweep stops instead.
         raise KeyboardInterrupt
-    return {**summary, **settings, **_spec_fields(spec)}
+    return {**summary, **settings, **spec_fields(spec)}
 
 
 def error_summary(spec: RunSpec, message: str, trace: str = "") -> dict:
@@ -131,11 +131,12 @@ def error_summary(spec: RunSpec, message: str, trace: str = "") -> dict:
         "threshold_m": None,
         "wall_time_s": None,
         "traceback": trace,
-        **_spec_fields(spec),
+        **spec_fields(spec),
     }
 
 
-def _spec_fields(spec: RunSpec) -> dict:
+def spec_fields(spec: RunSpec) -> dict:
+    """The fields a run's summary takes from its spec: study, override and params."""
     return {"study": spec.study, "override": spec.override, **spec.params}
 
 

@@ -10,6 +10,8 @@ from dlo_drake.studies.reporting import (
     count_converged,
     limits_section,
     markdown_table,
+    plant_description,
+    scenario_file_of,
     write_json,
 )
 from dlo_drake.studies.studies import ALL_STUDIES, STUDY_NAMES, study_module
@@ -57,7 +59,8 @@ def write_index(results: dict[str, list[dict]], out: Path, meta: dict) -> Path:
         "# Reproduced simulation studies",
         "",
         "The paper's simulation studies (Almaghout & Klimchik, section 6) "
-        "on this project's quasi-static mass-spring plant. Regenerate everything with",
+        f"on the scenarios of `{scenario_file_of(meta)}`, {plant_description(meta)}. "
+        "Regenerate everything with",
         "",
         "```sh",
         meta.get("command", REGENERATE),
@@ -83,6 +86,7 @@ def write_index(results: dict[str, list[dict]], out: Path, meta: dict) -> Path:
         "",
     ]
     lines += _other_studies(results, Path(out))
+    lines += _other_plants(Path(out))
     path = Path(out) / "README.md"
     path.write_text("\n".join(lines))
     return path
@@ -104,3 +108,14 @@ def _other_studies(results: dict[str, list[dict]], out: Path) -> list[str]:
             lines += [f"Made by `{command}`.", ""]
         lines += [*study_module(name).headlines(json.loads(path.read_text())), ""]
     return ["## Other studies (not part of `--study all`)", "", *lines] if lines else []
+
+
+def _other_plants(out: Path) -> list[str]:
+    """Links to the study indexes in `out`'s subdirectories (the studies on other scenario
+    files and plants), with the first line of each index after its title."""
+    lines = []
+    for index in sorted(out.glob("*/README.md")):
+        text = index.read_text().splitlines()
+        summary = next((line for line in text[1:] if line.strip()), "")
+        lines += [f"- [{index.parent.name}/]({index.parent.name}/README.md): {summary}"]
+    return ["## On other scenario files and plants", "", *lines, ""] if lines else []

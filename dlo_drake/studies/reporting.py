@@ -151,14 +151,35 @@ def limit_of(limits: dict, summary: dict) -> float | None:
     return None if found is None else found.get("limit_e_mean_m")
 
 
+# How the reports name the plant a study ran on (the `plant` of its sweep's meta).
+PLANT_DESCRIPTIONS = {
+    "MassSpring": "the quasi-static mass-spring plant",
+    "MultibodyCable": "the MultibodyPlant cable plant (rigid links on a table, gravity, "
+    'friction; docs/method.md, "The MultibodyPlant cable")',
+    "IiwaSim": "the simulated arms",
+}
+
+
+def plant_description(meta: dict) -> str:
+    """The plant of a study's runs, in words (meta without a plant: the mass-spring plant)."""
+    plant = meta.get("plant", "MassSpring")
+    return PLANT_DESCRIPTIONS.get(plant, f"the plant !{plant}")
+
+
+def scenario_file_of(meta: dict) -> str:
+    """The scenario file of a study's runs, as the reports name it."""
+    return meta.get("scenarios", "diagrams/mass_spring.yaml")
+
+
 def report_header(title: str, study: str, summaries: list[dict], meta: dict) -> list[str]:
     """The title, run counts, regeneration command and timing lines of a paper study."""
     errors = sum(not has_result(s) for s in summaries)
     lines = [
         f"# {title}",
         "",
-        f"Study `{study}`: {len(summaries)} closed-loop runs on the quasi-static mass-spring "
-        f"plant, {count_converged(summaries)} converged (e_mean < 0.01 L)"
+        f"Study `{study}`: {len(summaries)} closed-loop runs of `{scenario_file_of(meta)}` on "
+        f"{plant_description(meta)}, {count_converged(summaries)} converged "
+        "(e_mean below the threshold)"
         + (f", **{errors} failed with an error**" if errors else "")
         + ". Regenerate with `"
         + meta.get("command", REGENERATE)
@@ -187,8 +208,8 @@ DIFFERENCES = """## What differs from the paper
   the paper's column k; only per-shape means and trends compare.
 - **The controller.** This project's default controller corrects the diminishing-rigidity
   Jacobian online (Broyden, `controller.broyden_rate: 0.5`, docs/method.md); the paper's is the
-  same controller without it (`broyden_rate: 0`). Table 6 is run both ways; the other studies use
-  the default.
+  same controller without it (`broyden_rate: 0`). Table 6, concavity and isg-vs-linear are run
+  both ways; the other studies use the default.
 - **The control period.** One OCP solve per `controller.period = 1 s`, so an iteration moves a
   gripper by at most 30 mm and 0.08 rad. The paper gives the speed limits, not its period, so
   iteration counts compare only if its period was also about 1 s.
@@ -197,13 +218,14 @@ DIFFERENCES = """## What differs from the paper
   threshold; it is not minimized further. The paper states the same threshold and budget
   (20 K iterations).
 - **The plant and the solvers.** Our quasi-static mass-spring model (ks = E A / l_s,
-  kb = 3 E I / l_s) is solved by Newton's method warm-started along the branch, the OCP by
-  Clarabel through Drake's MathematicalProgram; the paper used MATLAB R2020b. Equilibrium
-  branches and solver tolerances can differ.
+  kb = 3 E I / l_s) is solved by Newton's method warm-started along the branch (on
+  `diagrams/multibody.yaml` the plant is instead a MultibodyPlant cable with gravity and
+  friction, docs/method.md), the OCP by Clarabel through Drake's MathematicalProgram; the paper
+  used MATLAB R2020b. Equilibrium branches and solver tolerances can differ.
 - **Time.** Python + Drake on a shared 2-core machine, several runs in parallel, against the
   paper's MATLAB on an i7-10510U; only trends in time compare.
 - **The optimality limit is ours.** For each desired shape we estimate offline the best e_mean
-  that any pair of gripper poses reaches through the plant's equilibria
+  that any pair of gripper poses reaches through the mass-spring plant's equilibria
   (`dlo_drake/studies/optimality.py`); a shape whose limit is above the threshold is unreachable
   for any controller on this plant. The paper reports no such limit.
 """

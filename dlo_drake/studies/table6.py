@@ -1,8 +1,9 @@
 """Table 6 of the paper: the four desired shapes U, L, S, M x our five initial shapes (U1..M5),
-DLO1, N = 10, lambda = 10 mm, from `diagrams/mass_spring.yaml`, run twice: with this project's
-controller (controller "ours": the online Jacobian correction at its default rate) and with the
-paper's (controller "paper": `broyden_rate: 0`), 20 runs each. The report puts the paper's Table
-6 beside ours and each shape's reachable limit.
+DLO1, N = 10, lambda = 10 mm, from the scenario file (default `diagrams/mass_spring.yaml`), run
+twice: with this project's controller (controller "ours": the online Jacobian correction at its
+default rate) and with the paper's (controller "paper": `broyden_rate: 0`), 20 runs each (4 K
+with the option `initial_shapes` K). The report puts the paper's Table 6 beside ours and each
+shape's reachable limit.
 """
 
 import statistics
@@ -11,7 +12,13 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from dlo_drake.studies.base import CONTROLLERS, NUM_INITIAL_SHAPES, SHAPES, RunMaker
+from dlo_drake.studies.base import (
+    CONTROLLERS,
+    SHAPES,
+    RunMaker,
+    controller_sections,
+    initial_shapes_of,
+)
 from dlo_drake.studies.pool import RunSpec
 from dlo_drake.studies.reporting import (
     CONTROLLER_LABELS,
@@ -45,12 +52,14 @@ PAPER_TABLE6_STATS_MM = {"U": (4.40, 0.54), "L": (7.24, 0.81), "S": (3.84, 0.30)
 
 
 def make_runs(maker: RunMaker, **options) -> list[RunSpec]:
-    """Every desired shape from every initial shape, with each controller."""
+    """Every desired shape from every initial shape (1..K: `initial_shapes`), with each
+    controller."""
     specs = []
+    indices = initial_shapes_of(options)
     for controller, rate in CONTROLLERS.items():
-        sections = {} if rate is None else {"controller": {"broyden_rate": rate}}
+        sections = controller_sections(rate)
         for shape in SHAPES:
-            for index in range(1, NUM_INITIAL_SHAPES + 1):
+            for index in indices:
                 scenario = f"{shape}{index}"
                 specs.append(
                     maker.spec(

@@ -1,17 +1,26 @@
 import json
 from collections import Counter
+from pathlib import Path
 
 import pytest
 
+from dlo_drake.plants.multibody_cable_config import MultibodyCable
 from dlo_drake.scenario import ScenarioError, load_scenario
 from dlo_drake.studies.studies import build_study
 
+MULTIBODY = Path(__file__).resolve().parents[2] / "diagrams" / "multibody.yaml"
+
 
 def test_run_counts_match_the_paper(studies):
-    """table6 20 and n 32 per controller, lambda 800, concavity 4, isg-vs-linear 72."""
+    """table6 20, n 32, concavity 4 and isg-vs-linear 72 per controller, lambda 800."""
     counts = {name: len(study.runs) for name, study in studies.items()}
-    assert counts == {"table6": 40, "n": 64, "lambda": 800, "concavity": 4, "isg-vs-linear": 72}
-    for name, per_controller in (("table6", 20), ("n", 32)):
+    assert counts == {"table6": 40, "n": 64, "lambda": 800, "concavity": 8, "isg-vs-linear": 144}
+    for name, per_controller in (
+        ("table6", 20),
+        ("n", 32),
+        ("concavity", 4),
+        ("isg-vs-linear", 72),
+    ):
         controllers = Counter(run.params["controller"] for run in studies[name].runs)
         assert controllers == {"ours": per_controller, "paper": per_controller}
 
@@ -60,10 +69,12 @@ def test_isg_vs_linear_runs_three_planners_on_every_scenario(studies):
     """Every scenario of the file runs with isg, linear and none."""
     runs = studies["isg-vs-linear"].runs
     assert Counter(json.loads(r.override)["isg"]["method"] for r in runs) == {
-        "isg": 24,
-        "linear": 24,
-        "none": 24,
+        "isg": 48,
+        "linear": 48,
+        "none": 48,
     }
+    paper = [json.loads(r.override) for r in runs if r.params["controller"] == "paper"]
+    assert all(override["controller"] == {"broyden_rate": 0.0} for override in paper)
 
 
 def test_unknown_study_and_missing_file_are_errors(tmp_path):
@@ -72,3 +83,31 @@ def test_unknown_study_and_missing_file_are_errors(tmp_path):
         build_study("table7")
     with pytest.raises(ScenarioError, match="no such scenario file"):
         build_study("table6", tmp_path / "missing.yaml")
+
+
+def test_initial_shapes_option_runs_a_subset():
+    """`initial_shapes` K keeps initial shapes 1..K of table6 and of isg-vs-linear's U/L/S/M
+    scenarios (isg-vs-linear keeps OC1..OC4); concavity ignores it; K outside 1..5 is an error."""
+    table6 = build_study("table6", initial_shapes=2).runs
+    assert len(table6) == 16 and {r.params["initial"] for r in table6} == {1, 2}
+    isg = build_study("isg-vs-linear", initial_shapes=1).runs
+    assert sorted({r.name for r in isg}) == sorted(
+        ["U1", "L1", "S1", "M1", "OC1", "OC2", "OC3", "OC4"]
+    )
+    assert len(isg) == 8 * 3 * 2
+    assert len(build_study("concavity", initial_shapes=1).runs) == 8
+    for bad in (0, 6, True, 2.0):
+        with pytest.raises(ValueError, match="--initial-shapes"):
+            build_study("table6", initial_shapes=bad)
+
+
+def test_studies_run_on_the_scenario_files_plant():
+    """On diagrams/multibody.yaml every study's run loads with the MultibodyPlant cable, its
+    override (the paper's controller, a planner) applied over it."""
+    for name in ("table6", "concavity", "isg-vs-linear"):
+        for run in build_study(name, MULTIBODY, initial_shapes=1).runs:
+            assert run.scenario_file == str(MULTIBODY)
+        last = run  # the paper's controller, the last scenario
+        scenario = load_scenario(last.scenario_file, last.name, last.override)
+        assert scenario.plant == MultibodyCable()
+        assert scenario.controller.broyden_rate == 0.0

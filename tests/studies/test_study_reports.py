@@ -101,7 +101,7 @@ def test_reproduce_command_writes_the_report_and_rewrites_it(tmp_path, capsys):
     args.no_limits = True
     assert reproduce_command(args) == 0
     assert (tmp_path / "concavity.json").is_file() and (tmp_path / "concavity_meta.json").is_file()
-    assert "concavity: 4 runs, 4 converged" in capsys.readouterr().out
+    assert "concavity: 8 runs" in capsys.readouterr().out
     first = (tmp_path / "concavity.md").read_text()
     (tmp_path / "concavity.md").unlink()
     args.report_only = True
@@ -114,3 +114,35 @@ def test_reproduce_command_user_mistake_exits_2(tmp_path, capsys):
     args = _args("--study", "table6", "--out", tmp_path, "--scenarios", tmp_path / "no.yaml")
     assert reproduce_command(args) == 2
     assert "no.yaml" in capsys.readouterr().err
+
+
+def test_reproduce_command_option_mistakes_exit_2(tmp_path, capsys):
+    """A bad --initial-shapes or an unknown study in a list is a one-line error, exit 2."""
+    args = _args("--study", "table6", "--out", tmp_path, "--initial-shapes", 7)
+    assert reproduce_command(args) == 2
+    assert "--initial-shapes must be an integer in 1..5, got 7" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_info:
+        _args("--study", "table6,table7", "--out", tmp_path)
+    assert exit_info.value.code == 2
+    assert "table7" in capsys.readouterr().err
+
+
+def test_study_list_names_several_studies():
+    """`--study a,b` runs a and b (in that order, once each); all is the paper's five."""
+    assert _args("--study", "concavity,table6,concavity").study == ("concavity", "table6")
+    assert _args("--study", "all").study == ("table6", "n", "lambda", "concavity", "isg-vs-linear")
+
+
+def test_index_names_the_plant_and_links_other_plants(tiny_results, tmp_path):
+    """The index says which scenario file and plant its studies ran on, and links the indexes
+    of the studies in its subdirectories (other scenario files and plants)."""
+    meta = {"scenarios": "diagrams/multibody.yaml", "plant": "MultibodyCable"}
+    sub = tmp_path / "multibody"
+    sub.mkdir()
+    report.write_index({"concavity": tiny_results["concavity"]}, sub, meta)
+    text = (sub / "README.md").read_text()
+    assert "`diagrams/multibody.yaml`, the MultibodyPlant cable plant" in text
+    report.write_index({"concavity": tiny_results["concavity"]}, tmp_path, {})
+    text = (tmp_path / "README.md").read_text()
+    assert "the quasi-static mass-spring plant" in text
+    assert "[multibody/](multibody/README.md): The paper's simulation studies" in text
