@@ -253,6 +253,8 @@ def reproduce_command(args) -> int:
             "command": command,
             "scenarios": scenarios,
             "plant": plant,
+            "initial_shapes": args.initial_shapes,
+            "planners": list(args.planners),
             "wall_time_s": time.perf_counter() - start_all,
             "backend": runner.description,
             "load_before": load_all,
@@ -275,7 +277,8 @@ def _report_only(names, out: Path, index: bool) -> int:
             print(f"dlo-drake: error: --report-only: {error}", file=sys.stderr)
             return 2
         limits = optimality.limits_by_key(side.get("limits", []))
-        paths = report.write_study(name, summaries, limits, out, side.get("sweep", {}))
+        sweep = side.get("sweep", {})
+        paths = report.write_study(name, summaries, limits, out, sweep)
         results[name] = summaries
         print(f"{name}: {len(summaries)} runs -> {paths[-1]}")
     if index:
@@ -284,6 +287,10 @@ def _report_only(names, out: Path, index: bool) -> int:
             if (out / "all_meta.json").is_file()
             else {}
         )
+        # What the index says of the runs (file, plant, subset) is each study's sweep's.
+        for key in ("scenarios", "plant", "initial_shapes", "planners"):
+            if key not in side and key in sweep:
+                side[key] = sweep[key]
         print(f"all: -> {report.write_index(results, out, side)}")
     return 0
 

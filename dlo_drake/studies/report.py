@@ -12,6 +12,7 @@ from dlo_drake.studies.reporting import (
     markdown_table,
     plant_description,
     scenario_file_of,
+    subset_note,
     write_json,
 )
 from dlo_drake.studies.studies import ALL_STUDIES, STUDY_NAMES, study_module
@@ -67,6 +68,7 @@ def write_index(results: dict[str, list[dict]], out: Path, meta: dict) -> Path:
         "```",
         "",
     ]
+    lines += subset_note(meta)
     if "wall_time_s" in meta:
         lines += [
             f"Last run: {meta['wall_time_s']:.0f} s of wall time for everything (runs and "
@@ -111,11 +113,24 @@ def _other_studies(results: dict[str, list[dict]], out: Path) -> list[str]:
 
 
 def _other_plants(out: Path) -> list[str]:
-    """Links to the study indexes in `out`'s subdirectories (the studies on other scenario
-    files and plants), with the first line of each index after its title."""
+    """Links to the other reports in `out` (markdown files that are no study's report) and in
+    its subdirectories (the studies on other scenario files and plants: their index first),
+    each with its title."""
+    studies = {f"{name}.md" for name in STUDY_NAMES} | {"README.md"}
+    paths = [p for p in sorted(out.glob("*.md")) if p.name not in studies]
+    for folder in sorted(p for p in out.iterdir() if p.is_dir()):
+        index = folder / "README.md"
+        others = [p for p in sorted(folder.glob("*.md")) if p.name not in studies]
+        paths += ([index] if index.is_file() else []) + (others if index.is_file() else [])
     lines = []
-    for index in sorted(out.glob("*/README.md")):
-        text = index.read_text().splitlines()
-        summary = next((line for line in text[1:] if line.strip()), "")
-        lines += [f"- [{index.parent.name}/]({index.parent.name}/README.md): {summary}"]
-    return ["## On other scenario files and plants", "", *lines, ""] if lines else []
+    for path in paths:
+        title = next(
+            (line[2:] for line in path.read_text().splitlines() if line.startswith("# ")), ""
+        )
+        relative = path.relative_to(out).as_posix()
+        if path.name == "README.md":
+            title = f"{title}: " + next(
+                (line for line in path.read_text().splitlines()[1:] if line.strip()), ""
+            )
+        lines.append(f"- [{relative}]({relative}): {title}")
+    return ["## Other reports and plants", "", *lines, ""] if lines else []

@@ -171,6 +171,29 @@ def scenario_file_of(meta: dict) -> str:
     return meta.get("scenarios", "diagrams/mass_spring.yaml")
 
 
+def subset_note(meta: dict) -> list[str]:
+    """The line that says a sweep ran a subset of the studies (`--initial-shapes`,
+    `--planners`), or nothing."""
+    parts = []
+    count = meta.get("initial_shapes", 5)
+    if count < 5:
+        parts.append(
+            f"table6 and isg-vs-linear run initial shape{'s 1..' if count > 1 else ' '}{count} "
+            "of each desired shape only (of five)"
+        )
+    planners = meta.get("planners")
+    if planners and len(planners) < 3:
+        parts.append(f"isg-vs-linear compares {', '.join(planners)} only")
+    reused = meta.get("reused_runs")
+    note = ["**A subset of the studies**: " + "; ".join(parts) + "."] if parts else []
+    if reused:
+        note.append(
+            f"{reused} of these runs were made by an earlier study of the same command (the same "
+            "scenario after its override) and are reused."
+        )
+    return [" ".join(note), ""] if note else []
+
+
 def report_header(title: str, study: str, summaries: list[dict], meta: dict) -> list[str]:
     """The title, run counts, regeneration command and timing lines of a paper study."""
     errors = sum(not has_result(s) for s in summaries)
@@ -187,6 +210,7 @@ def report_header(title: str, study: str, summaries: list[dict], meta: dict) -> 
         + f"[`{study}.json`]({study}.json).",
         "",
     ]
+    lines += subset_note(meta)
     if "wall_time_s" in meta:
         lines += [
             f"Measured: {len(summaries)} runs in {meta['wall_time_s']:.1f} s of wall time on "

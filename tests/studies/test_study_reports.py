@@ -145,4 +145,18 @@ def test_index_names_the_plant_and_links_other_plants(tiny_results, tmp_path):
     report.write_index({"concavity": tiny_results["concavity"]}, tmp_path, {})
     text = (tmp_path / "README.md").read_text()
     assert "the quasi-static mass-spring plant" in text
-    assert "[multibody/](multibody/README.md): The paper's simulation studies" in text
+    assert "[multibody/README.md](multibody/README.md): Reproduced simulation studies: The" in text
+    (sub / "plants.md").write_text("# The scenarios on each plant\n")
+    report.write_index({"concavity": tiny_results["concavity"]}, tmp_path, {})
+    text = (tmp_path / "README.md").read_text()
+    assert "- [multibody/plants.md](multibody/plants.md): The scenarios on each plant" in text
+
+
+def test_subset_note_says_what_a_subset_left_out():
+    """A sweep with --initial-shapes or --planners says so in its report; a full one says
+    nothing."""
+    note = reporting.subset_note({"initial_shapes": 2, "planners": ["isg", "none"]})[0]
+    assert "initial shapes 1..2 of each desired shape only" in note
+    assert "isg-vs-linear compares isg, none only" in note
+    assert reporting.subset_note({"initial_shapes": 5, "planners": ["isg", "linear", "none"]}) == []
+    assert "3 of these runs" in reporting.subset_note({"reused_runs": 3})[0]
