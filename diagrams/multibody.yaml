@@ -1,8 +1,8 @@
 # The 24 scenarios of mass_spring.yaml (same names, tasks and defaults) on the physical cable:
 # `plant: !MultibodyCable {}`, a chain of rigid capsule links in a Drake MultibodyPlant lying on
 # the table under gravity with Coulomb friction, its ends clamped in two planar tools
-# (docs/method.md, "The MultibodyPlant cable"). Every scenario merges `_base` (YAML merge key)
-# and then its own task; see mass_spring.yaml for which initial shapes the names stand for.
+# (docs/method.md, "5.1 The MultibodyPlant cable"). Every scenario merges `_base` (a YAML merge
+# key) and then its own task; see mass_spring.yaml for which initial shapes the names stand for.
 # The controller sees the cable's true feature points (ground truth).
 
 _base: &base  # a template (names starting with _ are not scenarios)

@@ -2,7 +2,7 @@
 # d = 9 mm, N = 10, lambda = 10 mm, 0.030 m/s and 0.080 rad/s, 20 K iterations and the
 # hardware's convergence threshold e_mean < 10 mm, on the physical cable
 # (`plant: !MultibodyCable {}`: rigid links on a table under gravity with Coulomb friction,
-# docs/method.md "The MultibodyPlant cable") with the loop closed through pixels: a rendered
+# docs/method.md "5.1 The MultibodyPlant cable") with the loop closed through pixels: a rendered
 # top-view camera (640x480, 1.3 m above the table) and the VFP give the controller its DLO
 # points, as the paper's RealSense D435 and VFP algorithm did. summary.json's final_points stay
 # the plant's true shape, and vfp_error_* say how far the estimate was.

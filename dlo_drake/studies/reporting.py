@@ -155,7 +155,7 @@ def limit_of(limits: dict, summary: dict) -> float | None:
 PLANT_DESCRIPTIONS = {
     "MassSpring": "the quasi-static mass-spring plant",
     "MultibodyCable": "the MultibodyPlant cable plant (rigid links on a table, gravity, "
-    'friction; docs/method.md, "The MultibodyPlant cable")',
+    'friction; docs/method.md, "5.1 The MultibodyPlant cable")',
     "IiwaSim": "the simulated arms",
 }
 
