@@ -12,6 +12,8 @@ Every number in the report is read from those files.
 
 import argparse
 import json
+import os
+import shlex
 import statistics
 import sys
 from pathlib import Path
@@ -231,14 +233,23 @@ def report(
     return "\n".join(lines)
 
 
-def _labelled(values: list[str], option: str) -> dict[str, Path]:
-    pairs = {}
+def _labelled(values: list[str], option: str) -> list[tuple[str, Path]]:
+    pairs = []
     for value in values:
         label, sep, path = value.partition("=")
         if not sep or not label or not path:
             raise TableFileError(f"{option}: expected LABEL=DIR, got {value!r}")
-        pairs[label] = Path(path)
+        pairs.append((label, Path(path)))
     return pairs
+
+
+def _joined(pairs: list[tuple[str, Path]]) -> dict[str, list[dict]]:
+    """The runs of each label: a label given more than once joins its directories' runs (one
+    scenario file run in parts)."""
+    runs: dict[str, list[dict]] = {}
+    for label, path in pairs:
+        runs.setdefault(label, []).extend(load_runs(path))
+    return runs
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -252,21 +263,20 @@ def main(argv: list[str] | None = None) -> int:
     try:
         plant_dirs = _labelled(args.plant, "--plant")
         hardware_dirs = _labelled(args.hardware, "--hardware")
-        plants = {label: load_runs(path) for label, path in plant_dirs.items()}
-        hardware = {label: load_runs(path) for label, path in hardware_dirs.items()}
+        plants = _joined(plant_dirs)
+        hardware = _joined(hardware_dirs)
     except TableFileError as error:
         print(f"dlo-drake: error: {error}", file=sys.stderr)
         return 2
+    pairs = plant_dirs + hardware_dirs
+    labels = [label for label, _ in pairs]
     sources = {}
-    for label, path in (plant_dirs | hardware_dirs).items():
-        target = (path / "table.md").resolve()
-        try:
-            sources[label] = str(target.relative_to(args.out.resolve().parent))
-        except ValueError:
-            sources[label] = str(target)
+    for label, path in pairs:
+        name = label if labels.count(label) == 1 else f"{label}: {path.name}"
+        sources[name] = os.path.relpath((path / "table.md").resolve(), args.out.resolve().parent)
     command = "python -m dlo_drake.studies.plant_tables " + " ".join(
-        [f"--plant {label}={path}" for label, path in plant_dirs.items()]
-        + [f"--hardware {label}={path}" for label, path in hardware_dirs.items()]
+        [f"--plant {shlex.quote(f'{label}={path}')}" for label, path in plant_dirs]
+        + [f"--hardware {shlex.quote(f'{label}={path}')}" for label, path in hardware_dirs]
         + [f"--out {args.out}"]
     )
     args.out.write_text(report(plants, hardware, sources, [*args.command, command]) + "\n")

@@ -79,3 +79,17 @@ def test_missing_or_malformed_summaries_exit_2(tmp_path, capsys):
     _write(tmp_path / "bad", {"not": "a list"})
     assert plant_tables.main(["--plant", f"a={tmp_path / 'bad'}", "--out", out]) == 2
     assert "expected a JSON list" in capsys.readouterr().err
+
+
+def test_a_label_given_twice_joins_its_directories(tmp_path):
+    """One scenario file run in parts: the runs of both directories are one column."""
+    first = _write(tmp_path / "p1", [_run("P7_U", "converged", 0.004, 14, 14.0, 7.0)])
+    second = _write(tmp_path / "p2", [_run("P7_OC1", "converged", 0.006, 28, 28.0, 7.0)])
+    out = tmp_path / "hw.md"
+    argv = ["--hardware", f"cam={first}", "--hardware", f"cam={second}", "--out", str(out)]
+    assert plant_tables.main(argv) == 0
+    text = out.read_text()
+    assert "| P7_U | 5.2-11.7 (Table 7) | converged | 4.00 |" in text
+    assert "| P7_OC1 | < 12.5 (Table 8) | converged | 6.00 |" in text
+    assert "[`cam: p1`](p1/table.md), [`cam: p2`](p2/table.md)" in text
+    assert "- cam: 2 of 2 converged" in text
