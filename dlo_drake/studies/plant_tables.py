@@ -61,8 +61,9 @@ def _cell(run: dict | None) -> list[str]:
 
 
 def _totals(runs: list[dict]) -> list[str]:
-    """Converged count, mean e_mean (mm), total iterations and overall real-time factor."""
-    errors = [r["e_mean_m"] for r in runs if r.get("e_mean_m") is not None]
+    """Converged count, mean e_mean of the converged runs (mm), total iterations and overall
+    real-time factor."""
+    errors = [r["e_mean_m"] for r in runs if r.get("converged") and r.get("e_mean_m") is not None]
     simulated = sum(r.get("simulated_time_s", 0.0) for r in runs)
     wall = sum(r.get("wall_time_s", 0.0) for r in runs)
     return [
@@ -76,8 +77,8 @@ def _totals(runs: list[dict]) -> list[str]:
 def side_by_side(plants: dict[str, list[dict]]) -> str:
     """A markdown table: one row per scenario (in the first plant's order), per plant its
     outcome, final e_mean, iterations and real-time factor (simulated over wall time, the
-    whole closed loop); the last row totals each plant (converged, mean e_mean, iterations,
-    the simulated time of all its runs over their wall time)."""
+    whole closed loop); the last row totals each plant (converged, the converged runs' mean
+    e_mean, iterations, the simulated time of all its runs over their wall time)."""
     by_name = {label: {r["scenario"]: r for r in runs} for label, runs in plants.items()}
     names = list(dict.fromkeys(r["scenario"] for runs in plants.values() for r in runs))
     header = ["scenario"]
@@ -206,7 +207,11 @@ def report(
             "",
             "Outcome, final e_mean, iterations and real-time factor (simulated time over the "
             "closed loop's wall time, OCP solves included, on a shared machine) of each "
-            "scenario; the default controller (Broyden 0.5) and ISG planner.",
+            "scenario; the default controller (Broyden 0.5) and ISG planner. The last row: "
+            "the runs converged, the mean e_mean of those, the iterations of all runs and their "
+            "simulated time over their wall time. The machine's load changed during the runs, "
+            "and with it the real-time factor; benchmarks/multibody_cost.md measures the "
+            "plants' cost on their own.",
             "",
             side_by_side(plants),
             "",

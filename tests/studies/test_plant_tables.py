@@ -47,7 +47,7 @@ def test_report_puts_plants_side_by_side_and_totals_them(tmp_path):
     text = out.read_text()
     assert "| U1 | converged | 4.00 | 10 | 10.0 | converged | 5.00 | 12 | 3.0 |" in text
     assert (
-        "| **all** | 2/2 converged | 5.00 | 30 | 10.0 | 1/2 converged | 7.00 | 52 | 4.3 |" in text
+        "| **all** | 2/2 converged | 5.00 | 30 | 10.0 | 1/2 converged | 5.00 | 52 | 4.3 |" in text
     )
     assert "e_mean differs by +1.00 mm" in text
     assert "Outcome changed from ms to mb: L1 (converged -> max_iterations)." in text
