@@ -276,6 +276,8 @@ def headlines(summaries: list[dict]) -> list[str]:
         runs_of_controller = matching(summaries, controller=controller)
         for method in METHODS:
             runs = matching(runs_of_controller, method=method)
+            if not runs:  # a planner left out (--planners)
+                continue
             ratios = [min_segment_ratio(s) for s in runs]
             ratios = [r for r in ratios if r is not None]
             worst = f"{min(ratios):.3f}" if ratios else "-"

@@ -83,7 +83,8 @@ def write_index(results: dict[str, list[dict]], out: Path, meta: dict) -> Path:
     lines += [markdown_table(["study", "runs", "converged"], rows), ""]
     lines += [
         "Each study's report says what differs from the paper: our own initial shapes, the "
-        "online Jacobian correction (table6 runs the paper's controller too), the 1 s control "
+        "online Jacobian correction (table6, concavity and isg-vs-linear run the paper's "
+        "controller too), the 1 s control "
         "period, the stop rule, the plant's solver and the machine.",
         "",
     ]
@@ -128,9 +129,8 @@ def _other_plants(out: Path) -> list[str]:
             (line[2:] for line in path.read_text().splitlines() if line.startswith("# ")), ""
         )
         relative = path.relative_to(out).as_posix()
-        if path.name == "README.md":
-            title = f"{title}: " + next(
-                (line for line in path.read_text().splitlines()[1:] if line.strip()), ""
-            )
+        if path.name == "README.md":  # its title, then its first sentence
+            first = next((line for line in path.read_text().splitlines()[1:] if line.strip()), "")
+            title = f"{title}: {first.split('. ')[0].rstrip('.')}."
         lines.append(f"- [{relative}]({relative}): {title}")
     return ["## Other reports and plants", "", *lines, ""] if lines else []

@@ -22,7 +22,7 @@ from dlo_drake.studies.pool import comparable
 pytest.importorskip("ray", reason="Ray is not installed (pip install 'dlo-drake[test]')")
 
 ROOT = Path(__file__).parents[2]
-STUDY = "concavity"  # The smallest study: 4 runs.
+STUDY = "concavity"  # The smallest study: 8 runs (4 scenarios, 2 controllers).
 RUN_TIMEOUT_S = 180.0  # One `reproduce` of the study (a Ray instance starts in it).
 HEAD_START_TIMEOUT_S = 60.0  # Until the head node's GCS accepts connections.
 HEAD_STOP_TIMEOUT_S = 45.0  # Ray drains a node for up to 30 s on SIGTERM; then it is killed.
@@ -57,7 +57,7 @@ def pool_rows(tmp_path_factory):
     """The study's rows on the local process pool (2 workers)."""
     rows, backend = reproduce(tmp_path_factory.mktemp("pool"), "local")
     assert backend.startswith("local (process pool")
-    assert len(rows) == 4 and all(row["outcome"] != "error" for row in rows)
+    assert len(rows) == 8 and all(row["outcome"] != "error" for row in rows)
     return rows
 
 
