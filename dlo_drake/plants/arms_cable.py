@@ -1,7 +1,7 @@
 """The physical cable carried by the two arms (`plant: !IiwaSim {dlo: multibody}`).
 
 The cable's chain of rigid capsule links (dlo_drake.plants.multibody_cable_model,
-docs/multibody_cable.md) is added to the arms' own MultibodyPlant: its first link leaves tool 1's
+docs/method.md 5.1) is added to the arms' own MultibodyPlant: its first link leaves tool 1's
 clamp frame, its last link is weld-constrained in tool 2's, the free links lie on the table top
 under gravity with Coulomb friction (the table's contact material becomes the cable's), and
 their visual capsules are what cameras see. The tools do not collide with the cable they hold.

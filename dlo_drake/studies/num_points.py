@@ -92,7 +92,7 @@ def report(summaries: list[dict], limits: dict, out: Path, meta: dict) -> tuple[
         for controller in controllers:
             runs = matching(summaries, num_points=num_points, controller=controller)
             row.append(f"{len(runs) - count_converged(runs)} of {len(runs)}")
-        rows.append(row + [f"{PAPER_N_MISSES[num_points]} of 8"])
+        rows.append([*row, f"{PAPER_N_MISSES[num_points]} of 8"])
     lines += [
         "Runs above the threshold per N:",
         "",

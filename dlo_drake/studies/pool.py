@@ -104,14 +104,14 @@ def execute(spec: RunSpec) -> dict:
             "dlo_diameter_m": scenario.dlo.diameter,
             "dlo_youngs_modulus_pa": scenario.dlo.youngs_modulus,
         }
-    except Exception as error:  # noqa: BLE001  (any failure of one run is that run's outcome)
+    except Exception as error:
         return error_summary(
             spec, f"{type(error).__name__}: {error}", traceback.format_exc(limit=8)
         )
     if summary["outcome"] == "interrupted":
         # The simulation turns Ctrl-C into a summary; a sweep stops instead.
         raise KeyboardInterrupt
-    return {**summary, **settings, **_spec_fields(spec)}
+    return {**summary, **settings, **spec_fields(spec)}
 
 
 def error_summary(spec: RunSpec, message: str, trace: str = "") -> dict:
@@ -131,11 +131,12 @@ def error_summary(spec: RunSpec, message: str, trace: str = "") -> dict:
         "threshold_m": None,
         "wall_time_s": None,
         "traceback": trace,
-        **_spec_fields(spec),
+        **spec_fields(spec),
     }
 
 
-def _spec_fields(spec: RunSpec) -> dict:
+def spec_fields(spec: RunSpec) -> dict:
+    """The fields a run's summary takes from its spec: study, override and params."""
     return {"study": spec.study, "override": spec.override, **spec.params}
 
 
@@ -345,7 +346,7 @@ class Runner:
                 for index, item in enumerate(items):
                     try:
                         result = function(item)
-                    except Exception as error:  # noqa: BLE001
+                    except Exception as error:
                         result = on_error(item, f"{type(error).__name__}: {error}")
                     record(index, result)
             else:
@@ -381,7 +382,7 @@ class Runner:
                         attempts[index] += 1
                         broken.append(index)
                         continue
-                    except Exception as error:  # noqa: BLE001  (e.g. an unpicklable result)
+                    except Exception as error:
                         result = on_error(items[index], f"{type(error).__name__}: {error}")
                     record(index, result)
             except BaseException:
@@ -438,7 +439,7 @@ class Runner:
                     index = references[reference]
                     try:
                         result = ray.get(reference)
-                    except Exception as error:  # noqa: BLE001  (a task or worker failure)
+                    except Exception as error:
                         result = on_error(items[index], f"{type(error).__name__}: {error}")
                     record(index, result)
         except BaseException:

@@ -340,7 +340,7 @@ def report(summaries: list[dict], limits: dict, out: Path, meta: dict) -> tuple[
             "",
         ]
     if not any(has_result(s) for s in summaries):
-        return "\n".join(lines + ["No run finished."]), figures
+        return "\n".join([*lines, "No run finished."]), figures
     lines += _distribution_lines(summaries)
     lines += [
         "## Stop rules",

@@ -10,6 +10,9 @@ from dlo_drake.studies.reporting import (
     count_converged,
     limits_section,
     markdown_table,
+    plant_description,
+    scenario_file_of,
+    subset_note,
     write_json,
 )
 from dlo_drake.studies.studies import ALL_STUDIES, STUDY_NAMES, study_module
@@ -57,13 +60,15 @@ def write_index(results: dict[str, list[dict]], out: Path, meta: dict) -> Path:
         "# Reproduced simulation studies",
         "",
         "The paper's simulation studies (Almaghout & Klimchik, section 6) "
-        "on this project's quasi-static mass-spring plant. Regenerate everything with",
+        f"on the scenarios of `{scenario_file_of(meta)}`, {plant_description(meta)}. "
+        "Regenerate everything with",
         "",
         "```sh",
         meta.get("command", REGENERATE),
         "```",
         "",
     ]
+    lines += subset_note(meta)
     if "wall_time_s" in meta:
         lines += [
             f"Last run: {meta['wall_time_s']:.0f} s of wall time for everything (runs and "
@@ -78,11 +83,13 @@ def write_index(results: dict[str, list[dict]], out: Path, meta: dict) -> Path:
     lines += [markdown_table(["study", "runs", "converged"], rows), ""]
     lines += [
         "Each study's report says what differs from the paper: our own initial shapes, the "
-        "online Jacobian correction (table6 runs the paper's controller too), the 1 s control "
+        "online Jacobian correction (table6, concavity and isg-vs-linear run the paper's "
+        "controller too), the 1 s control "
         "period, the stop rule, the plant's solver and the machine.",
         "",
     ]
     lines += _other_studies(results, Path(out))
+    lines += _other_plants(Path(out))
     path = Path(out) / "README.md"
     path.write_text("\n".join(lines))
     return path
@@ -104,3 +111,26 @@ def _other_studies(results: dict[str, list[dict]], out: Path) -> list[str]:
             lines += [f"Made by `{command}`.", ""]
         lines += [*study_module(name).headlines(json.loads(path.read_text())), ""]
     return ["## Other studies (not part of `--study all`)", "", *lines] if lines else []
+
+
+def _other_plants(out: Path) -> list[str]:
+    """Links to the other reports in `out` (markdown files that are no study's report) and in
+    its subdirectories (the studies on other scenario files and plants: their index first),
+    each with its title."""
+    studies = {f"{name}.md" for name in STUDY_NAMES} | {"README.md"}
+    paths = [p for p in sorted(out.glob("*.md")) if p.name not in studies]
+    for folder in sorted(p for p in out.iterdir() if p.is_dir()):
+        index = folder / "README.md"
+        others = [p for p in sorted(folder.glob("*.md")) if p.name not in studies]
+        paths += ([index] if index.is_file() else []) + (others if index.is_file() else [])
+    lines = []
+    for path in paths:
+        title = next(
+            (line[2:] for line in path.read_text().splitlines() if line.startswith("# ")), ""
+        )
+        relative = path.relative_to(out).as_posix()
+        if path.name == "README.md":  # its title, then its first sentence
+            first = next((line for line in path.read_text().splitlines()[1:] if line.strip()), "")
+            title = f"{title}: {first.split('. ')[0].rstrip('.')}."
+        lines.append(f"- [{relative}]({relative}): {title}")
+    return ["## Other reports and plants", "", *lines, ""] if lines else []

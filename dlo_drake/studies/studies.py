@@ -15,6 +15,7 @@ import importlib
 import types
 from pathlib import Path
 
+from dlo_drake.errors import UserError
 from dlo_drake.studies.base import DEFAULT_SCENARIO_FILE, RunMaker, Study
 
 REGISTRY = {
@@ -34,10 +35,10 @@ def study_module(name: str) -> types.ModuleType:
     """The module of study `name`.
 
     Raises:
-        ValueError: an unknown study.
+        UserError: an unknown study.
     """
     if name not in REGISTRY:
-        raise ValueError(f"--study must be one of {', '.join(STUDY_NAMES)} or all, got {name!r}")
+        raise UserError(f"--study must be one of {', '.join(STUDY_NAMES)} or all, got {name!r}")
     return importlib.import_module(REGISTRY[name])
 
 
@@ -50,7 +51,7 @@ def build_study(name: str, scenario_file: str | Path = DEFAULT_SCENARIO_FILE, **
         options: the study's own options (random-targets: `count`, `seed`).
 
     Raises:
-        ValueError: an unknown study.
+        UserError: an unknown study.
         ScenarioError: the file lacks a scenario the study needs or cannot be read.
     """
     module = study_module(name)

@@ -71,7 +71,7 @@ def test_a_motion_that_brings_the_grippers_too_close_is_rejected(equilibria):
     apart = poses.copy()
     apart[0:2] = poses[0:2] + (poses[0:2] - poses[3:5])
     assert generator.move(equilibria, start, poses, apart, 0.7, DISTRIBUTION) is None
-    small = poses + [0.01, 0.0, 0.05, 0.0, 0.01, 0.0]
+    small = poses + np.array([0.01, 0.0, 0.05, 0.0, 0.01, 0.0])
     moved = generator.move(equilibria, start, poses, small, 0.7, DISTRIBUTION)
     assert moved is not None and np.allclose(moved[0], small[0:2])
 
