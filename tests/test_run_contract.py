@@ -150,3 +150,27 @@ def test_an_exception_inside_a_plant_shows_its_traceback_and_exits_1(tmp_path):
     )
     assert done.returncode == 1
     assert "Traceback" in done.stderr and "ZeroDivisionError: a bug in the plant" in done.stderr
+
+
+def test_the_public_api_keeps_its_import_paths():
+    """The names users import keep their modules across the restructuring."""
+    from dlo_drake.control.jacobian import diminishing_rigidity_jacobian
+    from dlo_drake.dlo import DloParams
+    from dlo_drake.io.mcap_log import McapLogger, read_run
+    from dlo_drake.planning.isg import generate_intermediary_shapes
+    from dlo_drake.plants.mass_spring import MassSpringModel
+    from dlo_drake.simulation import RunResult, run
+
+    assert all(
+        callable(thing)
+        for thing in (
+            diminishing_rigidity_jacobian,
+            DloParams,
+            McapLogger,
+            read_run,
+            generate_intermediary_shapes,
+            MassSpringModel,
+            RunResult,
+            run,
+        )
+    )
