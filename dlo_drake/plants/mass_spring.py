@@ -67,18 +67,29 @@ seen; pass a larger ``max_iterations`` for those.
 
 import dataclasses
 import math
-from typing import NamedTuple
 
 import numpy as np
 from scipy.linalg import eig_banded, lapack
 
 from dlo_drake.dlo import DloParams
 from dlo_drake.errors import DloDrakeError
+from dlo_drake.plants.mass_spring_clamps import (
+    as_points,
+    as_poses,
+    clamp_points,
+    gripper_poses_from_points,
+)
+from dlo_drake.plants.mass_spring_energy import HALF_BANDWIDTH, MassSpringEnergy, dense_hessian
+
+__all__ = [
+    "EquilibriumError",
+    "EquilibriumResult",
+    "MassSpringModel",
+    "clamp_points",
+    "gripper_poses_from_points",
+]
 
 _EPS = np.finfo(float).eps
-# Half-bandwidth of the Hessian in the flattened coordinates: a bending term couples the
-# coordinates of three consecutive points (6 coordinates).
-_HALF_BANDWIDTH = 5
 # Armijo sufficient-decrease constant and step-halving limit of the line search.
 _ARMIJO = 1e-4
 _MAX_HALVINGS = 30
@@ -91,109 +102,6 @@ _SMALL_MOTION = 0.05
 _ROUNDOFF_STEP = 16.0 * _EPS
 # Largest displacement of any point in one step (or prediction), in units of the DLO length L.
 _MAX_STEP_LENGTHS = 0.1
-
-
-def _as_float_array(value, name: str) -> np.ndarray:
-    try:
-        return np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as error:
-        raise ValueError(f"{name} must be an array of numbers: {error}") from None
-
-
-def _as_poses(gripper_poses, name: str = "gripper_poses") -> np.ndarray:
-    poses = _as_float_array(gripper_poses, name)
-    if poses.shape != (6,):
-        raise ValueError(f"{name} must have shape (6,), got {poses.shape}")
-    if not np.all(np.isfinite(poses)):
-        raise ValueError(f"{name} must be finite, got {poses}")
-    return poses
-
-
-def _as_points(points, name: str, num_points: int | None = None) -> np.ndarray:
-    pts = _as_float_array(points, name)
-    if pts.ndim != 2 or pts.shape[1] != 2 or (num_points is not None and len(pts) != num_points):
-        expected = f"({num_points}, 2)" if num_points is not None else "(N, 2)"
-        raise ValueError(f"{name} must have shape {expected}, got {pts.shape}")
-    if not np.all(np.isfinite(pts)):
-        raise ValueError(f"{name} must be finite")
-    return pts
-
-
-def clamp_points(gripper_poses: np.ndarray, segment_length: float) -> np.ndarray:
-    """The four points the grippers clamp (docs/method.md, Conventions).
-
-    Args:
-        gripper_poses: ``[x1, y1, phi1, x2, y2, phi2]`` (m, m, rad, m, m, rad); ``(x_m, y_m)`` is
-            the clamp point and ``phi_m`` the heading of the DLO tangent there, pointing from the
-            gripper into the DLO.
-        segment_length: l_s in m.
-
-    Returns:
-        ``(4, 2)`` array, m: ``c_1 = (x1, y1)``, ``c_2 = c_1 + l_s (cos phi1, sin phi1)``,
-        ``c_{N-1} = c_N + l_s (cos phi2, sin phi2)``, ``c_N = (x2, y2)``, in that order.
-
-    Raises:
-        ValueError: ``gripper_poses`` is not a finite ``(6,)`` array, or ``segment_length`` is not
-            a finite number > 0.
-    """
-    poses = _as_poses(gripper_poses)
-    if not (
-        isinstance(segment_length, (int, float))
-        and math.isfinite(segment_length)
-        and segment_length > 0
-    ):
-        raise ValueError(f"segment_length must be a finite number > 0, got {segment_length!r}")
-    x1, y1, phi1, x2, y2, phi2 = poses
-    return np.array(
-        [
-            [x1, y1],
-            [x1 + segment_length * math.cos(phi1), y1 + segment_length * math.sin(phi1)],
-            [x2 + segment_length * math.cos(phi2), y2 + segment_length * math.sin(phi2)],
-            [x2, y2],
-        ]
-    )
-
-
-def gripper_poses_from_points(points: np.ndarray) -> np.ndarray:
-    """The gripper poses that clamp a shape's ends (the inverse of `clamp_points`).
-
-    Args:
-        points: ``(N, 2)`` shape in m, N >= 4.
-
-    Returns:
-        ``(6,)`` poses ``[x1, y1, phi1, x2, y2, phi2]``: ``(x1, y1) = c_1``,
-        ``phi1 = atan2(c_2 - c_1)``, ``(x2, y2) = c_N``, ``phi2 = atan2(c_{N-1} - c_N)`` (rad, in
-        (-pi, pi]).
-
-    Raises:
-        ValueError: ``points`` is not a finite ``(N, 2)`` array with N >= 4.
-    """
-    pts = _as_points(points, "points")
-    if len(pts) < 4:
-        raise ValueError(f"points must have at least 4 rows, got {len(pts)}")
-    d1 = pts[1] - pts[0]
-    d2 = pts[-2] - pts[-1]
-    return np.array(
-        [
-            pts[0, 0],
-            pts[0, 1],
-            math.atan2(d1[1], d1[0]),
-            pts[-1, 0],
-            pts[-1, 1],
-            math.atan2(d2[1], d2[0]),
-        ]
-    )
-
-
-class _Terms(NamedTuple):
-    """Per-segment quantities of a shape (segment i from c_i to c_{i+1}, 0-based)."""
-
-    ex: np.ndarray  # (N-1,) segment x components, m
-    ey: np.ndarray  # (N-1,) segment y components, m
-    l2: np.ndarray  # (N-1,) squared lengths, m^2
-    length: np.ndarray  # (N-1,) lengths, m
-    gamma: np.ndarray  # (N-2,) turning angles at c_2 .. c_{N-1}, rad
-    dgamma: np.ndarray  # (N-1,) gamma_{i-1} - gamma_i (zero-padded), rad
 
 
 class EquilibriumError(DloDrakeError):
@@ -220,58 +128,6 @@ class EquilibriumResult:
     energy: float
     gradient_norm: float
     converged: bool
-
-
-def _assembly_indices(n: int):
-    """Scatter pattern of the Hessian's segment blocks into upper banded storage.
-
-    The Hessian is assembled from the segment blocks ``A_i = d2E/de_i^2`` (i = 0 .. N-2) and
-    ``B_i = d2E/de_i de_{i+1}`` (i = 0 .. N-3), ``e_i = c_{i+1} - c_i``; by the chain rule the
-    point blocks are ``H[p, p] = A_{p-1} + A_p - B_{p-1} - B_{p-1}^T``,
-    ``H[p, p+1] = B_{p-1} + B_p - A_p`` and ``H[p, p+2] = -B_p`` (out-of-range blocks are zero),
-    stored as ``ab[5 + i - j, j] = H[i, j]``, i <= j. The values are concatenated as
-    ``[Axx, Ayy, Axy, Bxx, Bxy, Byx, Byy]``.
-
-    Returns:
-        ``(dst, src, sign)``: ``ab.flat[dst] += sign * values[src]``.
-    """
-    na, nb = n - 1, n - 2
-    a_xx, a_yy, a_xy = 0, na, 2 * na
-    b_xx, b_xy, b_yx, b_yy = (3 * na + k * nb for k in range(4))
-    width = 2 * n
-    dst, src, sign = [], [], []
-
-    def add(row, col, value, s):  # H entry at banded (row, col) += s * values[value]
-        dst.append(row * width + col)
-        src.append(value)
-        sign.append(s)
-
-    u = _HALF_BANDWIDTH
-    for i in range(na):  # A_i enters H[i, i] and H[i+1, i+1] (+), H[i, i+1] (-).
-        for p in (i, i + 1):
-            add(u, 2 * p, a_xx + i, 1.0)
-            add(u, 2 * p + 1, a_yy + i, 1.0)
-            add(u - 1, 2 * p + 1, a_xy + i, 1.0)
-        add(u - 2, 2 * i + 2, a_xx + i, -1.0)  # H[2i, 2i+2]
-        add(u - 1, 2 * i + 2, a_xy + i, -1.0)  # H[2i+1, 2i+2]
-        add(u - 3, 2 * i + 3, a_xy + i, -1.0)  # H[2i, 2i+3]
-        add(u - 2, 2 * i + 3, a_yy + i, -1.0)  # H[2i+1, 2i+3]
-    for i in range(nb):  # B_i enters H[i+1, i+1], H[i, i+1], H[i+1, i+2] and H[i, i+2].
-        p = i + 1
-        add(u, 2 * p, b_xx + i, -2.0)
-        add(u, 2 * p + 1, b_yy + i, -2.0)
-        add(u - 1, 2 * p + 1, b_xy + i, -1.0)
-        add(u - 1, 2 * p + 1, b_yx + i, -1.0)
-        for q in (i, i + 1):  # H[q, q+1] += B_i
-            add(u - 2, 2 * q + 2, b_xx + i, 1.0)
-            add(u - 1, 2 * q + 2, b_yx + i, 1.0)
-            add(u - 3, 2 * q + 3, b_xy + i, 1.0)
-            add(u - 2, 2 * q + 3, b_yy + i, 1.0)
-        add(u - 4, 2 * i + 4, b_xx + i, -1.0)  # H[2i, 2i+4]
-        add(u - 3, 2 * i + 4, b_yx + i, -1.0)  # H[2i+1, 2i+4]
-        add(u - 5, 2 * i + 5, b_xy + i, -1.0)  # H[2i, 2i+5]
-        add(u - 4, 2 * i + 5, b_yy + i, -1.0)  # H[2i+1, 2i+5]
-    return np.array(dst), np.array(src), np.array(sign)
 
 
 class MassSpringModel:
@@ -330,31 +186,23 @@ class MassSpringModel:
         n = params.num_points
         self._n = n
         self._ls = params.segment_length
-        self._ks = params.ks
         self._kb = params.kb
-        # Number of bending terms each segment enters (1 for the end segments, else 2).
-        self._bend_count = np.full(n - 1, 2.0)
-        self._bend_count[[0, -1]] = 1.0
+        self._potential = MassSpringEnergy(params)
         # The free coordinates: points c_3 .. c_{N-2} (0-based rows 2 .. N-3), flattened.
         self._free = slice(4, 2 * n - 4)
         nfree = 2 * n - 8
         self._nfree = nfree
-        self._kd = min(_HALF_BANDWIDTH, nfree - 1)
+        self._kd = min(HALF_BANDWIDTH, nfree - 1)
         # Warm-start blend weights: 0 at c_2 (gripper 1's motion) to 1 at c_{N-1} (gripper 2's).
         self._blend = np.clip((np.arange(n) - 1.0) / (n - 3.0), 0.0, 1.0)
         self._clamped = np.array([0, 1, n - 2, n - 1])
         self._clamped_coords = np.array([0, 1, 2, 3, 2 * n - 4, 2 * n - 3, 2 * n - 2, 2 * n - 1])
-        self._l2_floor = (1e-9 * self._ls) ** 2
-        self._ks_ls = self._ks * self._ls
-        self._kb_count = self._kb * self._bend_count
-        self._asm_dst, self._asm_src, self._asm_sign = _assembly_indices(n)
-        self._asm_size = (_HALF_BANDWIDTH + 1) * 2 * n
         # H[free, clamped] entries: free (local) row, clamped (0 .. 7) column, banded flat index.
         coupling = [
-            (j - 4, k, (_HALF_BANDWIDTH + min(i, j) - max(i, j)) * 2 * n + max(i, j))
+            (j - 4, k, (HALF_BANDWIDTH + min(i, j) - max(i, j)) * 2 * n + max(i, j))
             for j in range(4, 2 * n - 4)
             for k, i in enumerate(self._clamped_coords)
-            if abs(i - j) <= _HALF_BANDWIDTH
+            if abs(i - j) <= HALF_BANDWIDTH
         ]
         self._coupling_row, self._coupling_col, self._coupling_flat = np.array(coupling).T
         # (result, banded Hessian, factor) of the last call's latest (positive definite)
@@ -362,94 +210,14 @@ class MassSpringModel:
         self._last_factor = None
 
     # ----------------------------------------------------------------------------------------
-    # Energy and its derivatives.
+    # Energy and its derivatives (`MassSpringEnergy`, restricted to the free coordinates).
 
     def _check_points(self, points) -> np.ndarray:
-        return _as_points(points, "points", self._n)
-
-    def _terms(self, c: np.ndarray) -> _Terms:
-        """The per-segment quantities the energy and its derivatives are made of."""
-        e = c[1:] - c[:-1]
-        ex, ey = e[:, 0], e[:, 1]
-        # Guard against coincident points (only in absurd guesses; the line search rejects them).
-        l2 = np.maximum(ex * ex + ey * ey, self._l2_floor)
-        length = np.sqrt(l2)
-        gamma = np.arctan2(ex[:-1] * ey[1:] - ey[:-1] * ex[1:], ex[:-1] * ex[1:] + ey[:-1] * ey[1:])
-        # gamma_{i-1} - gamma_i for segment i, with gamma_{-1} = gamma_{N-1} = 0.
-        padded = np.zeros(self._n)
-        padded[1:-1] = gamma
-        return _Terms(ex, ey, l2, length, gamma, padded[:-1] - padded[1:])
-
-    def _energy_of(self, terms: _Terms) -> float:
-        stretch = terms.length - self._ls
-        gamma = terms.gamma
-        return 0.5 * (self._ks * float(stretch @ stretch) + self._kb * float(gamma @ gamma))
-
-    def _energy(self, c: np.ndarray) -> float:
-        return self._energy_of(self._terms(c))
-
-    def _gradient_of(self, terms: _Terms) -> np.ndarray:
-        """``(N, 2)`` gradient, N."""
-        ex, ey, l2, length = terms.ex, terms.ey, terms.l2, terms.length
-        # dE/de_i = ks (1 - l_s/l_i) e_i + kb (gamma_{i-1} - gamma_i) dtheta_i/de_i, with the
-        # heading gradient dtheta/de = (-e_y, e_x) / |e|^2.
-        coef = self._ks - self._ks_ls / length
-        bend = self._kb * terms.dgamma / l2
-        # Chain rule with e_i = c_{i+1} - c_i: dE/dc_p = dE/de_{p-1} - dE/de_p.
-        padded = np.zeros((self._n + 1, 2))
-        padded[1:-1, 0] = coef * ex - bend * ey
-        padded[1:-1, 1] = coef * ey + bend * ex
-        return padded[:-1] - padded[1:]
-
-    def _hessian_of(self, terms: _Terms, convex: bool = False) -> np.ndarray:
-        """Upper banded storage ``ab[5 + i - j, j] = H[i, j]`` of the ``(2N, 2N)`` Hessian, N/m.
-
-        With ``convex``, of a positive semi-definite approximation instead: the negative
-        transverse stiffness of compressed springs is dropped, and so is the bending term
-        ``gamma Hess(gamma)`` (a Gauss-Newton approximation of the bending energy).
-        """
-        ex, ey, l2, length = terms.ex, terms.ey, terms.l2, terms.length
-        ks, kb = self._ks, self._kb
-        # Segment blocks A_i = d2E/de_i^2 (i = 0 .. N-2), with P = e e^T / l^2:
-        # stretch ks[(1 - l_s/l)(I - P) + P]; bending kb count_i t t^T = kb count_i (I - P) / l^2
-        # (t = dtheta/de = (-e_y, e_x) / l^2, count_i the number of angles segment i enters)
-        # plus kb (gamma_{i-1} - gamma_i) Htheta, Htheta = [[2 Pxy, Pyy - Pxx], [., -2 Pxy]] / l^2.
-        inv = 1.0 / l2
-        pxx = ex * ex * inv
-        pyy = ey * ey * inv
-        pxy = ex * ey * inv
-        transverse = ks - self._ks_ls / length
-        if convex:
-            transverse = np.maximum(transverse, 0.0)
-        alpha = transverse + self._kb_count * inv  # the coefficient of I - P
-        along = ks - alpha
-        if convex:
-            axx = alpha + along * pxx
-            ayy = alpha + along * pyy
-            axy = along * pxy
-        else:
-            b = kb * terms.dgamma * inv
-            b2pxy = 2.0 * b * pxy
-            axx = alpha + along * pxx + b2pxy
-            ayy = alpha + along * pyy - b2pxy
-            axy = along * pxy + b * (pyy - pxx)
-        # Adjacent-segment blocks B_i = d2E/de_i de_{i+1} = -kb t_i t_{i+1}^T (i = 0 .. N-3).
-        tx = ey * inv  # -t_x
-        ty = ex * inv
-        ktx = kb * tx[:-1]  # -kb t_x of segment i
-        kty = -kb * ty[:-1]  # -kb t_y of segment i
-        values = np.concatenate(
-            (axx, ayy, axy, ktx * -tx[1:], ktx * ty[1:], kty * -tx[1:], kty * ty[1:])
-        )
-        # Point blocks by the chain rule (see `_assembly_indices`), scattered into banded storage.
-        flat = np.bincount(
-            self._asm_dst, weights=values[self._asm_src] * self._asm_sign, minlength=self._asm_size
-        )
-        return flat.reshape(_HALF_BANDWIDTH + 1, 2 * self._n)
+        return as_points(points, "points", self._n)
 
     def _free_band(self, ab: np.ndarray) -> np.ndarray:
         """The free coordinates' block of a banded Hessian, in banded storage."""
-        return ab[_HALF_BANDWIDTH - self._kd :, self._free]
+        return ab[HALF_BANDWIDTH - self._kd :, self._free]
 
     def energy(self, points: np.ndarray) -> float:
         """Potential energy ``E_s + E_b`` of a shape.
@@ -463,7 +231,7 @@ class MassSpringModel:
         Raises:
             ValueError: ``points`` is not a finite ``(N, 2)`` array.
         """
-        return self._energy(self._check_points(points))
+        return self._potential.energy(self._check_points(points))
 
     def gradient(self, points: np.ndarray) -> np.ndarray:
         """Gradient of the energy with respect to all point coordinates.
@@ -477,7 +245,8 @@ class MassSpringModel:
         Raises:
             ValueError: ``points`` is not a finite ``(N, 2)`` array.
         """
-        return self._gradient_of(self._terms(self._check_points(points))).reshape(-1)
+        terms = self._potential.terms(self._check_points(points))
+        return self._potential.gradient_of(terms).reshape(-1)
 
     def hessian(self, points: np.ndarray) -> np.ndarray:
         """Dense Hessian of the energy with respect to all point coordinates (for tests).
@@ -491,14 +260,8 @@ class MassSpringModel:
         Raises:
             ValueError: ``points`` is not a finite ``(N, 2)`` array.
         """
-        ab = self._hessian_of(self._terms(self._check_points(points)))
-        size = ab.shape[1]
-        dense = np.zeros((size, size))
-        for offset in range(_HALF_BANDWIDTH + 1):
-            idx = np.arange(size - offset)
-            dense[idx, idx + offset] = ab[_HALF_BANDWIDTH - offset, offset:]
-            dense[idx + offset, idx] = ab[_HALF_BANDWIDTH - offset, offset:]
-        return dense
+        terms = self._potential.terms(self._check_points(points))
+        return dense_hessian(self._potential.hessian_of(terms))
 
     # ----------------------------------------------------------------------------------------
     # Equilibrium.
@@ -538,7 +301,8 @@ class MassSpringModel:
             moved = (guess - origin) @ np.array([[ca, sa], [-sa, ca]]) + target
             blended += (w if k else 1.0 - w) * moved
         blended[self._clamped] = clamp
-        if tangent is not None and self._energy(tangent) < self._energy(blended):
+        energy = self._potential.energy
+        if tangent is not None and energy(tangent) < energy(blended):
             return tangent, factored
         return blended, factored
 
@@ -559,12 +323,12 @@ class MassSpringModel:
             _, ab, factor = cached
             rhs = np.zeros(self._nfree)
         else:
-            terms = self._terms(guess)
-            ab = self._hessian_of(terms)
+            terms = self._potential.terms(guess)
+            ab = self._potential.hessian_of(terms)
             factor, info = lapack.dpbtrf(self._free_band(ab), lower=0)
             if info != 0:
                 return None, None
-            rhs = self._gradient_of(terms).reshape(-1)[self._free]
+            rhs = self._potential.gradient_of(terms).reshape(-1)[self._free]
         rhs += np.bincount(
             self._coupling_row,
             weights=ab.reshape(-1)[self._coupling_flat] * dc.reshape(-1)[self._coupling_col],
@@ -596,8 +360,8 @@ class MassSpringModel:
             ValueError: ``gripper_poses`` is not a finite ``(6,)`` array or ``initial_guess`` not a
                 finite ``(N, 2)`` array.
         """
-        poses = _as_poses(gripper_poses)
-        guess = _as_points(initial_guess, "initial_guess", self._n)
+        poses = as_poses(gripper_poses)
+        guess = as_points(initial_guess, "initial_guess", self._n)
         # `latest`: (banded Hessian, Cholesky factor) of the latest Hessian factorized, if it was
         # positive definite; kept for the next call's tangent predictor.
         c, latest = self._warm_start(poses, guess)
@@ -605,17 +369,17 @@ class MassSpringModel:
         x = c.reshape(-1)  # a view: updating x[free] updates c
         tol = self.gradient_tolerance
         roundoff = _ROUNDOFF_STEP * (1.0 + float(np.max(np.abs(x))))
-        terms = self._terms(c)
-        energy = self._energy_of(terms)
+        terms = self._potential.terms(c)
+        energy = self._potential.energy_of(terms)
         iterations = 0
         indefinite_streak = 0
         at_roundoff = False
         while True:
-            g = self._gradient_of(terms).reshape(-1)[free]
+            g = self._potential.gradient_of(terms).reshape(-1)[free]
             gnorm = float(np.max(np.abs(g)))
             if iterations >= self.max_iterations or (gnorm <= tol and latest is not None):
                 break
-            ab_full = self._hessian_of(terms)
+            ab_full = self._potential.hessian_of(terms)
             ab = self._free_band(ab_full)
             factor, info = lapack.dpbtrf(ab, lower=0)
             if gnorm <= tol:
@@ -668,7 +432,7 @@ class MassSpringModel:
     def _convexified_step(self, c: np.ndarray, terms, energy: float, g: np.ndarray):
         """A line-searched step of the convexified Hessian plus a growing Levenberg shift."""
         kd = self._kd
-        ab = self._free_band(self._hessian_of(terms, convex=True))
+        ab = self._free_band(self._potential.hessian_of(terms, convex=True))
         scale = max(float(np.max(ab[kd])), _EPS)
         mu = _MU_MIN_RELATIVE * scale
         while mu <= _MU_MAX_RELATIVE * scale:
@@ -739,20 +503,20 @@ class MassSpringModel:
         alpha = 1.0
         for _ in range(_MAX_HALVINGS):
             xt[self._free] = x0 + alpha * step
-            terms = self._terms(trial_points)
-            trial = self._energy_of(terms)
+            terms = self._potential.terms(trial_points)
+            trial = self._potential.energy_of(terms)
             bound = energy + _ARMIJO * alpha * (slope + 0.5 * alpha * curvature) + slack
             if factor is not None:
                 # Chord-Newton correction with the same factor: it mostly removes the stretch a
                 # straight-line step adds to rotating segments (and gives cubic convergence).
                 correction = lapack.dpbtrs(
-                    factor, -self._gradient_of(terms).reshape(-1)[self._free], lower=0
+                    factor, -self._potential.gradient_of(terms).reshape(-1)[self._free], lower=0
                 )[0]
                 if np.max(np.abs(correction)) <= max_step:
                     corrected = trial_points.copy()
                     corrected.reshape(-1)[self._free] += correction
-                    corrected_terms = self._terms(corrected)
-                    corrected_energy = self._energy_of(corrected_terms)
+                    corrected_terms = self._potential.terms(corrected)
+                    corrected_energy = self._potential.energy_of(corrected_terms)
                     if corrected_energy < trial and corrected_energy <= bound:
                         return corrected.reshape(-1)[self._free], corrected_energy, corrected_terms
             if trial <= bound:
