@@ -15,6 +15,7 @@ from dlo_drake.perception.vfp_config import THINNING_TYPES, VfpConfig
 from dlo_drake.perception.vfp_debug import canvas
 from dlo_drake.perception.vfp_doubts import end_jumps, find_doubt
 from dlo_drake.perception.vfp_errors import AmbiguousStartError, NoDloError
+from dlo_drake.perception.vfp_sampling import colours_at, in_mask
 from dlo_drake.perception.vfp_segmentation import Marker
 
 # Ring of the 8 neighbours (dv, du) in circular order, for the skeleton-end test.
@@ -362,8 +363,8 @@ def cut_at_cable_end(path, image, table, gray, half_width: float, zone_px: float
     before = (arc >= zone_start - 30.0) & (arc < zone_start)
     if zone_start < 20.0 or before.sum() < 10:
         return path
-    colours = _running_median(_colours_at(image, path), int(2 * half_width + 3) | 1)
-    tables = _colours_at(table, path)
+    colours = _running_median(colours_at(image, path), int(2 * half_width + 3) | 1)
+    tables = colours_at(table, path)
     cable = np.median(colours[before], axis=0)
     contrast = float(np.linalg.norm(cable - np.median(tables[before], axis=0)))
     if contrast < 10.0:
@@ -452,13 +453,13 @@ def place_far_end(path, image, table, half_width: float) -> np.ndarray:
     if norm < 1.0:
         return path
     direction /= norm
-    table_bgr = np.median(_colours_at(table, path[stretch]), axis=0)
-    to_cable = np.median(_colours_at(image, path[stretch]), axis=0) - table_bgr
+    table_bgr = np.median(colours_at(table, path[stretch]), axis=0)
+    to_cable = np.median(colours_at(image, path[stretch]), axis=0) - table_bgr
     if to_cable @ to_cable < 20.0**2:
         return path
     steps = np.arange(-reach, reach, 0.25)
     line = path[-1] + steps[:, None] * direction
-    share = (_colours_at(image, line) - _colours_at(table, line)) @ to_cable / (to_cable @ to_cable)
+    share = (colours_at(image, line) - colours_at(table, line)) @ to_cable / (to_cable @ to_cable)
     if np.median(share[steps < -reach + half_width]) < 0.5:
         return path  # Not on the cable where the search starts.
     below = np.flatnonzero(share < 0.5)
@@ -533,7 +534,7 @@ def _attach_start(
     t_contour = float(t[hit].min())
     # The table beside the fitted stretch, clear of the cable's blurred edges and the marker.
     beside = np.vstack([fit + side * (2.0 * half_width + 3.0) * normal for side in (-1.0, 1.0)])
-    table = _colours_at(image, beside)[~_inside(marker.mask, beside)]
+    table = colours_at(image, beside)[~in_mask(marker.mask, beside)]
     t_exit = None
     if len(table):
         # Through the whole marker: a cable lying on it ends inside it.
@@ -549,30 +550,6 @@ def _attach_start(
     return np.vstack([continuation(lead), rest])
 
 
-def _colours_at(image, points: np.ndarray) -> np.ndarray:
-    """(K, 3) float BGR of `image` at the sub-pixel (u, v) `points`, bilinear."""
-    return (
-        cv2.remap(
-            image,
-            points[:, 0].astype(np.float32)[None, :],
-            points[:, 1].astype(np.float32)[None, :],
-            cv2.INTER_LINEAR,
-            borderMode=cv2.BORDER_REPLICATE,
-        )
-        .reshape(-1, 3)
-        .astype(float)
-    )
-
-
-def _inside(mask: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Whether each (u, v) point's pixel is set in `mask` (points off the image are not)."""
-    u, v = np.rint(points).astype(int).T
-    ok = (u >= 0) & (v >= 0) & (u < mask.shape[1]) & (v < mask.shape[0])
-    inside = np.zeros(len(points), bool)
-    inside[ok] = mask[v[ok], u[ok]] > 0
-    return inside
-
-
 def cable_end(image, curve, t_max, marker_bgr, table_bgr) -> float | None:
     """The t in [0, t_max] px where the cable's share of the colour along `curve(t)` first falls
     to half its share at t <= 4 px (on the cable), or None.
@@ -583,7 +560,7 @@ def cable_end(image, curve, t_max, marker_bgr, table_bgr) -> float | None:
     wider than the cable lets the marker's colour show through a cable lying on it.
     """
     steps = np.arange(0.0, t_max, 0.25)
-    colours = _colours_at(image, curve(steps))
+    colours = colours_at(image, curve(steps))
     table = np.asarray(table_bgr, float)
     cable = np.median(colours[steps <= 4.0], axis=0)
     to_cable, to_marker = cable - table, np.asarray(marker_bgr, float) - table
