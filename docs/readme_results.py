@@ -321,8 +321,36 @@ def studies(root: Path) -> list[str]:
     ]
 
 
+def multibody(root: Path) -> list[str]:
+    lines = _paired(root, "multibody", "multibody.yaml")
+    if not lines:
+        return []
+    rows = _json(root, f"{TABLES}/multibody/summaries.json")
+    pace = [r["realtime_factor"] for r in rows]
+    hardware = _json(root, f"{TABLES}/paper_hardware_ground_truth/summaries.json")
+    text = [
+        f"- {_table_command('multibody.yaml', 'multibody', root=root)}, the same 24 scenarios on "
+        "the physical cable (`plant: !MultibodyCable {}`: links in a MultibodyPlant, gravity, "
+        "table contact and friction):",
+        *lines,
+        f"  {_span(pace, ' x', 1)} real time on a shared machine "
+        "(`benchmarks/multibody_cost.md` measures the plant alone); "
+        "[docs/results/multibody/plants.md](docs/results/multibody/plants.md) sets both plants "
+        "side by side.",
+    ]
+    if hardware:
+        text.append(
+            "  The paper's section 7 on the cable (L = 350 mm, d = 9 mm, threshold 10 mm, "
+            f"{_table_command('paper_hardware.yaml', 'paper_hardware_ground_truth', root=root)} "
+            "with `--override '{shape_source: !GroundTruth {}}'`): "
+            f"{_outcomes(hardware)}; through the camera see plants.md."
+        )
+    return text
+
+
 BULLETS = [
     mass_spring,
+    multibody,
     camera_loop,
     vfp_accuracy,
     iiwa_camera,
