@@ -51,13 +51,11 @@ def main() -> None:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        offset = 10
         cases = [(first, delay, ()) for first in ("controller", "station") for delay in args.delays]
         cases.append(("controller", args.delays[0], ("--sync-measurements", "0")))
         for first, delay, flags in cases:
-            offset += 1
             out = tmp / f"{first}_{delay:g}_{len(flags)}"
-            result = start_order(first, delay, out, offset, flags)
+            result = start_order(first, delay, out, flags)
             guard = "GUARD TRIPPED" if "guard time" in result.station_output else "no trip"
             station = "running" if result.station_exit is None else f"exit {result.station_exit}"
             outcome = result.outcome if result.run_exit == 0 else result.reason

@@ -7,14 +7,13 @@ import contextlib
 import dataclasses
 import functools
 import json
-import os
-import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 from drake import lcmt_iiwa_command, lcmt_iiwa_status
+from lcm_ports import free_udpm_url
+from processes import dlo_drake_process, stop_process
 from pydrake.lcm import DrakeLcm
 
 ROOT = Path(__file__).parents[2]
@@ -24,30 +23,9 @@ FAST = "controller: {period: 0.25, max_linear_speed: 0.12, max_angular_speed: 0.
 WAIT = 90.0  # Bound on any one process's life in these runs, s.
 
 
-def lcm_url(offset: int) -> str:
-    return f"udpm://239.255.76.67:{8300 + (os.getpid() * 13 + offset) % 100}?ttl=0"
-
-
-def dlo_drake(*args, log: Path) -> subprocess.Popen:
-    """A `dlo-drake` process, its stderr and stdout in `log`."""
-    with open(log, "w") as stream:
-        return subprocess.Popen(
-            [sys.executable, "-m", "dlo_drake.cli", *map(str, args)],
-            cwd=ROOT,
-            stdout=stream,
-            stderr=subprocess.STDOUT,
-        )
-
-
-def stop(process: subprocess.Popen, timeout: float = 20.0) -> int:
-    """SIGTERM, then SIGKILL if it does not end; the exit code."""
-    if process.poll() is None:
-        process.send_signal(signal.SIGTERM)
-    try:
-        return process.wait(timeout)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        return process.wait()
+def lcm_url() -> str:
+    """A free loopback LCM URL for one test's processes."""
+    return free_udpm_url()
 
 
 @contextlib.contextmanager
@@ -58,11 +36,11 @@ def processes():
         yield started
     finally:
         for process in started:
-            stop(process)
+            stop_process(process)
 
 
 def station_process(url: str, log: Path, *flags) -> subprocess.Popen:
-    return dlo_drake(
+    return dlo_drake_process(
         "fake-station", LCM_FILE, "--scenario", "U1", "--lcm-url", url, *flags, log=log
     )
 
@@ -71,7 +49,7 @@ def run_process(url: str, out: Path, plant: str = "", *extra) -> subprocess.Pope
     """The controller on U1 (FAST), waiting up to 60 s for the arms; `plant` adds IiwaLcm
     fields, e.g. "driver_num_robots: 2"."""
     fields = ", ".join(field for field in ("startup_timeout: 60", plant) if field)
-    return dlo_drake(
+    return dlo_drake_process(
         "run",
         LCM_FILE,
         "--scenario",
@@ -93,7 +71,7 @@ def wait_for(process: subprocess.Popen, timeout: float = WAIT) -> int:
     try:
         return process.wait(timeout)
     except subprocess.TimeoutExpired:
-        return stop(process)
+        return stop_process(process)
 
 
 class Listener:
@@ -134,12 +112,12 @@ class StartOrder:
 
 
 def start_order(
-    first: str, delay: float, out: Path, offset: int, station_flags: tuple[str, ...] = ()
+    first: str, delay: float, out: Path, station_flags: tuple[str, ...] = ()
 ) -> StartOrder:
     """Start the controller or the station (with `station_flags`) first, the other `delay` s
     later; U1 to its end."""
     out.mkdir(parents=True, exist_ok=True)
-    url = lcm_url(offset)
+    url = lcm_url()
     with processes() as started:
         if first == "controller":
             started.append(run_process(url, out / "run"))

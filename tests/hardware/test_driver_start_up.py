@@ -22,18 +22,18 @@ GUARD_MESSAGE = "First command received within guard time.  Aborting."
 
 
 @pytest.mark.parametrize(
-    "first, offset, flags",
+    "first, flags",
     [
-        ("controller", 1, ()),
-        ("station", 2, ()),
+        ("controller", ()),
+        ("station", ()),
         # Host stamps from the first status: only the controller's own hold-off keeps the guard.
-        ("controller", 6, ("--sync-measurements", "0")),
+        ("controller", ("--sync-measurements", "0")),
     ],
 )
-def test_either_start_order_converges_without_tripping_the_guard(tmp_path, first, offset, flags):
+def test_either_start_order_converges_without_tripping_the_guard(tmp_path, first, flags):
     """Controller first (the station 1 s later) or station first: U1 converges and the station
     is still running when the run ends, its guard never tripped."""
-    result = start_order(first, 1.0, tmp_path, offset, flags)
+    result = start_order(first, 1.0, tmp_path, flags)
     assert result.run_exit == 0, (tmp_path / "run.log").read_text()[-2000:]
     assert result.outcome == "converged"
     assert result.station_exit is None, result.station_output
@@ -42,7 +42,7 @@ def test_either_start_order_converges_without_tripping_the_guard(tmp_path, first
 
 def test_a_command_within_the_guard_makes_the_station_exit(tmp_path):
     """A command 0 s after the first status: the station exits 3 with the driver's message."""
-    url = lcm_url(3)
+    url = lcm_url()
     with processes() as started:
         started.append(station_process(url, tmp_path / "station.log"))
         listener = Listener(url, ["IIWA_STATUS_LEFT"])
@@ -64,7 +64,7 @@ def test_a_command_within_the_guard_makes_the_station_exit(tmp_path):
 def test_a_torque_stop_on_one_arm_holds_the_other_and_stops_the_run(tmp_path):
     """A 200 N push down on the left tool from 4 s: that driver stops ("Robot0 is in an unsafe
     state"), the run exits 3 naming IIWA_STATUS_LEFT, the right arm's commands hold."""
-    url = lcm_url(4)
+    url = lcm_url()
     listener = Listener(url, ["IIWA_COMMAND_RIGHT"])
     with processes() as started:
         started.append(
@@ -98,7 +98,7 @@ def test_a_torque_stop_on_one_arm_holds_the_other_and_stops_the_run(tmp_path):
 def test_one_driver_for_both_arms_converges(tmp_path):
     """`--num-robots 2` and `driver_num_robots: 2`: 14-joint statuses on IIWA_STATUS, U1
     converges."""
-    url = lcm_url(5)
+    url = lcm_url()
     listener = Listener(url, ["IIWA_STATUS"])
     with processes() as started:
         started.append(station_process(url, tmp_path / "station.log", "--num-robots", "2"))

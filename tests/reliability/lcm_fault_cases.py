@@ -17,16 +17,14 @@ import contextlib
 import dataclasses
 import functools
 import json
-import os
 import re
-import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 from drake import lcmt_iiwa_command
+from lcm_ports import free_udpm_url
+from processes import dlo_drake_process, stop_process
 from pydrake.lcm import DrakeLcm
 from pydrake.multibody.plant import MultibodyPlant
 
@@ -137,36 +135,17 @@ CASES = [
 ]
 
 
-def lcm_url(offset: int) -> str:
-    return f"udpm://239.255.76.68:{8000 + (os.getpid() * 11 + offset) % 200}?ttl=0"
-
-
-def dlo_drake(*args, log: Path) -> subprocess.Popen:
-    """A `dlo-drake` process, its stderr (and stdout) in `log`."""
-    with open(log, "w") as stream:
-        return subprocess.Popen(
-            [sys.executable, "-m", "dlo_drake.cli", *map(str, args)],
-            cwd=ROOT,
-            stdout=stream,
-            stderr=subprocess.STDOUT,
-        )
-
-
-def stop_process(process: subprocess.Popen, timeout: float = 20.0) -> int:
-    """SIGTERM (a clean stop), then SIGKILL if it does not end; the exit code."""
-    if process.poll() is None:
-        process.send_signal(signal.SIGTERM)
-    try:
-        return process.wait(timeout)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        return process.wait()
+def lcm_url() -> str:
+    """A free loopback LCM URL (its own multicast group) for one case's processes."""
+    return free_udpm_url("239.255.76.68")
 
 
 @contextlib.contextmanager
 def fake_station(url: str, log: Path):
     """A fake station (U1) on `url`, once its status is heard."""
-    station = dlo_drake("fake-station", LCM_FILE, "--scenario", "U1", "--lcm-url", url, log=log)
+    station = dlo_drake_process(
+        "fake-station", LCM_FILE, "--scenario", "U1", "--lcm-url", url, log=log
+    )
     try:
         heard = []
         bus = DrakeLcm(url)
@@ -235,9 +214,9 @@ class Observation:
 
 def run_case(case: LcmFaultCase, station_url: str, out: Path, offset: int) -> Observation:
     """Run `case` against the station on `station_url`: relay and controller on a bus of
-    their own (port offset `offset`), the run's files in `out`."""
+    their own (a free port; `offset` seeds the relay's faults), the run's files in `out`."""
     out.mkdir(parents=True, exist_ok=True)
-    controller_url = lcm_url(offset)
+    controller_url = lcm_url()
     listener = CommandListener(station_url)
     relay_args = ["--station-url", station_url, "--controller-url", controller_url]
     relay_args += ["--stats", out / "relay.json", "--seed", str(offset)]
@@ -245,8 +224,8 @@ def run_case(case: LcmFaultCase, station_url: str, out: Path, offset: int) -> Ob
         relay_args += ["--fault", fault]
     if case.start_on_command:
         relay_args += ["--start-on", "IIWA_COMMAND_LEFT"]
-    relay = dlo_drake("lcm-relay", *relay_args, log=out / "relay.log")
-    run = dlo_drake(
+    relay = dlo_drake_process("lcm-relay", *relay_args, log=out / "relay.log")
+    run = dlo_drake_process(
         "run",
         LCM_FILE,
         "--scenario",
@@ -464,7 +443,7 @@ def lcm_fault_rows(tmp_dir: Path) -> list[dict]:
     tmp_dir = Path(tmp_dir)
     tmp_dir.mkdir(parents=True, exist_ok=True)
     rows = []
-    with fake_station(lcm_url(0), tmp_dir / "station.log") as url:
+    with fake_station(lcm_url(), tmp_dir / "station.log") as url:
         for offset, case in enumerate(CASES, start=1):
             rows.append(row(case, run_case(case, url, tmp_dir / case.name, offset)))
     return rows

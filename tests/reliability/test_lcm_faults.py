@@ -4,7 +4,7 @@ from reliability.lcm_fault_cases import CASES, fake_station, lcm_url, problems, 
 
 @pytest.fixture(scope="module")
 def station_url(tmp_path_factory):
-    with fake_station(lcm_url(0), tmp_path_factory.mktemp("station") / "station.log") as url:
+    with fake_station(lcm_url(), tmp_path_factory.mktemp("station") / "station.log") as url:
         yield url
 
 
