@@ -157,6 +157,10 @@ class Process:
             return self.process.wait()
 
 
+# The VFP settings for the station's rendered frames (README, the camera pipeline's dry run).
+RENDERED_VFP = ROOT / "diagrams" / "vfp" / "rendered.yaml"
+
+
 @dataclasses.dataclass
 class Pipeline:
     """The station and camera-shapes, up and publishing shapes, and the bus."""
@@ -218,6 +222,8 @@ def camera_pipeline(out: Path, offset: int):
                 calibration,
                 "--clamp-offset",
                 CLAMP_OFFSET,
+                "--config",
+                RENDERED_VFP,
                 "--rate",
                 CAMERA_RATE,
             ),
