@@ -170,7 +170,7 @@ def run_case(image, polyline, mask, config, given_mask):
     return outcome, errors, framed, result
 
 
-def main():  # noqa: C901  (the protocol of the photos README, step by step)
+def main():  # noqa: C901  (the benchmark protocol, step by step)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("folder", type=Path, help="a folder of annotated photos")
     parser.add_argument(
