@@ -26,6 +26,13 @@ from pydrake.solvers import (
 
 COSTS = ("sum_of_norms", "squared")
 SOLVERS = {"clarabel": ClarabelSolver, "osqp": OsqpSolver, "scs": ScsSolver}
+# Each solver's own status of a solve that met its tolerances. Drake reports SCS's and OSQP's
+# "solved inaccurate" (what an iteration limit can give) as kSolutionFound; those are failures.
+_ACCURATE = {
+    "clarabel": ("status", "Solved"),
+    "osqp": ("status_val", 1),  # OSQP_SOLVED
+    "scs": ("scs_status", 1),  # SCS_SOLVED
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -35,8 +42,10 @@ class OcpSolution:
     Attributes:
         step: dr, (6,) gripper motion over the period in m and rad, within the bounds exactly
             (clipped by the solver's tolerance); zeros when not success.
-        success: whether the solver reported an optimal solution.
-        status: the solver's result, e.g. "SolutionResult.kSolutionFound".
+        success: whether the solver reported an optimal solution to its tolerances (not
+            "solved inaccurate").
+        status: the solver's result, e.g. "SolutionResult.kSolutionFound", followed by the
+            solver's own status when that is not its accurate one.
         solve_time_s: wall time of the solver call, in s.
     """
 
@@ -74,6 +83,7 @@ class ShapeControlProblem:
             raise ValueError("controller.solver 'osqp' solves QPs only: use cost 'squared'")
         self._num_points = num_points
         self._cost = cost
+        self._solver_name = solver
         self._solver = SOLVERS[solver]()
         self._options = SolverOptions()
         if solver == "scs":  # A first-order method: ask for accuracy comparable to the others.
@@ -136,16 +146,19 @@ class ShapeControlProblem:
         start = time.perf_counter()
         self._solver.Solve(self._prog, None, self._options, self._result)
         solve_time = time.perf_counter() - start
+        status = str(self._result.get_solution_result())
         success = self._result.is_success()
+        if success:
+            field, accurate = _ACCURATE[self._solver_name]
+            own = getattr(self._result.get_solver_details(), field)
+            if own != accurate:
+                success = False
+                status += f" ({self._solver_name} {field} {own}, not {accurate})"
+        step = self._result.GetSolution(self._step) if success else np.zeros(6)
         # Solvers meet bounds to their tolerance; the command must meet them exactly.
-        step = (
-            np.clip(self._result.GetSolution(self._step), -self._step_bounds, self._step_bounds)
-            if success
-            else np.zeros(6)
-        )
         return OcpSolution(
-            step=np.asarray(step, dtype=float),
+            step=np.clip(np.asarray(step, dtype=float), -self._step_bounds, self._step_bounds),
             success=success,
-            status=str(self._result.get_solution_result()),
+            status=status,
             solve_time_s=solve_time,
         )

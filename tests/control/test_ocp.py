@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 from golden import arc
-from pydrake.solvers import ClarabelSolver, OsqpSolver
+from pydrake.solvers import ClarabelSolver, OsqpSolver, ScsSolver
 
 from dlo_drake.control.jacobian import diminishing_rigidity_jacobian
 from dlo_drake.control.ocp import ShapeControlProblem
@@ -89,7 +89,6 @@ def test_a_nan_coefficient_fails_the_solve_and_gives_the_zero_step(cost, solver)
     np.testing.assert_array_equal(solution.step, np.zeros(6))
 
 
-# Drake reports SCS's "solved inaccurate" (what an iteration limit gives) as a solution found.
 ITERATION_LIMITS = {
     "clarabel": (ClarabelSolver.id(), "max_iter"),
     "osqp": (OsqpSolver.id(), "max_iter"),
@@ -108,6 +107,22 @@ def test_an_iteration_limit_of_one_fails_the_solve_and_gives_the_zero_step(cost,
     assert (solution.success, solution.status) == (False, "SolutionResult.kIterationLimit")
     np.testing.assert_array_equal(solution.step, np.zeros(6))
     problem.prog.SetSolverOption(solver_id, option, 1000)
+    assert problem.solve(points, target, J).success
+
+
+@pytest.mark.parametrize("cost", ["sum_of_norms", "squared"])
+def test_scs_solved_inaccurate_is_a_failure_and_gives_the_zero_step(cost):
+    """Stopped after a few iterations, SCS returns "solved inaccurate", which Drake reports as
+    kSolutionFound (is_success() is True): the OCP counts it as a failure, the step is zero
+    and the status names SCS's own code; lifting the limit solves it again."""
+    points, target, J = problem_data()
+    problem = ShapeControlProblem(N, BOUNDS, cost, "scs")
+    problem.prog.SetSolverOption(ScsSolver.id(), "max_iters", 2)
+    solution = problem.solve(points, target, J)
+    assert not solution.success
+    assert solution.status == "SolutionResult.kSolutionFound (scs scs_status 2, not 1)"
+    np.testing.assert_array_equal(solution.step, np.zeros(6))
+    problem.prog.SetSolverOption(ScsSolver.id(), "max_iters", 100000)
     assert problem.solve(points, target, J).success
 
 
