@@ -25,9 +25,11 @@ Progress: a one-line bar with the count, the errors, the elapsed time and an ETA
 (redrawn in place on a terminal, a line every 5 % otherwise).
 
 Ctrl-C (or SIGTERM turned into KeyboardInterrupt, as the command line does) stops a sweep: the
-runs not started are cancelled, the running ones finish, and KeyboardInterrupt propagates.
-Workers ignore SIGINT and leave it to the parent. A script that runs a local pool needs the
-usual `if __name__ == "__main__":` guard, as every "spawn" pool does.
+runs not started are cancelled, the local pool's running ones are asked to stop (SIGTERM to its
+workers: a simulation ends at its next step, interrupted, its log closed), and
+KeyboardInterrupt propagates. Workers ignore SIGINT and leave it to the parent. A script that
+runs a local pool needs the usual `if __name__ == "__main__":` guard, as every "spawn" pool
+does.
 """
 
 import concurrent.futures
@@ -44,6 +46,7 @@ import typing
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
+from dlo_drake import stop
 from dlo_drake.errors import UserError
 
 BACKENDS = ("local", "ray")
@@ -160,8 +163,16 @@ def comparable(summary: dict) -> dict:
 
 
 def _worker_init() -> None:
-    """Spawned workers leave Ctrl-C to the parent, which stops the sweep cleanly."""
+    """Spawned workers leave Ctrl-C to the parent, which stops the sweep cleanly; the parent's
+    SIGTERM asks a worker's running simulation to stop at its next step (`dlo_drake.stop`)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _stop_worker)
+
+
+def _stop_worker(signum, frame) -> None:
+    """A worker's SIGTERM: stop the running simulation cleanly; with none running, exit."""
+    if not stop.request():
+        raise SystemExit(128 + signum)
 
 
 class Progress:
@@ -388,6 +399,7 @@ class Runner:
             except BaseException:
                 for future in futures:
                     future.cancel()
+                self._stop_workers()
                 raise
             if broken:
                 # The pool is unusable: start a new one for the runs it held.
@@ -402,6 +414,13 @@ class Runner:
                         )
                         record(index, on_error(items[index], message))
             pending = sorted(index for index in broken if not finished[index])
+
+    def _stop_workers(self) -> None:
+        """SIGTERM to the local pool's worker processes (their runs end at the next step)."""
+        # ProcessPoolExecutor has no public handle on its processes before Python 3.14.
+        for process in list(getattr(self._executor, "_processes", {}).values()):
+            if process.is_alive():
+                process.terminate()
 
     def _start_ray(self):
         ray = self._ray

@@ -2,6 +2,7 @@ import io
 import json
 import os
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -75,6 +76,26 @@ def test_dead_worker_is_recorded_as_error_after_a_retry():
     with Runner(2, progress=False) as runner:
         results = runner.map(os._exit, [3], on_error=lambda item, message: message)
     assert results[0].startswith("BrokenProcessPool") and "2 times" in results[0]
+
+
+def test_an_interrupted_sweep_stops_its_running_runs_at_their_next_step():
+    """Ctrl-C in the parent (here: KeyboardInterrupt from the first result's callback) cancels
+    what has not started and stops a run in flight at its next step, so the sweep ends within
+    seconds, not when that run would have (L1 with an unreachable threshold and a budget of
+    millions of iterations: tens of minutes)."""
+    endless = spec("L1", "{controller: {threshold: 1.0e-12, budget_per_shape: 1000000}}")
+    specs = [spec("M1"), endless, spec("OC4"), spec("U2")]
+
+    def interrupt(index, summary):
+        raise KeyboardInterrupt
+
+    start = time.monotonic()
+    with Runner(2, progress=False) as runner:
+        with pytest.raises(KeyboardInterrupt):
+            runner.run(specs, on_result=interrupt)
+        workers = list(runner._executor._processes.values())
+    assert time.monotonic() - start < 120.0
+    assert workers and not any(worker.is_alive() for worker in workers)
 
 
 def test_summary_carries_study_parameters_and_settings():
