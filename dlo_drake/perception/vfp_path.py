@@ -347,15 +347,18 @@ def cut_at_cable_end(path, image, table, gray, half_width: float, zone_px: float
     connector's boot, bare wire, a tool) that segments with it.
 
     In the path's last `zone_px` (at least `8 * half_width + 10`) px, the colour along it (a
-    running median over 2 half widths + 3 px of arc) and the cable's width in the image
-    (`cable_edges` on the cable-dark image `gray`: a shadow or halo beside the cable, which a
-    mask's border follows, leaves it alone) are compared with the cable's just before that
-    stretch (medians over the 30 px before it): the path is cut where the colour first
-    differs by over 0.4 of the cable-table contrast and 6 times the colour's median spread
-    along that stretch, or the width by over a third (and 1 px),
-    over 3 px in a row. The path's last pixel is spared: a mask's skeleton ends about half
-    a width inside the mask, so the path's own end still lies on the cable, and an object
-    there as short as a cable's width (a ferrule) is still seen.
+    running median over 2 half widths + 3 px of arc) is compared with the colours the cable
+    shows along the rest of the path (a striped cable's colours, a slow change of light along
+    it are the cable's), and the cable's width in the image (`cable_edges` on the cable-dark
+    image `gray`: a shadow or halo beside the cable, which a mask's border follows, leaves it
+    alone) with its median over the 30 px before that stretch. The path is cut where an
+    object begins, over 3 px in a row: a colour off the cable's median over those 30 px by
+    over a limit (0.4 of the cable-table contrast and 6 times the colour's median spread
+    there) that the rest of the cable does not show (none within a third of the limit over 2
+    widths of arc or more), or the width off by over a third (and 1 px). The path's last pixel
+    is spared: a mask's skeleton ends about half a width inside the mask, so the path's own
+    end still lies on the cable, and an object there as short as a cable's width (a ferrule)
+    is still seen.
     """
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
     zone_start = arc[-1] - max(8.0 * half_width + 10.0, zone_px)
@@ -363,7 +366,8 @@ def cut_at_cable_end(path, image, table, gray, half_width: float, zone_px: float
     before = (arc >= zone_start - 30.0) & (arc < zone_start)
     if zone_start < 20.0 or before.sum() < 10:
         return path
-    colours = _running_median(colours_at(image, path), int(2 * half_width + 3) | 1)
+    window = int(2 * half_width + 3) | 1
+    colours = _running_median(colours_at(image, path), window)
     tables = colours_at(table, path)
     cable = np.median(colours[before], axis=0)
     contrast = float(np.linalg.norm(cable - np.median(tables[before], axis=0)))
@@ -372,8 +376,16 @@ def cut_at_cable_end(path, image, table, gray, half_width: float, zone_px: float
     # A colour change counts when it exceeds 0.4 of the contrast and 6 times the colour's own
     # spread along the cable before (its median distance from the cable's colour: shading and
     # highlights on a cable about as light as the table).
+    spread = float(np.median(np.linalg.norm(colours[before] - cable, axis=1)))
+    limit = max(0.4 * contrast, 6.0 * spread)
+    # The cable's colours: along the path from a window past the marker to the zone.
+    reference = colours[(arc >= window) & (arc < zone_start)]
+    # A colour is the cable's where the cable shows one within a third of the limit of it
+    # over 2 widths of arc or more (a striped cable's colours, a slow change of light along
+    # it); a glare or a stain a few pixels long does not make an object's colour the cable's.
+    seen = cKDTree(reference).query_ball_point(colours, limit / 3.0, return_length=True)
     distance = np.linalg.norm(colours - cable, axis=1)
-    limit = max(0.4 * contrast, 6.0 * float(np.median(distance[before])))
+    other = (distance > limit) & (seen < max(4.0 * half_width, 5.0))
     left, right, has_left, has_right, _ = cable_edges(path, 2.0 * half_width + 3.0, gray)
     widths = np.where(has_left & has_right, 0.5 * (right - left), np.nan)
     with warnings.catch_warnings():
@@ -387,8 +399,7 @@ def cut_at_cable_end(path, image, table, gray, half_width: float, zone_px: float
     width = max(float(np.median(widths[measured])), 1.0)
     with np.errstate(invalid="ignore"):
         wider = np.abs(widths - width) > max(width / 3.0, 1.0)
-    other = (distance > limit) | wider
-    bad = other & (arc >= zone_start) & (arc < fade_start)
+    bad = (other | wider) & (arc >= zone_start) & (arc < fade_start)
     run = np.convolve(bad, np.ones(3, int), mode="valid") == 3
     if not run.any():
         return path

@@ -71,3 +71,39 @@ def test_the_width_across_a_cable_ignores_a_faint_shadow_beside_it():
     # The mask's width there (the hysteresis's weak level) does grow by the shadow.
     weak = table_contrast(shadowed, table, VfpConfig()) >= VfpConfig().table_contrast_low
     assert weak[230:256, 250].sum() >= weak[230:256, 350].sum() + 3
+
+
+def striped_cable(ferrule_px: float = 0.0):
+    """(image, table, cable-dark image) of a yellow cable from u = 100 to 400 at v = 240 with
+    green stretches 30 px long every 60 px and a green last 35 px (a yellow-green earth wire),
+    the yellow stretch before it; optionally a black ferrule over its last `ferrule_px`."""
+    image = np.full((480, 640, 3), TABLE, np.uint8)
+    half = WIDTH_PX / 2
+
+    def stretch(u0, u1, bgr):
+        body = np.array([(u0, 240 - half), (u1, 240 - half), (u1, 240 + half), (u0, 240 + half)])
+        cv2.fillPoly(image, [np.round(body * 16).astype(np.int32)], bgr, cv2.LINE_AA, shift=4)
+
+    stretch(100, 400, (40, 200, 210))
+    for u0 in (160, 220, 280, 365):
+        stretch(u0, min(u0 + 30, 400) if u0 < 365 else 400, (40, 140, 30))
+    if ferrule_px:
+        stretch(400 - ferrule_px, 400 + 2, (30, 30, 30))
+    image = cv2.GaussianBlur(image, (0, 0), 0.8)
+    table = table_estimate(image, VfpConfig().background_kernel_px)
+    dark = 255 - cv2.convertScaleAbs(table_contrast(image, table, VfpConfig()), alpha=255.0)
+    return image, table, dark
+
+
+def test_a_striped_cable_is_not_cut_where_its_other_colour_comes_back():
+    """A cable of two colours along its length (an earth wire's stripes) ends on the colour it
+    shows further back: not an object at its end, the path is kept; a black ferrule on the same
+    cable, a colour it shows nowhere, is still cut off."""
+    config = VfpConfig()
+    image, table, dark = striped_cable()
+    path = path_to(398.0)
+    kept = vfp_path.cut_at_cable_end(path, image, table, dark, WIDTH_PX / 2, config.end_object_px)
+    assert len(kept) == len(path)
+    image, table, dark = striped_cable(ferrule_px=12.0)
+    cut = vfp_path.cut_at_cable_end(path, image, table, dark, WIDTH_PX / 2, config.end_object_px)
+    assert abs(cut[-1, 0] - 388.0) < 3.0
