@@ -19,6 +19,15 @@ line K is `k u0 v0 ... u(k-1) v(k-1)`, cable K's centreline in px from one end t
   returned with a max distance > 15 px (a raised `VfpError` is a miss, not wrong).
 - the rates are also given over the even- and over the odd-numbered photos: develop on one
   half, check on the other.
+- each miss has a kind: "error" (a raised `VfpError`), "wrong" (confidently wrong),
+  "interior" (points 1 to N-1 off the cable), "short" (point N before the annotated far end),
+  "beyond_annotated_end" (point N past the annotated end but not past the cable's visible
+  tip, + 3 px, or the cable runs on out of the frame), "beyond_visible_end" (past that).
+- the annotation's end offset, measured in the photo independently of the VFP: how far the
+  cable's visible tip lies beyond each annotated end, along the end's tangent (where the
+  colour's difference from the table, `table_contrast`, falls to half its median over the
+  10 px inside the end), in px and in cable widths (mask area / annotated length); median and
+  10th / 90th percentiles over the cases' far ends (clean mode) whose tip is in the frame.
 
     .venv/bin/python benchmarks/vfp_real.py DIR [--out OUT.json] [--sheet MISSES.png] [--mask]
         [--config VFP.yaml]
@@ -35,6 +44,7 @@ import numpy as np
 
 from dlo_drake.perception import vfp
 from dlo_drake.perception.vfp_config import load_vfp_config
+from dlo_drake.perception.vfp_segmentation import table_contrast, table_estimate
 
 NUM_POINTS = 10
 MARKER_RADIUS_PX = 12
@@ -136,6 +146,53 @@ def _photo_number(name: str) -> int:
     return int(digits) if digits else 0
 
 
+def end_tangent(line: np.ndarray, back_px: float = 10.0) -> np.ndarray:
+    """The unit tangent at the polyline's last point, out of the cable: from its first vertex
+    at least `back_px` of arc before it (the last vertex when the line is shorter)."""
+    reverse = line[::-1]
+    arc = np.cumsum(np.linalg.norm(np.diff(reverse, axis=0), axis=1))
+    before = reverse[min(int(np.searchsorted(arc, back_px)) + 1, len(reverse) - 1)]
+    tangent = line[-1] - before
+    return tangent / np.linalg.norm(tangent)
+
+
+def tip_beyond_end(image, line: np.ndarray, config) -> float | None:
+    """How far, px, the cable's visible tip lies beyond the annotated end `line[-1]` along
+    its tangent: where `table_contrast` falls to half its median over the 10 px inside the
+    end (searched from 2 px inside it, 0.5 px steps, to 40 px beyond); None if it never
+    does within the frame."""
+    contrast = table_contrast(image, table_estimate(image, config.background_kernel_px), config)
+    steps = np.arange(-10.0, 40.0, 0.5)
+    points = line[-1] + steps[:, None] * end_tangent(line)
+    values = cv2.remap(
+        contrast, points[:, 0].astype(np.float32)[None], points[:, 1].astype(np.float32)[None],
+        cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE,
+    )[0]  # fmt: skip
+    below = np.flatnonzero((steps >= -2.0) & (values < 0.5 * np.median(values[steps < 0])))
+    height, width = contrast.shape
+    outside = np.flatnonzero(
+        (points[:, 0] < 0) | (points[:, 1] < 0) | (points[:, 0] > width - 1)
+        | (points[:, 1] > height - 1)
+    )  # fmt: skip
+    if below.size == 0 or (outside.size and outside[0] <= below[0]):
+        return None  # No tip in view: the cable runs out of the frame.
+    return float(steps[below[0]])
+
+
+def miss_kind(errors: dict, line: np.ndarray, tip_px: float | None) -> str:
+    """The kind of a returned miss (see the module docstring)."""
+    if errors["max_px"] > 15.0:
+        return "wrong"
+    if errors["mean_px"] > 2.5 or max(errors["point_px"][:-1]) > 6.0:
+        return "interior"
+    along = errors["point_n_along_px"]
+    if along <= 0.0:
+        return "short"
+    if tip_px is None:  # The cable runs on out of the frame (or 40 px beyond the end).
+        return "beyond_annotated_end"
+    return "beyond_annotated_end" if along <= tip_px + 3.0 else "beyond_visible_end"
+
+
 def run_case(image, polyline, mask, config, given_mask):
     """(outcome, errors dict, result or error) of one marked end."""
     tangent = polyline[0] - polyline[1]
@@ -159,6 +216,8 @@ def run_case(image, polyline, mask, config, given_mask):
         "max_px": float(distance.max()),
         "far_px": far,
         "point_px": [round(float(d), 2) for d in distance],
+        # Point N along the far end's tangent from the annotated end (> 0: beyond it).
+        "point_n_along_px": float((result.points_px[-1] - polyline[-1]) @ end_tangent(polyline)),
     }
     good = (
         len(result.points_px) == NUM_POINTS
@@ -186,7 +245,7 @@ def main():  # noqa: C901  (the benchmark protocol, step by step)
     suffix = "_mask" if args.mask else ""
     out = args.out or Path(__file__).parent / f"vfp_real_{args.folder.name}{suffix}.json"
     sheet = args.sheet or out.with_suffix(".misses.png")
-    records, misses, stage_times = [], [], {}
+    records, misses, stage_times, tips = [], [], {}, {}
     for image_path in sorted(args.folder.glob("*.jpg")):
         photo = cv2.imread(str(image_path))
         cables = load_cables(image_path)
@@ -210,9 +269,18 @@ def main():  # noqa: C901  (the benchmark protocol, step by step)
                     clock = time.perf_counter()
                     outcome, errors, framed, result = run_case(image, line, mask, config, given)
                     elapsed = time.perf_counter() - clock
+                    # The far end's visible tip beyond the annotated one, in the clean photo.
+                    tip = tips.setdefault(
+                        (image_path.name, k, end), tip_beyond_end(clean, line, config)
+                    )
+                    width = mask.sum() / np.linalg.norm(np.diff(polyline, axis=0), axis=1).sum()
+                    kind = outcome
+                    if outcome == "miss":
+                        kind = miss_kind(errors, line, tip)
                     record = {
                         "image": image_path.name, "cable": k, "end": end, "mode": mode,
-                        "outcome": outcome, "seconds": elapsed, **errors,
+                        "outcome": outcome, "kind": kind, "seconds": elapsed,
+                        "tip_beyond_end_px": tip, "width_px": float(width), **errors,
                     }  # fmt: skip
                     records.append(record)
                     if isinstance(result, vfp.VfpResult):
@@ -246,6 +314,17 @@ def main():  # noqa: C901  (the benchmark protocol, step by step)
             "mean_px_good": float(np.mean([r["mean_px"] for r in good])) if good else None,
             "max_px_good": float(np.max([r["max_px"] for r in good])) if good else None,
             "errors": sorted({r["error"] for r in rows if r["outcome"] == "error"}),
+            "misses_by_kind": {
+                kind: sum(r["kind"] == kind for r in rows)
+                for kind in (
+                    "beyond_annotated_end",
+                    "beyond_visible_end",
+                    "short",
+                    "interior",
+                    "error",
+                    "wrong",
+                )
+            },
         }
         # The development split: tune on the even-numbered photos, check on the odd ones.
         for parity, name in ((0, "even_photos"), (1, "odd_photos")):
@@ -258,6 +337,18 @@ def main():  # noqa: C901  (the benchmark protocol, step by step)
                     for outcome in ("good", "wrong", "error")
                 },
             }
+    # The annotation convention: the visible tip beyond the annotated end (clean photos).
+    ends = [r for r in records if r["mode"] == "clean" and r["tip_beyond_end_px"] is not None]
+    offsets = np.array([r["tip_beyond_end_px"] for r in ends])
+    widths = offsets / np.array([r["width_px"] for r in ends])
+    summary["annotation_end_offset"] = {
+        "ends": len(ends),
+        **{
+            f"{name}_{unit}": float(np.percentile(values, q)) if len(values) else None
+            for unit, values in (("px", offsets), ("widths", widths))
+            for name, q in (("p10", 10), ("median", 50), ("p90", 90))
+        },
+    }
     summary["ms_per_stage_median"] = {
         stage: float(np.median(times) * 1e3) for stage, times in stage_times.items()
     }
@@ -281,6 +372,20 @@ def main():  # noqa: C901  (the benchmark protocol, step by step)
         print(
             f"{mode}: {s['cases']} cases, good {s['good_rate']:.1%}, confidently wrong "
             f"{s['confidently_wrong_rate']:.1%}, errors {s['error_rate']:.1%} {s['errors']}"
+        )
+        for name in ("even_photos", "odd_photos"):
+            part = s[name]
+            print(
+                f"  {name}: {part['cases']} cases, good {part['good_rate']:.1%}, wrong "
+                f"{part['wrong_rate']:.1%}, errors {part['error_rate']:.1%}"
+            )
+        print(f"  misses by kind: {s['misses_by_kind']}")
+    offset = summary["annotation_end_offset"]
+    if offset["ends"]:
+        print(
+            f"visible tip beyond the annotated end ({offset['ends']} ends): median "
+            f"{offset['median_px']:.1f} px ({offset['median_widths']:.2f} widths), p10/p90 "
+            f"{offset['p10_px']:.1f}/{offset['p90_px']:.1f} px"
         )
     print(f"results: {out}" + (f", misses: {sheet}" if misses else ""))
 
