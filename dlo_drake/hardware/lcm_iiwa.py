@@ -248,7 +248,11 @@ class IiwaLcmInterface:
             workspace=tuple(config.workspace),
             max_gripper_distance=config.max_gripper_distance_fraction * params.length,
         )
-        gripper_safety = builder.AddNamedSystem("gripper_safety", GripperCommandSafety(limits))
+        gripper_safety = builder.AddNamedSystem(
+            "gripper_safety", GripperCommandSafety(limits, period)
+        )
+        self._gripper_safety = gripper_safety
+        safe_command = gripper_safety.GetOutputPort("safe_gripper_velocity_command")
         builder.Connect(sensor.get_output_port(), gripper_safety.GetInputPort("gripper_poses"))
         # The IK's nominal posture is the measured one, set by connect().
         self._path = ArmCommandPath(
@@ -259,7 +263,7 @@ class IiwaLcmInterface:
             config.clamp_height,
             period,
         )
-        builder.Connect(gripper_safety.get_output_port(), self._path.velocity_input)
+        builder.Connect(safe_command, self._path.velocity_input)
         watchdog = builder.AddNamedSystem(
             "watchdog",
             LinkWatchdog(
@@ -344,10 +348,7 @@ class IiwaLcmInterface:
                 link.GetOutputPort("used_arrival"),
                 self.command_timing.GetInputPort(f"{link.channel}.used_arrival"),
             )
-        builder.Connect(
-            gripper_safety.get_output_port(),
-            self.command_timing.GetInputPort("gripper_velocity_command"),
-        )
+        builder.Connect(safe_command, self.command_timing.GetInputPort("gripper_velocity_command"))
         builder.ExportInput(
             gripper_safety.GetInputPort("gripper_velocity_command"), "gripper_velocity_command"
         )
@@ -360,13 +361,13 @@ class IiwaLcmInterface:
 
     def _export_log_ports(self, builder: DiagramBuilder, decoders) -> None:
         """Export what the run log records: `<arm>.joints` (35) per arm, the safety events of
-        the joint layers, the watchdog and the links (`<name>.safety_events`) and each link's
-        `<channel>.counts` [used, ignored]."""
+        the gripper layer, the joint layers, the watchdog and the links
+        (`<name>.safety_events`) and each link's `<channel>.counts` [used, ignored]."""
         for arm, decoder in zip(self._arms, decoders, strict=True):
             builder.ExportOutput(decoder.GetOutputPort("joints"), f"{arm.name}.joints")
         links = (*self._status_inputs, self._shape_input)
         self.safety_event_ports = []
-        for system in (*self._joint_safety, self._watchdog, *links):
+        for system in (self._gripper_safety, *self._joint_safety, self._watchdog, *links):
             name = f"{system.get_name()}.safety_events"
             builder.ExportOutput(system.GetOutputPort("safety_events"), name)
             self.safety_event_ports.append(name)

@@ -5,7 +5,8 @@ Two layers, each a pure function and the Drake system that applies it:
 - gripper level (`limit_gripper_velocity`, `GripperCommandSafety`): speed limits, a workspace box
   for the clamp points, and the distance between the grippers kept below a fraction of the DLO
   length (never stretch the cable): a velocity component that would leave the box or separate
-  the grippers further past the limit is removed; a non-finite command is no motion.
+  the grippers further past the limit is removed; a non-finite command is no motion
+  (`gripper_velocity_clips` also says which limit changed what).
 - joint level (`limit_joint_step`, `JointCommandSafety`): per-cycle joint steps within the
   velocity limits and positions within the limits less a margin, whatever the input (a
   non-finite target holds); on a fault (`fault` input set, e.g. by the watchdog) the command
@@ -16,10 +17,11 @@ The watchdog (`LinkWatchdog`) latches a fault when a robot's status or the shape
 brought a usable message for longer than its timeout, and says which link and what arrived
 instead.
 
-Events. The joint layer and the watchdog count what they did (clipped or held steps, a trip)
-in their state and expose it on output ``safety_events``: a tuple of `SafetyTally`, one per
-kind of event, with the total so far and the latest one's time, reason and values. A reader
-(the run log, dlo_drake.io.arm_logger) writes the events that are new since it last looked.
+Events. The gripper layer, the joint layer and the watchdog count what they did (clipped
+commands, held steps, a trip) in their state and expose it on output ``safety_events``: a tuple
+of `SafetyTally`, one per kind of event, with the total so far and the latest one's time,
+reason and values. A reader (the run log, dlo_drake.io.arm_logger) writes the events that are
+new since it last looked.
 """
 
 import dataclasses
@@ -87,22 +89,81 @@ class GripperLimits:
     max_gripper_distance: float
 
 
+# The gripper layer's limits, in the order they act: each is a SafetyTally "clip: <limit>".
+GRIPPER_LIMITS = ("not finite", "speed", "workspace", "gripper distance")
+_GRIPPER_REASONS = {
+    "not finite": "the command or a gripper pose was not finite (no motion)",
+    "speed": "a velocity component exceeded its speed limit",
+    "workspace": "a clamp point at the workspace box's edge was commanded outwards",
+    "gripper distance": "the grippers at the distance limit were commanded apart",
+}
+# The components of a planar gripper velocity command and of the gripper poses.
+VELOCITY_COMPONENTS = ("vx1", "vy1", "wphi1", "vx2", "vy2", "wphi2")
+POSE_COMPONENTS = ("x1", "y1", "phi1", "x2", "y2", "phi2")
+# A speed at most this much (relative) over its limit, or a separating speed this fraction of
+# the linear speed limit, is rounding (the controller's bounded step / period), not a clip: it
+# is clipped all the same, but not reported.
+_ROUNDING = 1e-9
+
+
 def limit_gripper_velocity(
     velocity: np.ndarray, poses: np.ndarray, limits: GripperLimits
 ) -> np.ndarray:
     """The safe planar velocity (6) for the measured gripper poses (6), m/s and rad/s."""
+    return gripper_velocity_clips(velocity, poses, limits)[0]
+
+
+def gripper_velocity_clips(
+    velocity: np.ndarray, poses: np.ndarray, limits: GripperLimits
+) -> tuple[np.ndarray, dict[str, dict]]:
+    """The safe planar velocity (6, m/s and rad/s) and what each limit changed.
+
+    Returns:
+        (velocity, clips): clips maps each limit of GRIPPER_LIMITS that changed the command to
+        the values of its first change (SI, the unit ending each key): ``component`` (of
+        VELOCITY_COMPONENTS, or ``pose`` of POSE_COMPONENTS when a pose was not finite), the
+        ``requested_*`` value reaching the limit (after the limits before it), the
+        ``applied_*`` value leaving it, and the limit itself (``limit_*``, ``bound_m`` with the
+        clamp point's ``position_m``, or ``distance_m`` and ``limit_m``).
+    """
     v = np.array(velocity, dtype=float)
+    poses = np.asarray(poses, dtype=float)
     if not (np.all(np.isfinite(v)) and np.all(np.isfinite(poses))):
-        return np.zeros(6)
-    speed = np.array([limits.max_linear_speed] * 2 + [limits.max_angular_speed])
-    v = np.clip(v, -np.tile(speed, 2), np.tile(speed, 2))
+        if not np.all(np.isfinite(v)):
+            where = {"component": VELOCITY_COMPONENTS[int(np.flatnonzero(~np.isfinite(v))[0])]}
+        else:
+            where = {"pose": POSE_COMPONENTS[int(np.flatnonzero(~np.isfinite(poses))[0])]}
+        return np.zeros(6), {"not finite": where}
+    clips = {}
+    speed = np.tile([limits.max_linear_speed] * 2 + [limits.max_angular_speed], 2)
+    clipped = np.clip(v, -speed, speed)
+    over = np.flatnonzero(np.abs(v) > speed * (1 + _ROUNDING))
+    if len(over):
+        i = int(over[0])
+        unit = "rad_s" if i % 3 == 2 else "m_s"
+        clips["speed"] = {
+            "component": VELOCITY_COMPONENTS[i],
+            f"requested_{unit}": float(v[i]),
+            f"applied_{unit}": float(clipped[i]),
+            f"limit_{unit}": float(speed[i]),
+        }
+    v = clipped
     x_min, x_max, y_min, y_max = limits.workspace
-    for start in (0, 3):
-        x, y = poses[start], poses[start + 1]
-        if (x <= x_min and v[start] < 0) or (x >= x_max and v[start] > 0):
-            v[start] = 0.0
-        if (y <= y_min and v[start + 1] < 0) or (y >= y_max and v[start + 1] > 0):
-            v[start + 1] = 0.0
+    box = ((x_min, x_max), (y_min, y_max))
+    for i, (low, high) in zip((0, 1, 3, 4), box * 2, strict=True):
+        position = poses[i]
+        if (position <= low and v[i] < 0) or (position >= high and v[i] > 0):
+            clips.setdefault(
+                "workspace",
+                {
+                    "component": VELOCITY_COMPONENTS[i],
+                    "position_m": float(position),
+                    "bound_m": float(low if v[i] < 0 else high),
+                    "requested_m_s": float(v[i]),
+                    "applied_m_s": 0.0,
+                },
+            )
+            v[i] = 0.0
     chord = poses[3:5] - poses[0:2]
     distance = float(np.linalg.norm(chord))
     if distance >= limits.max_gripper_distance and distance > 0:
@@ -111,7 +172,14 @@ def limit_gripper_velocity(
         if separating > 0:  # Remove the separating part, shared by both grippers.
             v[0:2] += 0.5 * separating * direction
             v[3:5] -= 0.5 * separating * direction
-    return v
+            if separating > _ROUNDING * limits.max_linear_speed:
+                clips["gripper distance"] = {
+                    "distance_m": distance,
+                    "limit_m": float(limits.max_gripper_distance),
+                    "requested_separating_m_s": separating,
+                    "applied_separating_m_s": float((v[3:5] - v[0:2]) @ direction),
+                }
+    return v, clips
 
 
 def limit_joint_step(
@@ -130,7 +198,8 @@ def limit_joint_step(
 
 
 class GripperCommandSafety(LeafSystem):
-    """Applies `limit_gripper_velocity` (direct feedthrough).
+    """Applies `limit_gripper_velocity` (direct feedthrough), and every ``period`` seconds (when
+    the command path integrates the command) counts the limits that changed it.
 
     .. pydrake_system::
 
@@ -140,9 +209,19 @@ class GripperCommandSafety(LeafSystem):
         - gripper_poses
         output_ports:
         - safe_gripper_velocity_command
+        - safety_events
+
+    Ports: ``gripper_velocity_command`` (6) m/s and rad/s, ``gripper_poses`` (6) m and rad,
+    ``safe_gripper_velocity_command`` (6) m/s and rad/s. ``safety_events`` (abstract) is a
+    SafetyTally "clip: <limit>" per limit of GRIPPER_LIMITS: the updates it changed the command
+    at, with the latest one's values (`gripper_velocity_clips`).
+
+    Args:
+        limits: the speed, workspace and distance limits.
+        period: the counting period, s (the command integrator's).
     """
 
-    def __init__(self, limits: GripperLimits):
+    def __init__(self, limits: GripperLimits, period: float):
         super().__init__()
         self._limits = limits
         self._velocity = self.DeclareVectorInputPort("gripper_velocity_command", 6)
@@ -155,6 +234,48 @@ class GripperCommandSafety(LeafSystem):
                     self._velocity.Eval(context), self._poses.Eval(context), self._limits
                 )
             ),
+        )
+        # Per limit of GRIPPER_LIMITS: (updates it clipped at, the latest's time s, values).
+        self._clips_index = self.DeclareAbstractState(
+            AbstractValue.Make(((0, np.nan, {}),) * len(GRIPPER_LIMITS))
+        )
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._count)
+        self.DeclareAbstractOutputPort(
+            "safety_events",
+            lambda: AbstractValue.Make(()),
+            self._calc_events,
+            prerequisites_of_calc={self.abstract_state_ticket(self._clips_index)},
+        )
+
+    def _count(self, context, state):
+        _, clips = gripper_velocity_clips(
+            self._velocity.Eval(context), self._poses.Eval(context), self._limits
+        )
+        if not clips:
+            return
+        counts = context.get_abstract_state(self._clips_index).get_value()
+        time_s = context.get_time()
+        state.get_mutable_abstract_state(self._clips_index).set_value(
+            tuple(
+                (total + 1, time_s, clips[limit]) if limit in clips else (total, latest, values)
+                for limit, (total, latest, values) in zip(GRIPPER_LIMITS, counts, strict=True)
+            )
+        )
+
+    def _calc_events(self, context, output):
+        counts = context.get_abstract_state(self._clips_index).get_value()
+        output.set_value(
+            tuple(
+                SafetyTally(
+                    self.get_name(),
+                    f"clip: {limit}",
+                    total,
+                    time_s,
+                    _GRIPPER_REASONS[limit] if total else "",
+                    values,
+                )
+                for limit, (total, time_s, values) in zip(GRIPPER_LIMITS, counts, strict=True)
+            )
         )
 
 

@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 from drake import lcmt_iiwa_status, lcmt_scope
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
@@ -10,6 +11,7 @@ from dlo_drake.hardware.safety import (
     GripperLimits,
     JointCommandSafety,
     LinkWatchdog,
+    gripper_velocity_clips,
     limit_gripper_velocity,
     limit_joint_step,
 )
@@ -47,6 +49,59 @@ def test_grippers_never_separate_past_the_limit():
     np.testing.assert_allclose(v[[1, 4]], [0.005, 0.0])
     closer = limit_gripper_velocity([0.01, 0.0, 0.0, -0.01, 0.0, 0.0], poses, LIMITS)
     np.testing.assert_allclose(closer, [0.01, 0.0, 0.0, -0.01, 0.0, 0.0])
+
+
+def test_each_gripper_limit_says_what_it_changed():
+    """Every limit that changes a command is named with the value reaching it and the value
+    leaving it: speed, then the workspace (on the speed-clipped value), then the distance;
+    the velocity is limit_gripper_velocity's."""
+    poses = np.array([-0.3, 0.0, 0.0, 0.5, 0.0, np.pi])  # Gripper 1 on the x_min edge.
+    velocity = [-0.05, 0.0, -0.1, 0.01, 0.0, 0.0]
+    v, clips = gripper_velocity_clips(velocity, poses, LIMITS)
+    np.testing.assert_array_equal(v, limit_gripper_velocity(velocity, poses, LIMITS))
+    assert clips == {
+        "speed": {
+            "component": "vx1",
+            "requested_m_s": -0.05,
+            "applied_m_s": -0.03,
+            "limit_m_s": 0.03,
+        },
+        "workspace": {
+            "component": "vx1",
+            "position_m": -0.3,
+            "bound_m": -0.3,
+            "requested_m_s": -0.03,
+            "applied_m_s": 0.0,
+        },
+        "gripper distance": {
+            "distance_m": pytest.approx(0.8),
+            "limit_m": 0.686,
+            "requested_separating_m_s": pytest.approx(0.01),
+            "applied_separating_m_s": 0.0,
+        },
+    }
+    _, angular = gripper_velocity_clips([0.0, 0.0, 0.2, 0.0, 0.0, 0.0], poses, LIMITS)
+    assert angular == {
+        "speed": {
+            "component": "wphi1",
+            "requested_rad_s": 0.2,
+            "applied_rad_s": 0.08,
+            "limit_rad_s": 0.08,
+        }
+    }
+
+
+def test_rounding_at_a_limit_is_no_clip_and_non_finite_names_its_component():
+    """A command at its limit up to rounding, or within the box and the distance, reports no
+    clip; a non-finite command or pose names the first non-finite component."""
+    poses = np.array([0.0, 0.0, 0.0, 0.4, 0.0, np.pi])
+    at_limit = np.nextafter(0.03, 1.0)  # One rounding step over the limit.
+    assert gripper_velocity_clips([at_limit, 0.0, 0.08, -0.03, 0.0, 0.0], poses, LIMITS)[1] == {}
+    assert gripper_velocity_clips([0.0, np.inf, 0.0, 0.0, 0.0, 0.0], poses, LIMITS)[1] == {
+        "not finite": {"component": "vy1"}
+    }
+    poses[5] = np.nan
+    assert gripper_velocity_clips(np.zeros(6), poses, LIMITS)[1] == {"not finite": {"pose": "phi2"}}
 
 
 def test_joint_steps_are_bounded_and_inside_limits():

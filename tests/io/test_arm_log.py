@@ -19,7 +19,12 @@ from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 from dlo_drake.diagram import build_diagram
 from dlo_drake.hardware.lcm_io import LinkState, ignored_tallies
 from dlo_drake.hardware.message_stream import Problem
-from dlo_drake.hardware.safety import JointCommandSafety, LinkWatchdog
+from dlo_drake.hardware.safety import (
+    GripperCommandSafety,
+    GripperLimits,
+    JointCommandSafety,
+    LinkWatchdog,
+)
 from dlo_drake.io.arm_logger import ArmLogger
 from dlo_drake.io.arm_scene import LinkTransformsEncoder, link_transforms, quaternions_wxyz
 from dlo_drake.io.mcap_reader import read_run, schema_names
@@ -32,6 +37,7 @@ from dlo_drake.task import task_shapes
 
 ROOT = Path(__file__).parents[2]
 IIWA_SIM = ROOT / "diagrams" / "iiwa_sim.yaml"
+IIWA_LCM = ROOT / "diagrams" / "iiwa_lcm.yaml"
 DIRECTIVES = "package://dlo_drake_models/dual_iiwa_table.dmd.yaml"
 DURATION = 2.0  # s of simulated time: two control ticks.
 TOOL_CLAMP = np.array([0.0, 0.0, 0.15])  # The clamp frame in tool_body (models/tools/*.sdf).
@@ -249,6 +255,99 @@ def test_a_clip_a_hold_and_a_trip_are_logged(tmp_path):
     links = read_run(path).lcm_links
     assert [entry["time_s"] for entry in links] == [0.0, 1.0]
     assert links[0]["links"] == {"IIWA_STATUS": {"used": 40, "ignored": 3}}
+
+
+def _arm_logger_run(tmp_path, systems, duration: float):
+    """Run `systems` ({name: (builder) -> system with a safety_events output}) with an ArmLogger
+    reading their events (still arms) for `duration` s; return the log's safety events."""
+    builder = DiagramBuilder()
+    sources = [add(builder) for add in systems]
+    path = tmp_path / "events.mcap"
+    writer = RunLogWriter(path, num_points=2, scenario_yaml="")
+    logger = builder.AddSystem(
+        ArmLogger(writer, DIRECTIVES, ["iiwa_left", "iiwa_right"], num_safety_sources=len(sources))
+    )
+    for index, system in enumerate(sources):
+        builder.Connect(
+            system.GetOutputPort("safety_events"), logger.GetInputPort(f"safety_events_{index}")
+        )
+    for name in ("iiwa_left", "iiwa_right"):
+        joints = builder.AddSystem(ConstantVectorSource(np.zeros(35)))
+        builder.Connect(joints.get_output_port(), logger.GetInputPort(f"{name}.joints"))
+    Simulator(builder.Build()).AdvanceTo(duration)
+    writer.close()
+    return read_run(path).safety_events
+
+
+def test_gripper_clips_are_logged_with_their_limit_and_values(tmp_path):
+    """A command past the speed limit, with gripper 2 outside the workspace box and commanded
+    further out, is clipped at every update of the gripper layer: the log holds, per limit, the
+    updates counted and the latest's requested and applied values in SI units."""
+    period = 0.005
+    limits = GripperLimits(0.03, 0.08, (-0.3, 1.0, -0.8, 0.8), max_gripper_distance=2.0)
+
+    def gripper_safety(builder):
+        safety = builder.AddNamedSystem("gripper_safety", GripperCommandSafety(limits, period))
+        command = builder.AddSystem(ConstantVectorSource([0.05, 0.0, 0.0, 0.0, 0.02, 0.0]))
+        poses = builder.AddSystem(ConstantVectorSource([0.0, 0.0, 0.0, 0.5, 0.85, np.pi]))
+        builder.Connect(command.get_output_port(), safety.GetInputPort("gripper_velocity_command"))
+        builder.Connect(poses.get_output_port(), safety.GetInputPort("gripper_poses"))
+        return safety
+
+    events = _arm_logger_run(tmp_path, [gripper_safety], 1.0)
+    assert {event["source"] for event in events} == {"gripper_safety"}
+    speed = [e for e in events if e["kind"] == "clip: speed"]
+    workspace = [e for e in events if e["kind"] == "clip: workspace"]
+    assert len(speed) + len(workspace) == len(events)  # No distance clip, nothing not finite.
+    # Updates at 0, 5, ..., 995 ms (the last sample at 1 s writes those since 960 ms).
+    for clips in (speed, workspace):
+        assert sum(e["count"] for e in clips) == clips[-1]["total"] == 200
+        assert clips[0]["count"] == round(ARM_LOG_PERIOD / period)
+        assert math.isclose(clips[-1]["time_s"], 0.995)
+    assert speed[-1]["reason"] == "a velocity component exceeded its speed limit"
+    assert speed[-1]["values"] == {
+        "component": "vx1",
+        "requested_m_s": 0.05,
+        "applied_m_s": 0.03,
+        "limit_m_s": 0.03,
+    }
+    assert workspace[-1]["reason"] == (
+        "a clamp point at the workspace box's edge was commanded outwards"
+    )
+    assert workspace[-1]["values"] == {
+        "component": "vy2",
+        "position_m": 0.85,
+        "bound_m": 0.8,
+        "requested_m_s": 0.02,
+        "applied_m_s": 0.0,
+    }
+
+
+def test_the_lcm_arms_log_the_gripper_layer(tmp_path):
+    """On `!IiwaLcm`, the run log's ArmLogger reads the gripper layer's events (besides the
+    joint layers', the watchdog's and the links'): built, not connected to any arm."""
+    scenario = load_scenario(IIWA_LCM, "U1")
+    scenario.plant_lcm_bus().lcm_url = "memq://gripper_layer_wiring"
+    loop = build_diagram(scenario, *task_shapes(scenario), log_path=tmp_path / "run.mcap")
+    loop.logger.close()
+    arm_logger = loop.diagram.GetSubsystemByName("arm_logger")
+    context = arm_logger.GetMyContextFromRoot(loop.diagram.CreateDefaultContext())
+    kinds = {
+        (tally.source, tally.kind)
+        for i in range(arm_logger.num_input_ports())
+        if arm_logger.get_input_port(i).get_name().startswith("safety_events_")
+        for tally in arm_logger.get_input_port(i).Eval(context)
+    }
+    gripper = {
+        ("gripper_safety", f"clip: {limit}")
+        for limit in ("not finite", "speed", "workspace", "gripper distance")
+    }
+    joints = {
+        (f"iiwa_{side}.joint_safety", kind)
+        for side in ("left", "right")
+        for kind in ("clip", "hold")
+    }
+    assert gripper | joints | {("watchdog", "watchdog trip")} <= kinds
 
 
 def test_ignored_messages_are_tallied_by_kind():
