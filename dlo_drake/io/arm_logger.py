@@ -1,6 +1,7 @@
 """`ArmLogger`: the Drake system that adds the arms to a run log (topics in
 `dlo_drake.io.mcap_schemas`): each arm's joints, the links' poses and geometry for Foxglove's
-3D panel, the safety events and the LCM links' counts.
+3D panel (with the world's fixed geometry: the table, the arms' mounting), the safety events
+and the LCM links' counts.
 
 It samples on its own clock (``ARM_LOG_PERIOD``, faster than the control ticks the per-tick
 `McapLogger` samples at) and writes through the same `RunLogWriter`. The links are placed by
@@ -13,6 +14,7 @@ import math
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import Box, Capsule, Cylinder, Rgba, SceneGraph, Sphere
+from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem
@@ -22,7 +24,7 @@ from dlo_drake.io.mcap_schemas import ARM_LOG_PERIOD
 from dlo_drake.io.mcap_writer import RunLogWriter
 from dlo_drake.plants.arm_rig import load_directives
 
-__all__ = ["ArmLogger", "arm_link_geometry"]
+__all__ = ["ArmLogger", "arm_link_geometry", "world_fixed_geometry"]
 
 LINK_COUNTS_PERIOD = 1.0  # s: /lcm/links once a second.
 _GREY = Rgba(0.75, 0.75, 0.78, 1.0)
@@ -67,20 +69,45 @@ def arm_link_geometry(
 ) -> list[LinkGeometry]:
     """Each body's illustration geometry in its own frame (frame id ``<model>::<body>``)."""
     inspector = scene_graph.model_inspector()
-    links = []
+    return [
+        LinkGeometry(_frame_id(plant, body), _body_shapes(plant, inspector, body))
+        for body in bodies
+    ]
+
+
+def world_fixed_geometry(
+    plant: MultibodyPlant, scene_graph: SceneGraph, bodies: list
+) -> list[LinkGeometry]:
+    """The illustration geometry of bodies welded to the world (`plant` finalized), in frame
+    ``world``: an entity ``<model>::<body>`` per body that has any."""
+    inspector = scene_graph.model_inspector()
+    context = plant.CreateDefaultContext()  # A welded body's pose does not depend on it.
+    fixed = []
     for body in bodies:
-        shapes = []
-        for geometry in plant.GetVisualGeometriesForBody(body):
-            properties = inspector.GetIllustrationProperties(geometry)
-            rgba = (
-                properties.GetPropertyOrDefault("phong", "diffuse", _GREY)
-                if properties is not None
-                else _GREY
-            )
-            pose = _pose_row(inspector.GetPoseInFrame(geometry))
-            shapes += _shapes(inspector.GetShape(geometry), pose, rgba)
-        links.append(LinkGeometry(_frame_id(plant, body), tuple(shapes)))
-    return links
+        X_WB = plant.EvalBodyPoseInWorld(context, body)
+        shapes = _body_shapes(plant, inspector, body, X_WB)
+        if shapes:
+            fixed.append(LinkGeometry("world", shapes, entity_id=_frame_id(plant, body)))
+    return fixed
+
+
+def _body_shapes(
+    plant: MultibodyPlant, inspector, body, X_FB: RigidTransform | None = None
+) -> tuple[LinkShape, ...]:
+    """A body's illustration geometry as primitives in frame F (X_FB; the body's own frame
+    when None)."""
+    shapes = []
+    for geometry in plant.GetVisualGeometriesForBody(body):
+        properties = inspector.GetIllustrationProperties(geometry)
+        rgba = (
+            properties.GetPropertyOrDefault("phong", "diffuse", _GREY)
+            if properties is not None
+            else _GREY
+        )
+        X_BG = inspector.GetPoseInFrame(geometry)
+        pose = _pose_row(X_BG if X_FB is None else X_FB @ X_BG)
+        shapes += _shapes(inspector.GetShape(geometry), pose, rgba)
+    return tuple(shapes)
 
 
 def _frame_id(plant: MultibodyPlant, body) -> str:
@@ -104,7 +131,9 @@ class ArmLogger(LeafSystem):
     dlo_drake.hardware.safety.SafetyTally; ``<channel>.counts`` [used, ignored] per LCM link,
     written once a second.
 
-    The links' geometry and the arms' joint limits are written at construction.
+    The links' geometry, the world's fixed geometry (the bodies of the directives welded to the
+    world, but the arms': the table, the gantry) and the arms' joint limits are written at
+    construction.
 
     Args:
         writer: the run's log (its McapLogger's writer).
@@ -162,7 +191,10 @@ class ArmLogger(LeafSystem):
             }
             for name, instance in zip(arm_names, self._instances, strict=True)
         }
-        writer.write_arm_scene(0.0, arm_link_geometry(plant, scene_graph, self._bodies), arms)
+        scene = arm_link_geometry(plant, scene_graph, self._bodies) + world_fixed_geometry(
+            plant, scene_graph, self._world_fixed_bodies()
+        )
+        writer.write_arm_scene(0.0, scene, arms)
 
     @property
     def frame_ids(self) -> list[str]:
@@ -193,6 +225,15 @@ class ArmLogger(LeafSystem):
             if body.index() not in static and body.model_instance() not in self._instances
         ]
         return arms + carried
+
+    def _world_fixed_bodies(self) -> list:
+        """The bodies welded to the world (the world itself included) but the arms'."""
+        plant = self._plant
+        return [
+            body
+            for body in plant.GetBodiesWeldedTo(plant.world_body())
+            if body.model_instance() not in self._instances
+        ]
 
     def _publish(self, context):
         time_s = context.get_time()

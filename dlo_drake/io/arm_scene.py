@@ -46,10 +46,12 @@ class LinkShape:
 
 @dataclasses.dataclass(frozen=True)
 class LinkGeometry:
-    """A link's frame id and its shapes."""
+    """A link's frame id and its shapes (in that frame); ``entity_id`` names the scene's entity
+    when it is not the frame id (e.g. a world-fixed body drawn in frame ``world``)."""
 
     frame_id: str
     shapes: tuple[LinkShape, ...]
+    entity_id: str = ""
 
 
 def _set_pose(pose, translation, rotation_wxyz) -> None:
@@ -59,11 +61,13 @@ def _set_pose(pose, translation, rotation_wxyz) -> None:
 
 
 def links_scene(time_ns: int, links: list[LinkGeometry]) -> bytes:
-    """A serialized foxglove.SceneUpdate: entity ``<frame_id>`` per link, frame-locked to the
-    link's frame, lifetime 0 (stays until replaced)."""
+    """A serialized foxglove.SceneUpdate: an entity per link (id ``entity_id``, else the frame
+    id), frame-locked to the link's frame, lifetime 0 (stays until replaced)."""
     update = SceneUpdate()
     for link in links:
-        entity = update.entities.add(id=link.frame_id, frame_id=link.frame_id, frame_locked=True)
+        entity = update.entities.add(
+            id=link.entity_id or link.frame_id, frame_id=link.frame_id, frame_locked=True
+        )
         set_time(entity.timestamp, time_ns)
         for shape in link.shapes:
             if shape.kind not in SHAPE_KINDS:

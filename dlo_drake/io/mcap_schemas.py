@@ -41,15 +41,22 @@ Runs on arms (`plant: !IiwaSim` or `!IiwaLcm`) add, written by `dlo_drake.io.arm
   ``iiwa_left::iiwa_link_3``), from the measured joint positions.
 - ``/arms/scene``, ``foxglove.SceneUpdate``, written once at t = 0: one entity per link, in the
   link's frame (frame-locked), holding the link's illustration geometry as primitives
-  (cylinders, spheres, cubes) in its own colour. With the transforms, Foxglove's 3D panel draws
-  the arms moving, with no configuration.
+  (cylinders, spheres, cubes) in its own colour; and one entity per body of the arms' model
+  welded to the world but the arms' own (``table::table_top``, ``gantry::frame``: the table
+  and the beam the arms hang from), in frame ``world``. With the transforms, Foxglove's 3D
+  panel draws the arms moving in their world, with no configuration.
 - ``/safety/events``, JSON (schema ``dlo_drake.SafetyEvent``): at each joints sample, one
   message per source and kind that had new events since the last sample: {time_s (of the
   latest, or the sample's when unknown), source, kind, count (new since the last message of
-  this source and kind), total, reason, values (the latest's)}; kinds: ``clip`` (a joint step
-  or position limited), ``hold`` (the joint command held on a fault), ``ignored: <problem
-  kind>`` (an LCM message ignored) and ``watchdog trip``. The safety layer is on the real arms'
-  side (dlo_drake.hardware.safety): a simulated-arms log has the topic, with no messages.
+  this source and kind), total, reason, values (the latest's)}; kinds: ``clip: <limit>`` (the
+  gripper layer changed a gripper velocity command, source ``gripper_safety``; limits
+  ``speed``, ``workspace``, ``gripper distance``, ``not finite``; values: the component, the
+  requested and applied values and the limit, each key ending in its unit, e.g.
+  {component: vx1, requested_m_s, applied_m_s, limit_m_s}), ``clip`` (a joint step or position
+  limited), ``hold`` (the joint command held on a fault), ``ignored: <problem kind>`` (an LCM
+  message ignored) and ``watchdog trip``. The count of a clip or hold is in command updates
+  (one every ``ik_period``, 5 ms by default). The safety layer is on the real arms' side (dlo_drake.hardware.safety): a
+  simulated-arms log has the topic, with no messages.
 - ``/lcm/links`` (real arms only), JSON (schema ``dlo_drake.LcmLinks``), once a second:
   {time_s, links: {channel: {used, ignored}}}, the messages of each LCM link so far.
 
@@ -175,9 +182,9 @@ ARM_JOINTS_SCHEMA = {
 }
 SAFETY_EVENT_SCHEMA = {
     "title": "dlo_drake.SafetyEvent",
-    "description": "New safety events of one source and kind (clip, hold, ignored: <problem>, "
-    "watchdog trip) since its last message: how many, the total so far, the latest one's "
-    "reason and values (SI units).",
+    "description": "New safety events of one source and kind (clip: <limit>, clip, hold, "
+    "ignored: <problem>, watchdog trip) since its last message: how many, the total so far, the "
+    "latest one's reason and values (SI units).",
     "type": "object",
     "properties": {
         "time_s": _NUMBER,

@@ -11,6 +11,7 @@ from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from mcap.reader import make_reader
 from pydrake.common.value import AbstractValue
+from pydrake.geometry import Box
 from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
@@ -47,6 +48,8 @@ TOOL_CLAMP = np.array([0.0, 0.0, 0.15])  # The clamp frame in tool_body (models/
 class ArmRun:
     path: Path
     scenario: object
+    diagram: object  # The closed loop's Diagram.
+    context: object  # Its context at the end of the run.
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +62,7 @@ def arm_run(tmp_path_factory) -> ArmRun:
     loop.set_initial_state(simulator.get_mutable_context())
     simulator.AdvanceTo(DURATION)
     loop.logger.close()
-    return ArmRun(path, scenario)
+    return ArmRun(path, scenario, loop.diagram, simulator.get_context())
 
 
 def _messages(path: Path, topic: str) -> list:
@@ -166,6 +169,65 @@ def test_the_links_are_drawn_where_the_arms_hold_the_cable(arm_run):
         transforms[first]["iiwa_right::iiwa_link_7"]
     )
     assert np.linalg.norm(moved) > 1e-3
+
+
+def test_the_scene_holds_the_worlds_fixed_geometry_where_the_plant_has_it(arm_run):
+    """The table and the gantry the arms hang from, with no configuration: every visual
+    geometry of the simulated plant's bodies welded to the world (but the arms' bases, drawn
+    with the arms) is a cube of entity ``<model>::<body>`` in frame world, at its pose in the
+    plant's world and of its size; the table is the 1.6 x 1.2 x 0.05 m top of
+    models/table.sdf, its surface at z = 0."""
+    ((_, scene_data),) = _messages(arm_run.path, "/arms/scene")
+    entities = {entity.id: entity for entity in SceneUpdate.FromString(scene_data).entities}
+    station = arm_run.diagram.GetSubsystemByName("plant")
+    plant = station.GetSubsystemByName("plant")
+    scene_graph = station.GetSubsystemByName("scene_graph")
+    query = scene_graph.get_query_output_port().Eval(
+        scene_graph.GetMyContextFromRoot(arm_run.context)
+    )
+    arms = {plant.GetModelInstanceByName(name) for name in ("iiwa_left", "iiwa_right")}
+    fixed = [
+        body
+        for body in plant.GetBodiesWeldedTo(plant.world_body())
+        if body.model_instance() not in arms
+    ]
+    drawn = 0
+    for body in fixed:
+        for geometry in plant.GetVisualGeometriesForBody(body):
+            entity = entities[f"{plant.GetModelInstanceName(body.model_instance())}::{body.name()}"]
+            assert entity.frame_id == "world"
+            shape = query.inspector().GetShape(geometry)
+            assert isinstance(shape, Box), f"{body.name()}: a {type(shape).__name__}"
+            X_WG = query.GetPoseInWorld(geometry)
+            matches = [
+                cube
+                for cube in entity.cubes
+                if np.allclose(_pose_position(cube.pose), X_WG.translation(), atol=1e-9)
+                and np.allclose(
+                    (cube.size.x, cube.size.y, cube.size.z),
+                    (shape.width(), shape.depth(), shape.height()),
+                )
+                and abs(_pose_quaternion(cube.pose) @ X_WG.rotation().ToQuaternion().wxyz())
+                == pytest.approx(1.0)
+            ]
+            assert len(matches) == 1, f"{body.name()}: {X_WG.translation()}"
+            drawn += 1
+    assert drawn == sum(
+        len(entity.cubes) for entity in entities.values() if entity.frame_id == "world"
+    )
+    (table,) = entities["table::table_top"].cubes
+    assert _pose_position(table.pose) == pytest.approx([0.35, 0.1, -0.025])
+    assert (table.size.x, table.size.y, table.size.z) == pytest.approx((1.6, 1.2, 0.05))
+    assert len(entities["gantry::frame"].cubes) == 3  # The beam and its two posts.
+
+
+def _pose_position(pose) -> np.ndarray:
+    return np.array([pose.position.x, pose.position.y, pose.position.z])
+
+
+def _pose_quaternion(pose) -> np.ndarray:
+    q = pose.orientation
+    return np.array([q.w, q.x, q.y, q.z])
 
 
 def _position(transform) -> np.ndarray:
