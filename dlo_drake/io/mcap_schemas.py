@@ -55,8 +55,8 @@ Runs on arms (`plant: !IiwaSim` or `!IiwaLcm`) add, written by `dlo_drake.io.arm
   {component: vx1, requested_m_s, applied_m_s, limit_m_s}), ``clip`` (a joint step or position
   limited), ``hold`` (the joint command held on a fault), ``ignored: <problem kind>`` (an LCM
   message ignored) and ``watchdog trip``. The count of a clip or hold is in command updates
-  (one every ``ik_period``, 5 ms by default). The safety layer is on the real arms' side (dlo_drake.hardware.safety): a
-  simulated-arms log has the topic, with no messages.
+  (one every ``ik_period``, 5 ms by default). The safety layer is on the real arms' side
+  (dlo_drake.hardware.safety): a simulated-arms log has the topic, with no messages.
 - ``/lcm/links`` (real arms only), JSON (schema ``dlo_drake.LcmLinks``), once a second:
   {time_s, links: {channel: {used, ignored}}}, the messages of each LCM link so far.
 
