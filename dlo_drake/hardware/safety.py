@@ -226,7 +226,7 @@ class GripperCommandSafety(LeafSystem):
         self._limits = limits
         self._velocity = self.DeclareVectorInputPort("gripper_velocity_command", 6)
         self._poses = self.DeclareVectorInputPort("gripper_poses", 6)
-        self.DeclareVectorOutputPort(
+        self._safe = self.DeclareVectorOutputPort(
             "safe_gripper_velocity_command",
             6,
             lambda context, output: output.SetFromVector(
@@ -248,9 +248,10 @@ class GripperCommandSafety(LeafSystem):
         )
 
     def _count(self, context, state):
-        _, clips = gripper_velocity_clips(
-            self._velocity.Eval(context), self._poses.Eval(context), self._limits
-        )
+        requested, poses = self._velocity.Eval(context), self._poses.Eval(context)
+        if np.array_equal(self._safe.Eval(context), requested) and np.all(np.isfinite(poses)):
+            return  # Unchanged (the usual tick): no second pass through the limits.
+        _, clips = gripper_velocity_clips(requested, poses, self._limits)
         if not clips:
             return
         counts = context.get_abstract_state(self._clips_index).get_value()
