@@ -104,6 +104,7 @@ POSE_COMPONENTS = ("x1", "y1", "phi1", "x2", "y2", "phi2")
 # the linear speed limit, is rounding (the controller's bounded step / period), not a clip: it
 # is clipped all the same, but not reported.
 _ROUNDING = 1e-9
+_CLIP_RECORD = 14  # GripperCommandSafety's state per limit: total, time, command (6), poses (6).
 
 
 def limit_gripper_velocity(
@@ -235,49 +236,48 @@ class GripperCommandSafety(LeafSystem):
                 )
             ),
         )
-        # Per limit of GRIPPER_LIMITS: (updates it clipped at, the latest's time s, values).
-        self._clips_index = self.DeclareAbstractState(
-            AbstractValue.Make(((0, np.nan, {}),) * len(GRIPPER_LIMITS))
+        # Per limit of GRIPPER_LIMITS: [updates it clipped at, the latest's time (s), and its
+        # command (6) and poses (6)], from which `_calc_events` recomputes the latest's values.
+        self._clips_index = self.DeclareDiscreteState(
+            np.tile(np.r_[0.0, np.full(_CLIP_RECORD - 1, np.nan)], len(GRIPPER_LIMITS))
         )
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._count)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._count)
         self.DeclareAbstractOutputPort(
             "safety_events",
             lambda: AbstractValue.Make(()),
             self._calc_events,
-            prerequisites_of_calc={self.abstract_state_ticket(self._clips_index)},
+            prerequisites_of_calc={self.discrete_state_ticket(self._clips_index)},
         )
 
-    def _count(self, context, state):
+    def _count(self, context, discrete_state):
         requested, poses = self._velocity.Eval(context), self._poses.Eval(context)
         if np.array_equal(self._safe.Eval(context), requested) and np.all(np.isfinite(poses)):
             return  # Unchanged (the usual tick): no second pass through the limits.
         _, clips = gripper_velocity_clips(requested, poses, self._limits)
         if not clips:
             return
-        counts = context.get_abstract_state(self._clips_index).get_value()
-        time_s = context.get_time()
-        state.get_mutable_abstract_state(self._clips_index).set_value(
-            tuple(
-                (total + 1, time_s, clips[limit]) if limit in clips else (total, latest, values)
-                for limit, (total, latest, values) in zip(GRIPPER_LIMITS, counts, strict=True)
-            )
-        )
+        records = context.get_discrete_state(self._clips_index).get_value().copy()
+        records = records.reshape(len(GRIPPER_LIMITS), _CLIP_RECORD)
+        for row, limit in zip(records, GRIPPER_LIMITS, strict=True):
+            if limit in clips:
+                row[:] = np.r_[row[0] + 1, context.get_time(), requested, poses]
+        discrete_state.get_mutable_vector(self._clips_index).SetFromVector(records.reshape(-1))
 
     def _calc_events(self, context, output):
-        counts = context.get_abstract_state(self._clips_index).get_value()
-        output.set_value(
-            tuple(
-                SafetyTally(
-                    self.get_name(),
-                    f"clip: {limit}",
-                    total,
-                    time_s,
-                    _GRIPPER_REASONS[limit] if total else "",
-                    values,
-                )
-                for limit, (total, time_s, values) in zip(GRIPPER_LIMITS, counts, strict=True)
+        records = context.get_discrete_state(self._clips_index).get_value()
+        tallies = []
+        for row, limit in zip(
+            records.reshape(len(GRIPPER_LIMITS), _CLIP_RECORD), GRIPPER_LIMITS, strict=True
+        ):
+            total = int(row[0])
+            values = (
+                gripper_velocity_clips(row[2:8], row[8:14], self._limits)[1][limit] if total else {}
             )
-        )
+            reason = _GRIPPER_REASONS[limit] if total else ""
+            tallies.append(
+                SafetyTally(self.get_name(), f"clip: {limit}", total, row[1], reason, values)
+            )
+        output.set_value(tuple(tallies))
 
 
 class JointCommandSafety(LeafSystem):
