@@ -385,6 +385,26 @@ def test_gripper_clips_are_logged_with_their_limit_and_values(tmp_path):
     }
 
 
+def test_a_non_finite_gripper_pose_is_logged_even_when_the_command_is_still(tmp_path):
+    """A still command with a NaN pose is no motion, as commanded, but the pose is named."""
+    limits = GripperLimits(0.03, 0.08, (-0.3, 1.0, -0.8, 0.8), max_gripper_distance=2.0)
+
+    def gripper_safety(builder):
+        safety = builder.AddNamedSystem("gripper_safety", GripperCommandSafety(limits, 0.005))
+        command = builder.AddSystem(ConstantVectorSource(np.zeros(6)))
+        poses = builder.AddSystem(ConstantVectorSource([0.0, np.nan, 0.0, 0.5, 0.0, np.pi]))
+        builder.Connect(command.get_output_port(), safety.GetInputPort("gripper_velocity_command"))
+        builder.Connect(poses.get_output_port(), safety.GetInputPort("gripper_poses"))
+        return safety
+
+    events = _arm_logger_run(tmp_path, [gripper_safety], 2 * ARM_LOG_PERIOD)
+    assert {event["kind"] for event in events} == {"clip: not finite"}
+    # The updates at 0, 5, ..., 75 ms, before the last sample (at 80 ms, the update then comes
+    # after it).
+    assert events[-1]["total"] == round(2 * ARM_LOG_PERIOD / 0.005)
+    assert events[-1]["values"] == {"pose": "y1"}
+
+
 def test_the_lcm_arms_log_the_gripper_layer(tmp_path):
     """On `!IiwaLcm`, the run log's ArmLogger reads the gripper layer's events (besides the
     joint layers', the watchdog's and the links'): built, not connected to any arm."""
