@@ -41,7 +41,9 @@ from dlo_drake.plants.iiwa_station import FRONT_CAMERA
 
 _WAIT_S = 0.2  # The camera process's longest wait for a snapshot before it checks for a stop, s.
 _NICE_INCREMENT = 5  # The camera process's priority below the station's.
-_CLOSE_TIMEOUT_S = 10.0  # How long `close` waits for the camera process to end, s.
+# How long `close` waits for the camera process to end, s: one still starting (importing pydrake,
+# building its scene: seconds, tens on a loaded machine) ends only once it sees the stop.
+_CLOSE_TIMEOUT_S = 30.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -281,6 +283,8 @@ class StationCamera:
 def _camera_main(snapshot, stats, stop, feed, lcm_url, directives, params, clamp_height) -> None:
     """The camera process: render the newest snapshot, publish it, until stopped or orphaned."""
     os.nice(_NICE_INCREMENT)
+    if stop.is_set():  # Stopped while it started: no scene to build.
+        return
     scene = StationScene(directives, params, clamp_height, feed.camera)
     lcm = DrakeLcm(lcm_url)
     station = multiprocessing.parent_process()

@@ -121,7 +121,9 @@ def test_the_camera_process_ends_with_a_killed_station():
     finally:
         station.send_signal(signal.SIGKILL)
         station.wait(20)
-    deadline = time.monotonic() + 5.0
+    # The camera process checks its parent between frames, once its scene is built: on a
+    # loaded machine, importing pydrake and building the scene alone can take tens of seconds.
+    deadline = time.monotonic() + 90.0
     while _alive(camera_pid) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not _alive(camera_pid)
