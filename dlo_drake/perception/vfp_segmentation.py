@@ -169,15 +169,48 @@ def table_contrast(image: np.ndarray, table: np.ndarray, config: VfpConfig) -> n
 
 def _table_difference(image: np.ndarray, table: np.ndarray, config: VfpConfig):
     """(mask, cable-dark image) of the "table" method: hysteresis on `table_contrast`."""
-    contrast = table_contrast(image, table, config)
+    centred = table_contrast(image, table, config)
+    contrast = centred.copy()
     weak = cv2.compare(contrast, config.table_contrast_low, cv2.CMP_GE)
+    _table_seen_around(contrast, weak, image, table, config)
     count, labels = cv2.connectedComponents(weak, connectivity=8)
     strong = np.zeros(count, bool)
     strong[labels[contrast >= config.table_contrast]] = True
     strong[0] = False
     mask = np.where(strong[labels], 255, 0).astype(np.uint8)
-    dark = 255 - cv2.convertScaleAbs(contrast, alpha=255.0)
+    dark = 255 - cv2.convertScaleAbs(centred, alpha=255.0)
     return mask, dark
+
+
+def _table_seen_around(contrast, weak, image, table, config: VfpConfig) -> None:
+    """Lower `contrast` (in place, and `weak` with it) at the weak pixels to their least
+    difference from the table estimated half a window away in 8 directions.
+
+    Near the table's own edge (its border, a large dark object) the centred median mixes the
+    two sides, and a strip of table between that edge and a cable parallel to it differs
+    from the mix as much as a cable does; seen from the table beside it, it is the table.
+    A cable differs from the table on every side (a window half a window off still holds
+    mostly table, the cable being thinner than half a window).
+    """
+    rows, cols = np.nonzero(weak)
+    if rows.size == 0:
+        return
+    height, width = contrast.shape
+    smooth = image
+    if config.presmooth_px > 1:
+        k = config.presmooth_px | 1
+        smooth = cv2.GaussianBlur(image, (k, k), 0)
+    colours = smooth[rows, cols].astype(np.float32)
+    shift = config.background_kernel_px // 2
+    least = contrast[rows, cols]
+    for du, dv in ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)):
+        r = np.clip(rows + dv * shift, 0, height - 1)
+        c = np.clip(cols + du * shift, 0, width - 1)
+        seen = table[r, c].astype(np.float32)
+        value = np.linalg.norm(colours - seen, axis=1) / (seen.mean(axis=1) + 20.0)
+        least = np.minimum(least, value)
+    contrast[rows, cols] = least
+    weak[rows, cols] = np.where(least >= config.table_contrast_low, 255, 0)
 
 
 def _grey_threshold(image: np.ndarray, config: VfpConfig):

@@ -116,14 +116,15 @@ def test_a_path_running_onto_a_large_object_is_a_leaves_cable_error():
     tangent = frame.visible_px[k + 5] - frame.visible_px[k - 5]
     tangent /= np.linalg.norm(tangent)
     normal = np.array([-tangent[1], tangent[0]])
-    # A slab 20 px wide along the cable over 40 px (under half the table estimate's window, so
-    # it segments), then the cable goes on.
+    # A slab 20 px wide along the cable over 40 px, then the cable goes on; the mask is every
+    # dark pixel (the doubt is about the mask, whichever segmenter made it).
     corners = [
         point + a * tangent + b * normal for a, b in ((0, -10), (40, -10), (40, 10), (0, 10))
     ]
     cv2.fillPoly(image, [np.int32(corners)], (45, 40, 40))
+    dark = np.where(cv2.cvtColor(image, cv2.COLOR_BGR2GRAY) < 128, 255, 0).astype(np.uint8)
     with pytest.raises(vfp.LeavesCableError, match="widens"):
-        vfp.detect(image, NUM_POINTS)
+        vfp.detect(image, NUM_POINTS, dlo_mask=dark)
 
 
 def test_a_jump_onto_another_colour_is_a_centreline_jump_error():
@@ -177,3 +178,33 @@ def test_two_cables_leaving_the_marker_are_an_ambiguous_start():
     cv2.line(image, tuple(np.int32(start)), tuple(np.int32(end)), (45, 40, 40), 7, cv2.LINE_AA)
     with pytest.raises(vfp.AmbiguousStartError, match="two pieces"):
         vfp.detect(image, NUM_POINTS)
+
+
+@pytest.mark.parametrize("strip_px", [10.0, 14.0])
+def test_a_strip_of_table_between_the_cable_and_the_tables_edge_is_table(strip_px):
+    """A cable running parallel to the table's dark edge, a narrow strip of table between
+    them: the centred table estimate mixes the edge in there, but the strip is the table seen
+    from beside it, so no branch into it (TouchingObjectError) and the points are the
+    cable's."""
+    bottom = render(Scene(family="U")).visible_px[:, 1].max()
+    edge_px = 480.0 - (bottom + 3.5 + strip_px)
+    frame = render(Scene(family="U", table_edge_px=edge_px))
+    result = vfp.detect(frame.image, NUM_POINTS)
+    errors = np.linalg.norm(result.points_px - frame.truth_points(NUM_POINTS, result.spacing_px),
+                            axis=1)  # fmt: skip
+    assert errors.max() < 1.0
+    assert np.linalg.norm(result.points_px[-1] - frame.visible_px[-1]) < 1.5
+
+
+def test_the_path_stops_where_the_cable_runs_out_of_the_frame():
+    """A path that reaches the frame's border and runs on along it (the cable partly out of
+    view) is cut where it first comes within the cable's half width + 2 px of the border;
+    a path that only starts near the border is kept whole."""
+    down = np.column_stack([np.full(200, 300.0), np.linspace(100.0, 477.0, 200)])
+    along = np.column_stack([np.linspace(301.0, 600.0, 100), np.full(100, 477.0)])
+    path = np.vstack([down, along])
+    cut = vfp.cut_at_frame_border(path, 3.5, (480, 640))
+    assert len(cut) < len(down)
+    assert cut[-1, 1] >= 479 - 5.5 > cut[-2, 1]
+    whole = vfp.cut_at_frame_border(down[::-1][:-20], 3.5, (480, 640))
+    assert len(whole) == 180
