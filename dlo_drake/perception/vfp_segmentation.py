@@ -10,6 +10,10 @@ from dlo_drake.perception.vfp_config import VfpConfig
 from dlo_drake.perception.vfp_debug import canvas
 from dlo_drake.perception.vfp_errors import AmbiguousMarkerError, BlankFrameError, NoMarkerError
 
+# Two table estimates differing by this much (`table_contrast`'s measure, about 0.01 across
+# a plain table) straddle an edge of the table: its border, a large object.
+TABLE_EDGE_CONTRAST = 0.05
+
 
 def check_not_blank(image: np.ndarray, config: VfpConfig) -> None:
     """BlankFrameError if every channel of `image` is nearly constant."""
@@ -183,14 +187,17 @@ def _table_difference(image: np.ndarray, table: np.ndarray, config: VfpConfig):
 
 
 def _table_seen_around(contrast, weak, image, table, config: VfpConfig) -> None:
-    """Lower `contrast` (in place, and `weak` with it) at the weak pixels to their least
-    difference from the table estimated half a window away in 8 directions.
+    """Drop from `weak` (and lower `contrast`, in place) the weak pixels that match the table
+    estimated half a window away in one of 8 directions (their difference from it under
+    `table_contrast_low`).
 
     Near the table's own edge (its border, a large dark object) the centred median mixes the
     two sides, and a strip of table between that edge and a cable parallel to it differs
     from the mix as much as a cable does; seen from the table beside it, it is the table.
     A cable differs from the table on every side (a window half a window off still holds
-    mostly table, the cable being thinner than half a window).
+    mostly table, the cable being thinner than half a window). Only the directions whose
+    estimate differs from the centred one (`TABLE_EDGE_CONTRAST`) are asked: on a plain
+    table the centred estimate stands.
     """
     rows, cols = np.nonzero(weak)
     if rows.size == 0:
@@ -201,16 +208,22 @@ def _table_seen_around(contrast, weak, image, table, config: VfpConfig) -> None:
         k = config.presmooth_px | 1
         smooth = cv2.GaussianBlur(image, (k, k), 0)
     colours = smooth[rows, cols].astype(np.float32)
+    centred = table[rows, cols].astype(np.float32)
     shift = config.background_kernel_px // 2
     least = contrast[rows, cols]
     for du, dv in ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)):
         r = np.clip(rows + dv * shift, 0, height - 1)
         c = np.clip(cols + du * shift, 0, width - 1)
         seen = table[r, c].astype(np.float32)
-        value = np.linalg.norm(colours - seen, axis=1) / (seen.mean(axis=1) + 20.0)
-        least = np.minimum(least, value)
-    contrast[rows, cols] = least
-    weak[rows, cols] = np.where(least >= config.table_contrast_low, 255, 0)
+        scale = 1.0 / (seen.mean(axis=1) + 20.0)
+        value = np.linalg.norm(colours - seen, axis=1) * scale
+        # Only where the table beside differs from the centred estimate (an edge of the table
+        # within the window): elsewhere the centred estimate is the table.
+        edge = np.linalg.norm(centred - seen, axis=1) * scale >= TABLE_EDGE_CONTRAST
+        least = np.where(edge, np.minimum(least, value), least)
+    table_beside = least < config.table_contrast_low
+    contrast[rows[table_beside], cols[table_beside]] = least[table_beside]
+    weak[rows[table_beside], cols[table_beside]] = 0
 
 
 def _grey_threshold(image: np.ndarray, config: VfpConfig):
