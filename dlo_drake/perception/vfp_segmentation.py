@@ -212,17 +212,21 @@ def _table_seen_around(contrast, weak, image, table, config: VfpConfig) -> None:
     shift = config.background_kernel_px // 2
     least = contrast[rows, cols]
     for du, dv in ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)):
-        r = np.clip(rows + dv * shift, 0, height - 1)
-        c = np.clip(cols + du * shift, 0, width - 1)
-        seen = table[r, c].astype(np.float32)
+        seen, further = (
+            table[
+                np.clip(rows + dv * s, 0, height - 1), np.clip(cols + du * s, 0, width - 1)
+            ].astype(np.float32)
+            for s in (shift, 2 * shift)
+        )
         scale = 1.0 / (seen.mean(axis=1) + 20.0)
         value = np.linalg.norm(colours - seen, axis=1) * scale
         # Only where the table beside differs from the centred estimate (an edge of the table
-        # within the window): elsewhere the centred estimate is the table.
+        # within the window; elsewhere the centred estimate is the table) and is the table
+        # (the same further on; not a mix across the edge).
         edge = np.linalg.norm(centred - seen, axis=1) * scale >= TABLE_EDGE_CONTRAST
-        least = np.where(edge, np.minimum(least, value), least)
+        plateau = np.linalg.norm(further - seen, axis=1) * scale < TABLE_EDGE_CONTRAST
+        least = np.where(edge & plateau, np.minimum(least, value), least)
     table_beside = least < config.table_contrast_low
-    contrast[rows[table_beside], cols[table_beside]] = least[table_beside]
     weak[rows[table_beside], cols[table_beside]] = 0
 
 

@@ -181,14 +181,17 @@ def test_two_cables_leaving_the_marker_are_an_ambiguous_start():
 
 
 @pytest.mark.parametrize("strip_px", [10.0, 14.0])
-def test_a_strip_of_table_between_the_cable_and_the_tables_edge_is_table(strip_px):
+@pytest.mark.parametrize("cable_bgr", [(45.0, 40.0, 40.0), (130.0, 120.0, 115.0)])
+def test_a_strip_of_table_between_the_cable_and_the_tables_edge_is_table(strip_px, cable_bgr):
     """A cable running parallel to the table's dark edge, a narrow strip of table between
     them: the centred table estimate mixes the edge in there, but the strip is the table seen
     from beside it, so no branch into it (TouchingObjectError) and the points are the
-    cable's."""
+    cable's. A grey cable, of about the colour of the mix across the edge below it, is not
+    the table seen from there (the table beside must be the same further on): the whole
+    cable is kept, point N at its end."""
     bottom = render(Scene(family="U")).visible_px[:, 1].max()
     edge_px = 480.0 - (bottom + 3.5 + strip_px)
-    frame = render(Scene(family="U", table_edge_px=edge_px))
+    frame = render(Scene(family="U", table_edge_px=edge_px, cable_bgr=cable_bgr))
     result = vfp.detect(frame.image, NUM_POINTS)
     errors = np.linalg.norm(result.points_px - frame.truth_points(NUM_POINTS, result.spacing_px),
                             axis=1)  # fmt: skip
