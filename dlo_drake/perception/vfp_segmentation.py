@@ -196,8 +196,9 @@ def _table_seen_around(contrast, weak, image, table, config: VfpConfig) -> None:
     from the mix as much as a cable does; seen from the table beside it, it is the table.
     A cable differs from the table on every side (a window half a window off still holds
     mostly table, the cable being thinner than half a window). Only the directions whose
-    estimate differs from the centred one (`TABLE_EDGE_CONTRAST`) are asked: on a plain
-    table the centred estimate stands.
+    estimate differs from the centred one (`TABLE_EDGE_CONTRAST`), is the same further on (not
+    a mix across the edge) and has the frame's prevailing table colour (not a large object's,
+    an arm whose tool shares it) are asked: on a plain table the centred estimate stands.
     """
     rows, cols = np.nonzero(weak)
     if rows.size == 0:
@@ -210,6 +211,9 @@ def _table_seen_around(contrast, weak, image, table, config: VfpConfig) -> None:
     colours = smooth[rows, cols].astype(np.float32)
     centred = table[rows, cols].astype(np.float32)
     shift = config.background_kernel_px // 2
+    # The table: the frame's prevailing background (not a large object beside the cable, an
+    # arm, whose colour its tool shares).
+    prevailing = np.median(table[::8, ::8].reshape(-1, 3), axis=0).astype(np.float32)
     least = contrast[rows, cols]
     for du, dv in ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)):
         seen, further = (
@@ -222,10 +226,11 @@ def _table_seen_around(contrast, weak, image, table, config: VfpConfig) -> None:
         value = np.linalg.norm(colours - seen, axis=1) * scale
         # Only where the table beside differs from the centred estimate (an edge of the table
         # within the window; elsewhere the centred estimate is the table) and is the table
-        # (the same further on; not a mix across the edge).
+        # (the same further on, not a mix across the edge; of the prevailing table's colour).
         edge = np.linalg.norm(centred - seen, axis=1) * scale >= TABLE_EDGE_CONTRAST
         plateau = np.linalg.norm(further - seen, axis=1) * scale < TABLE_EDGE_CONTRAST
-        least = np.where(edge & plateau, np.minimum(least, value), least)
+        tabletop = np.linalg.norm(prevailing - seen, axis=1) * scale < config.table_contrast_low
+        least = np.where(edge & plateau & tabletop, np.minimum(least, value), least)
     table_beside = least < config.table_contrast_low
     weak[rows[table_beside], cols[table_beside]] = 0
 
