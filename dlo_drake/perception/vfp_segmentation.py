@@ -173,8 +173,7 @@ def table_contrast(image: np.ndarray, table: np.ndarray, config: VfpConfig) -> n
 
 def _table_difference(image: np.ndarray, table: np.ndarray, config: VfpConfig):
     """(mask, cable-dark image) of the "table" method: hysteresis on `table_contrast`."""
-    centred = table_contrast(image, table, config)
-    contrast = centred.copy()
+    contrast = table_contrast(image, table, config)
     weak = cv2.compare(contrast, config.table_contrast_low, cv2.CMP_GE)
     _table_seen_around(contrast, weak, image, table, config)
     count, labels = cv2.connectedComponents(weak, connectivity=8)
@@ -182,14 +181,14 @@ def _table_difference(image: np.ndarray, table: np.ndarray, config: VfpConfig):
     strong[labels[contrast >= config.table_contrast]] = True
     strong[0] = False
     mask = np.where(strong[labels], 255, 0).astype(np.uint8)
-    dark = 255 - cv2.convertScaleAbs(centred, alpha=255.0)
+    dark = 255 - cv2.convertScaleAbs(contrast, alpha=255.0)
     return mask, dark
 
 
 def _table_seen_around(contrast, weak, image, table, config: VfpConfig) -> None:
-    """Drop from `weak` (and lower `contrast`, in place) the weak pixels that match the table
-    estimated half a window away in one of 8 directions (their difference from it under
-    `table_contrast_low`).
+    """Drop from `weak` (in place) the weak pixels (`contrast`: `table_contrast`'s) that match
+    the table estimated half a window away in one of 8 directions (their difference from it
+    under `table_contrast_low`).
 
     Near the table's own edge (its border, a large dark object) the centred median mixes the
     two sides, and a strip of table between that edge and a cable parallel to it differs
@@ -200,39 +199,55 @@ def _table_seen_around(contrast, weak, image, table, config: VfpConfig) -> None:
     a mix across the edge) and has the frame's prevailing table colour (not a large object's,
     an arm whose tool shares it) are asked: on a plain table the centred estimate stands.
     """
-    rows, cols = np.nonzero(weak)
+    height, width = contrast.shape
+    shift = config.background_kernel_px // 2
+    # The table: the frame's prevailing background (not a large object beside the cable, an
+    # arm, whose colour its tool shares).
+    prevailing = np.median(table[::8, ::8].reshape(-1, 3), axis=0).astype(np.float32)
+    # Where any direction is asked, on every 4th pixel (the estimate is smooth at that
+    # scale), grown by one step: only weak pixels there are examined.
+    grid_rows, grid_cols = np.mgrid[0:height:4, 0:width:4]
+    anywhere = np.zeros(grid_rows.shape, bool)
+    for du, dv in _DIRECTIONS:
+        anywhere |= _asked(table, grid_rows, grid_cols, du, dv, shift, prevailing, config)[1]
+    anywhere = cv2.dilate(anywhere.astype(np.uint8), np.ones((3, 3), np.uint8))
+    near = cv2.resize(anywhere, (width, height), interpolation=cv2.INTER_NEAREST)
+    rows, cols = np.nonzero(cv2.bitwise_and(weak, weak, mask=near))
     if rows.size == 0:
         return
-    height, width = contrast.shape
     smooth = image
     if config.presmooth_px > 1:
         k = config.presmooth_px | 1
         smooth = cv2.GaussianBlur(image, (k, k), 0)
     colours = smooth[rows, cols].astype(np.float32)
-    centred = table[rows, cols].astype(np.float32)
-    shift = config.background_kernel_px // 2
-    # The table: the frame's prevailing background (not a large object beside the cable, an
-    # arm, whose colour its tool shares).
-    prevailing = np.median(table[::8, ::8].reshape(-1, 3), axis=0).astype(np.float32)
     least = contrast[rows, cols]
-    for du, dv in ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)):
-        seen, further = (
-            table[
-                np.clip(rows + dv * s, 0, height - 1), np.clip(cols + du * s, 0, width - 1)
-            ].astype(np.float32)
-            for s in (shift, 2 * shift)
-        )
-        scale = 1.0 / (seen.mean(axis=1) + 20.0)
-        value = np.linalg.norm(colours - seen, axis=1) * scale
-        # Only where the table beside differs from the centred estimate (an edge of the table
-        # within the window; elsewhere the centred estimate is the table) and is the table
-        # (the same further on, not a mix across the edge; of the prevailing table's colour).
-        edge = np.linalg.norm(centred - seen, axis=1) * scale >= TABLE_EDGE_CONTRAST
-        plateau = np.linalg.norm(further - seen, axis=1) * scale < TABLE_EDGE_CONTRAST
-        tabletop = np.linalg.norm(prevailing - seen, axis=1) * scale < config.table_contrast_low
-        least = np.where(edge & plateau & tabletop, np.minimum(least, value), least)
+    for du, dv in _DIRECTIONS:
+        seen, asked = _asked(table, rows, cols, du, dv, shift, prevailing, config)
+        value = np.linalg.norm(colours - seen, axis=-1) / (seen.mean(axis=-1) + 20.0)
+        least = np.where(asked, np.minimum(least, value), least)
     table_beside = least < config.table_contrast_low
     weak[rows[table_beside], cols[table_beside]] = 0
+
+
+_DIRECTIONS = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1))
+
+
+def _asked(table, rows, cols, du, dv, shift, prevailing, config: VfpConfig):
+    """(the table estimate `shift` px away in direction (du, dv) of the pixels (rows, cols),
+    whether it is asked there): where it differs from the centred estimate (an edge of the
+    table within the window; elsewhere the centred estimate is the table) and is the table
+    (the same further on, not a mix across the edge; of the prevailing table's colour)."""
+    height, width = table.shape[:2]
+    centred, seen, further = (
+        table[np.clip(rows + dv * s, 0, height - 1), np.clip(cols + du * s, 0, width - 1)]
+        .astype(np.float32)
+        for s in (0, shift, 2 * shift)
+    )  # fmt: skip
+    scale = 1.0 / (seen.mean(axis=-1) + 20.0)
+    edge = np.linalg.norm(centred - seen, axis=-1) * scale >= TABLE_EDGE_CONTRAST
+    plateau = np.linalg.norm(further - seen, axis=-1) * scale < TABLE_EDGE_CONTRAST
+    tabletop = np.linalg.norm(prevailing - seen, axis=-1) * scale < config.table_contrast_low
+    return seen, edge & plateau & tabletop
 
 
 def _grey_threshold(image: np.ndarray, config: VfpConfig):
