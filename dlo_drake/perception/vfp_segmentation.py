@@ -204,13 +204,19 @@ def _table_seen_around(contrast, weak, image, table, config: VfpConfig) -> None:
     # The table: the frame's prevailing background (not a large object beside the cable, an
     # arm, whose colour its tool shares).
     prevailing = np.median(table[::8, ::8].reshape(-1, 3), axis=0).astype(np.float32)
-    # Where any direction is asked, on every 4th pixel (the estimate is smooth at that
+    # The estimate with a border of 2 shifts (replicated), flat: one gather per look-up.
+    pad = 2 * shift
+    padded = cv2.copyMakeBorder(table, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
+    flat = padded.reshape(-1, 3).astype(np.float32)
+    stride = padded.shape[1]
+    # Where any direction is asked, on every 8th pixel (the estimate is smooth at that
     # scale), grown by one step: only weak pixels there are examined.
-    grid_rows, grid_cols = np.mgrid[0:height:4, 0:width:4]
-    anywhere = np.zeros(grid_rows.shape, bool)
-    for du, dv in _DIRECTIONS:
-        anywhere |= _asked(table, grid_rows, grid_cols, du, dv, shift, prevailing, config)[1]
-    anywhere = cv2.dilate(anywhere.astype(np.uint8), np.ones((3, 3), np.uint8))
+    grid_rows, grid_cols = np.mgrid[0:height:8, 0:width:8]
+    grid = ((grid_rows + pad) * stride + grid_cols + pad).ravel()
+    anywhere = np.zeros(grid.shape, bool)
+    for step in _steps(shift, stride):
+        anywhere |= _asked(flat, grid, step, prevailing, config)[1]
+    anywhere = cv2.dilate(anywhere.reshape(grid_rows.shape).astype(np.uint8), np.ones((3, 3)))
     near = cv2.resize(anywhere, (width, height), interpolation=cv2.INTER_NEAREST)
     rows, cols = np.nonzero(cv2.bitwise_and(weak, weak, mask=near))
     if rows.size == 0:
@@ -220,33 +226,41 @@ def _table_seen_around(contrast, weak, image, table, config: VfpConfig) -> None:
         k = config.presmooth_px | 1
         smooth = cv2.GaussianBlur(image, (k, k), 0)
     colours = smooth[rows, cols].astype(np.float32)
-    least = contrast[rows, cols]
-    for du, dv in _DIRECTIONS:
-        seen, asked = _asked(table, rows, cols, du, dv, shift, prevailing, config)
-        value = np.linalg.norm(colours - seen, axis=-1) / (seen.mean(axis=-1) + 20.0)
-        least = np.where(asked, np.minimum(least, value), least)
-    table_beside = least < config.table_contrast_low
+    index = (rows + pad) * stride + cols + pad
+    # Squared contrasts: (|colour - seen| / (brightness + 20))^2 against the threshold's square.
+    least = np.square(contrast[rows, cols])
+    for step in _steps(shift, stride):
+        seen, asked = _asked(flat, index, step, prevailing, config)
+        value = _squared_contrast(colours[asked], seen[asked])
+        least[asked] = np.minimum(least[asked], value)
+    table_beside = least < config.table_contrast_low**2
     weak[rows[table_beside], cols[table_beside]] = 0
+
+
+def _steps(shift: int, stride: int):
+    """The flat index steps of `shift` px in each of 8 directions."""
+    return [shift * (dv * stride + du) for du, dv in _DIRECTIONS]
 
 
 _DIRECTIONS = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1))
 
 
-def _asked(table, rows, cols, du, dv, shift, prevailing, config: VfpConfig):
-    """(the table estimate `shift` px away in direction (du, dv) of the pixels (rows, cols),
-    whether it is asked there): where it differs from the centred estimate (an edge of the
-    table within the window; elsewhere the centred estimate is the table) and is the table
-    (the same further on, not a mix across the edge; of the prevailing table's colour)."""
-    height, width = table.shape[:2]
-    centred, seen, further = (
-        table[np.clip(rows + dv * s, 0, height - 1), np.clip(cols + du * s, 0, width - 1)]
-        .astype(np.float32)
-        for s in (0, shift, 2 * shift)
-    )  # fmt: skip
-    scale = 1.0 / (seen.mean(axis=-1) + 20.0)
-    edge = np.linalg.norm(centred - seen, axis=-1) * scale >= TABLE_EDGE_CONTRAST
-    plateau = np.linalg.norm(further - seen, axis=-1) * scale < TABLE_EDGE_CONTRAST
-    tabletop = np.linalg.norm(prevailing - seen, axis=-1) * scale < config.table_contrast_low
+def _squared_contrast(colours: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """`table_contrast`'s measure of `colours` against `table` (both (K, 3)), squared."""
+    difference = colours - table
+    brightness = table.sum(axis=1) / 3.0 + 20.0
+    return np.einsum("ij,ij->i", difference, difference) / (brightness * brightness)
+
+
+def _asked(flat, index, step, prevailing, config: VfpConfig):
+    """(the table estimate one `step` on from the pixels at flat `index`, whether it is asked
+    there): where it differs from the centred estimate (an edge of the table within the
+    window; elsewhere the centred estimate is the table) and is the table (the same a step
+    further on, not a mix across the edge; of the prevailing table's colour)."""
+    centred, seen, further = flat[index], flat[index + step], flat[index + 2 * step]
+    edge = _squared_contrast(centred, seen) >= TABLE_EDGE_CONTRAST**2
+    plateau = _squared_contrast(further, seen) < TABLE_EDGE_CONTRAST**2
+    tabletop = _squared_contrast(prevailing[None], seen) < config.table_contrast_low**2
     return seen, edge & plateau & tabletop
 
 
