@@ -10,6 +10,10 @@ from dlo_drake.perception.vfp_config import VfpConfig
 from dlo_drake.perception.vfp_debug import canvas
 from dlo_drake.perception.vfp_errors import AmbiguousMarkerError, BlankFrameError, NoMarkerError
 
+# Two table estimates differing by this much (`table_contrast`'s measure, about 0.01 across
+# a plain table) straddle an edge of the table: its border, a large object.
+TABLE_EDGE_CONTRAST = 0.05
+
 
 def check_not_blank(image: np.ndarray, config: VfpConfig) -> None:
     """BlankFrameError if every channel of `image` is nearly constant."""
@@ -171,6 +175,7 @@ def _table_difference(image: np.ndarray, table: np.ndarray, config: VfpConfig):
     """(mask, cable-dark image) of the "table" method: hysteresis on `table_contrast`."""
     contrast = table_contrast(image, table, config)
     weak = cv2.compare(contrast, config.table_contrast_low, cv2.CMP_GE)
+    _table_seen_around(contrast, weak, image, table, config)
     count, labels = cv2.connectedComponents(weak, connectivity=8)
     strong = np.zeros(count, bool)
     strong[labels[contrast >= config.table_contrast]] = True
@@ -178,6 +183,85 @@ def _table_difference(image: np.ndarray, table: np.ndarray, config: VfpConfig):
     mask = np.where(strong[labels], 255, 0).astype(np.uint8)
     dark = 255 - cv2.convertScaleAbs(contrast, alpha=255.0)
     return mask, dark
+
+
+def _table_seen_around(contrast, weak, image, table, config: VfpConfig) -> None:
+    """Drop from `weak` (in place) the weak pixels (`contrast`: `table_contrast`'s) that match
+    the table estimated half a window away in one of 8 directions (their difference from it
+    under `table_contrast_low`).
+
+    Near the table's own edge (its border, a large dark object) the centred median mixes the
+    two sides, and a strip of table between that edge and a cable parallel to it differs
+    from the mix as much as a cable does; seen from the table beside it, it is the table.
+    A cable differs from the table on every side (a window half a window off still holds
+    mostly table, the cable being thinner than half a window). Only the directions whose
+    estimate differs from the centred one (`TABLE_EDGE_CONTRAST`), is the same further on (not
+    a mix across the edge) and has the frame's prevailing table colour (not a large object's,
+    an arm whose tool shares it) are asked: on a plain table the centred estimate stands.
+    """
+    height, width = contrast.shape
+    shift = config.background_kernel_px // 2
+    # The table: the frame's prevailing background (not a large object beside the cable, an
+    # arm, whose colour its tool shares).
+    prevailing = np.median(table[::8, ::8].reshape(-1, 3), axis=0).astype(np.float32)
+    # The estimate with a border of 2 shifts (replicated), flat: one gather per look-up.
+    pad = 2 * shift
+    padded = cv2.copyMakeBorder(table, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
+    flat = padded.reshape(-1, 3).astype(np.float32)
+    stride = padded.shape[1]
+    # Where any direction is asked, on every 8th pixel (the estimate is smooth at that
+    # scale), grown by one step: only weak pixels there are examined.
+    grid_rows, grid_cols = np.mgrid[0:height:8, 0:width:8]
+    grid = ((grid_rows + pad) * stride + grid_cols + pad).ravel()
+    anywhere = np.zeros(grid.shape, bool)
+    for step in _steps(shift, stride):
+        anywhere |= _asked(flat, grid, step, prevailing, config)[1]
+    anywhere = cv2.dilate(anywhere.reshape(grid_rows.shape).astype(np.uint8), np.ones((3, 3)))
+    near = cv2.resize(anywhere, (width, height), interpolation=cv2.INTER_NEAREST)
+    rows, cols = np.nonzero(cv2.bitwise_and(weak, weak, mask=near))
+    if rows.size == 0:
+        return
+    smooth = image
+    if config.presmooth_px > 1:
+        k = config.presmooth_px | 1
+        smooth = cv2.GaussianBlur(image, (k, k), 0)
+    colours = smooth[rows, cols].astype(np.float32)
+    index = (rows + pad) * stride + cols + pad
+    # Squared contrasts: (|colour - seen| / (brightness + 20))^2 against the threshold's square.
+    least = np.square(contrast[rows, cols])
+    for step in _steps(shift, stride):
+        seen, asked = _asked(flat, index, step, prevailing, config)
+        value = _squared_contrast(colours[asked], seen[asked])
+        least[asked] = np.minimum(least[asked], value)
+    table_beside = least < config.table_contrast_low**2
+    weak[rows[table_beside], cols[table_beside]] = 0
+
+
+def _steps(shift: int, stride: int):
+    """The flat index steps of `shift` px in each of 8 directions."""
+    return [shift * (dv * stride + du) for du, dv in _DIRECTIONS]
+
+
+_DIRECTIONS = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1))
+
+
+def _squared_contrast(colours: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """`table_contrast`'s measure of `colours` against `table` (both (K, 3)), squared."""
+    difference = colours - table
+    brightness = table.sum(axis=1) / 3.0 + 20.0
+    return np.einsum("ij,ij->i", difference, difference) / (brightness * brightness)
+
+
+def _asked(flat, index, step, prevailing, config: VfpConfig):
+    """(the table estimate one `step` on from the pixels at flat `index`, whether it is asked
+    there): where it differs from the centred estimate (an edge of the table within the
+    window; elsewhere the centred estimate is the table) and is the table (the same a step
+    further on, not a mix across the edge; of the prevailing table's colour)."""
+    centred, seen, further = flat[index], flat[index + step], flat[index + 2 * step]
+    edge = _squared_contrast(centred, seen) >= TABLE_EDGE_CONTRAST**2
+    plateau = _squared_contrast(further, seen) < TABLE_EDGE_CONTRAST**2
+    tabletop = _squared_contrast(prevailing[None], seen) < config.table_contrast_low**2
+    return seen, edge & plateau & tabletop
 
 
 def _grey_threshold(image: np.ndarray, config: VfpConfig):
