@@ -168,6 +168,46 @@ def vfp_accuracy(root: Path) -> list[str]:
     ]
 
 
+def vfp_real(root: Path) -> list[str]:
+    simple = _json(root, "benchmarks/vfp_real_simple.json")
+    if not simple:
+        return []
+    masked = _json(root, "benchmarks/vfp_real_simple_mask.json")
+    hard = _json(root, "benchmarks/vfp_real_hard.json")
+
+    def rates(mode: dict) -> str:
+        return (
+            f"{mode['good_rate']:.1%} good, {mode['confidently_wrong_rate']:.1%} confidently "
+            f"wrong, {mode['error_rate']:.1%} errors"
+        )
+
+    clean, cluttered = simple["clean"], simple["cluttered"]
+    kinds = clean["misses_by_kind"]
+    offset = simple["annotation_end_offset"]
+    photos = len({case["image"] for case in simple["cases"]})
+    text = [
+        f"- `.venv/bin/python benchmarks/vfp_real.py DIR` on {photos} annotated top-view "
+        "photographs of real cables on a light table (the simple part of the public Ariadne "
+        f"cables dataset, m4nh/cables_dataset; {clean['cases']} marked cable ends):",
+        f"clean {rates(clean)}; cluttered {rates(cluttered)}",
+        "(targets 90 / 85 % good, at most 2 % wrong).",
+        f"Of the clean misses, {kinds['beyond_annotated_end']} put point N past the annotated",
+        "end on the visible cable (the annotations stop a median",
+        f"{offset['median_px']:.1f} px, {offset['median_widths']:.2f} cable widths, short of",
+        f"the visible tip), {kinds['short']} stop short, {kinds['interior']} have interior",
+        "points off.",
+    ]
+    if masked:
+        text.append(f"With the annotated masks (`--mask`): clean {rates(masked['clean'])}.")
+    if hard:
+        hard_photos = len({case["image"] for case in hard["cases"]})
+        text.append(
+            f"On its {hard_photos} hard photos (a busy painted background): clean "
+            f"{rates(hard['clean'])}."
+        )
+    return text
+
+
 def iiwa_camera(root: Path) -> list[str]:
     rows = _json(root, f"{TABLES}/iiwa_camera/summaries.json")
     if rows is None:
@@ -353,6 +393,7 @@ BULLETS = [
     multibody,
     camera_loop,
     vfp_accuracy,
+    vfp_real,
     iiwa_camera,
     iiwa_sim,
     lcm_loop,
