@@ -9,10 +9,13 @@ with each stop rule (`controller.stop`: threshold, the paper's, and settle): 12 
 
 The plant is the scenario file's first scenario's (`--scenarios`, default
 `diagrams/mass_spring.yaml`), with its DLO, controller and ISG settings; only the task, the
-planner, the Broyden rate and the stop rule are overridden. The generator needs the plant's
-equilibria: `EQUILIBRIA` maps a plant type to them. A MultibodyPlant cable is added by one
-entry there (a function DloParams -> `target_generator.Equilibria` that settles that plant at
-given gripper poses from a warm start) and a scenario file whose first scenario uses it.
+planner, the Broyden rate and the stop rule are overridden. The generator walks the plant:
+`EQUILIBRIA` maps a plant type to a function (DloParams, the scenario's plant configuration) ->
+its equilibria (`target_generator.Equilibria`, a quasi-static plant settled at given gripper
+poses from a warm start) or a `target_generator.Walker`. The mass-spring plant is quasi-static;
+the MultibodyPlant cable (`--scenarios diagrams/multibody.yaml`) rests where friction lets it,
+so its walker (`dlo_drake.studies.cable_targets`) simulates each motion on the plant's physics
+and a target is where the cable came to rest after that motion from that start.
 """
 
 import dataclasses
@@ -27,6 +30,7 @@ from dlo_drake.planning.isg import METHODS
 from dlo_drake.scenario import ScenarioError, load_scenario
 from dlo_drake.shapes import validate_points
 from dlo_drake.studies.base import CONTROLLERS, RunMaker
+from dlo_drake.studies.cable_targets import cable_walker
 from dlo_drake.studies.pool import RunSpec
 from dlo_drake.studies.reporting import (
     CONTROLLER_LABELS,
@@ -42,6 +46,7 @@ from dlo_drake.studies.target_generator import (
     LARGE_DEFORMATION,
     LARGE_ROTATION_DEG,
     START_FAMILIES,
+    Equilibria,
     TargetDistribution,
     mass_spring_equilibria,
     random_task,
@@ -56,9 +61,16 @@ SUCCESS_M = 0.005  # The second success level, e_mean < 5 mm.
 # The benchmark of issue 18, on the mass-spring plant with the settle rule.
 TARGET_SUCCESS = 0.95  # at least this share of runs converged (e_mean < 0.01 L)...
 TARGET_MEDIAN_M = 0.002  # ...and a median final e_mean at most this, m.
-# Plant type (the scenario's `plant` tag) -> its equilibria for a DloParams. IiwaSim's DLO is
-# the mass-spring model following the measured clamp poses.
-EQUILIBRIA = {"MassSpring": mass_spring_equilibria, "IiwaSim": mass_spring_equilibria}
+
+
+def _mass_spring(params, plant_config) -> Equilibria:
+    return mass_spring_equilibria(params)
+
+
+# Plant type (the scenario's `plant` tag) -> its equilibria or walker for (DloParams, the
+# plant's configuration). IiwaSim's DLO is the mass-spring model following the measured clamp
+# poses.
+EQUILIBRIA = {"MassSpring": _mass_spring, "IiwaSim": _mass_spring, "MultibodyCable": cable_walker}
 DISTRIBUTION = TargetDistribution()
 # Left out of random-targets.json: the override repeats the generated shapes at full precision
 # (the command regenerates them from the seed).
@@ -89,7 +101,7 @@ def make_runs(maker: RunMaker, count: int = 100, seed: int = 0, **options) -> li
             f"{maker.path}: {base}: random-targets needs the plant to hold the controller's DLO "
             "(no plant_dlo), so that its targets are the plant's equilibria"
         )
-    equilibria = EQUILIBRIA[plant](params)
+    equilibria = EQUILIBRIA[plant](params, scenario.plant)
     specs = []
     for index in range(count):
         task = random_task(index, seed, equilibria, params.length, params.num_points, DISTRIBUTION)

@@ -24,8 +24,12 @@ from one another by moving the grippers, so the desired shape is exactly reachab
 Task `index` of seed `seed` draws from `numpy.random.default_rng([seed, index])`: a task does
 not depend on how many are drawn, and the same (seed, index) gives the same task.
 
-The plant enters only through `Equilibria`, a function (gripper poses, warm start) -> shape or
-None; `mass_spring_equilibria` is the mass-spring plant's. A pure module: no Drake.
+The plant enters only through a `Walker`: its settled states, their shapes and gripper poses,
+and how a motion moves from one to the next. `QuasiStatic` walks a quasi-static plant given by
+its `Equilibria`, a function (gripper poses, warm start) -> shape or None, by steps 3 and 4;
+`mass_spring_equilibria` is the mass-spring plant's. A plant whose rest shape depends on the
+path (friction: the MultibodyPlant cable, `dlo_drake.studies.cable_targets`) has its own walker
+that simulates each motion from the last state. A pure module: no Drake.
 """
 
 import dataclasses
@@ -80,10 +84,57 @@ class Task:
     initial_poses: np.ndarray  # (6,) m, rad.
     desired_poses: np.ndarray  # (6,) m, rad.
     attempts: int  # Motions drawn (accepted or rejected) for this task.
+    # The walker's states of both shapes (for a quasi-static plant, the shapes themselves).
+    initial_state: object = None
+    desired_state: object = None
 
     def stats(self, length: float) -> dict:
         """The task's descriptors (`task_stats`) for a DLO of length `length`, m."""
         return task_stats(self, length)
+
+
+class Walker:
+    """A plant as the generator walks it. A state is the plant's (opaque here); `settle`,
+    `move` return None for a rejected start or motion."""
+
+    def settle(self, shape: np.ndarray) -> object | None:
+        """The state of the plant holding `shape` ((N, 2) m) at its clamp poses, settled."""
+        raise NotImplementedError
+
+    def move(
+        self, state: object, end: np.ndarray, length: float, distribution: "TargetDistribution"
+    ) -> object | None:
+        """The state after moving the grippers from `poses(state)` to `end` (6,), or None when
+        the motion is rejected (module docstring, step 4)."""
+        raise NotImplementedError
+
+    def points(self, state: object) -> np.ndarray:
+        """(N, 2) the state's shape, m."""
+        raise NotImplementedError
+
+    def poses(self, state: object) -> np.ndarray:
+        """(6,) the state's gripper poses, m and rad."""
+        raise NotImplementedError
+
+
+class QuasiStatic(Walker):
+    """A quasi-static plant given by its equilibria: a state is its shape (N, 2), and a motion
+    follows the equilibrium branch in small steps (`move`)."""
+
+    def __init__(self, equilibria: Equilibria):
+        self.equilibria = equilibria
+
+    def settle(self, shape: np.ndarray) -> np.ndarray | None:
+        return self.equilibria(clamp_poses(shape), shape)
+
+    def move(self, state, end, length, distribution):
+        return move(self.equilibria, state, clamp_poses(state), end, length, distribution)
+
+    def points(self, state: np.ndarray) -> np.ndarray:
+        return state
+
+    def poses(self, state: np.ndarray) -> np.ndarray:
+        return clamp_poses(state)
 
 
 def mass_spring_equilibria(params) -> Equilibria:
@@ -198,22 +249,22 @@ def move(
 
 
 def _random_motion(
-    equilibria: Equilibria,
-    shape: np.ndarray,
+    walker: Walker,
+    state: object,
     length: float,
     distribution: TargetDistribution,
     rng: np.random.Generator,
-) -> tuple[np.ndarray, np.ndarray, int]:
-    """A random accepted motion from the equilibrium `shape`: (new shape, its poses, draws)."""
-    start = clamp_poses(shape)
+) -> tuple[object, int]:
+    """A random accepted motion from the settled `state`: (new state, draws)."""
+    start = walker.poses(state)
     rotation = math.radians(distribution.rotation_max_deg)
     for attempt in range(1, distribution.max_attempts + 1):
         step = np.empty(6)
         step[[0, 1, 3, 4]] = rng.normal(0.0, distribution.displacement_sd, size=4)
         step[[2, 5]] = rng.uniform(-rotation, rotation, size=2)
-        moved = move(equilibria, shape, start, start + step, length, distribution)
+        moved = walker.move(state, start + step, length, distribution)
         if moved is not None:
-            return moved, clamp_poses(moved), attempt
+            return moved, attempt
     raise GenerationError(
         f"no acceptable gripper motion in {distribution.max_attempts} draws; widen "
         "min_gripper_distance / max_gripper_distance or lower displacement_sd"
@@ -223,24 +274,35 @@ def _random_motion(
 def random_task(
     index: int,
     seed: int,
-    equilibria: Equilibria,
+    equilibria: Equilibria | Walker,
     length: float,
     num_points: int,
     distribution: TargetDistribution = TargetDistribution(),
 ) -> Task:
-    """Task `index` of seed `seed` on the plant `equilibria` of a DLO of length `length` (m)
-    with `num_points` points (module docstring).
+    """Task `index` of seed `seed` on the plant `equilibria` (a quasi-static plant's
+    equilibria, or a `Walker`) of a DLO of length `length` (m) with `num_points` points (module
+    docstring).
 
     Raises:
         GenerationError: the start does not settle or no motion is accepted.
     """
+    walker = equilibria if isinstance(equilibria, Walker) else QuasiStatic(equilibria)
     rng = np.random.default_rng([seed, index])
     rotation = math.radians(rng.uniform(-1.0, 1.0) * distribution.start_rotation_deg)
     family = START_FAMILIES[int(rng.integers(len(START_FAMILIES)))]
     guess = family_shape(family, length, num_points, rotation=rotation, mirror=rng.random() < 0.5)
-    start = equilibria(clamp_poses(guess), guess)
+    start = walker.settle(guess)
     if start is None:
         raise GenerationError("the start shape does not settle on the plant")
-    initial, initial_poses, first = _random_motion(equilibria, start, length, distribution, rng)
-    desired, desired_poses, second = _random_motion(equilibria, initial, length, distribution, rng)
-    return Task(index, initial, desired, initial_poses, desired_poses, first + second)
+    initial, first = _random_motion(walker, start, length, distribution, rng)
+    desired, second = _random_motion(walker, initial, length, distribution, rng)
+    return Task(
+        index,
+        walker.points(initial),
+        walker.points(desired),
+        walker.poses(initial),
+        walker.poses(desired),
+        first + second,
+        initial,
+        desired,
+    )
