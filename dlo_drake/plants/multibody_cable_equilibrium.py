@@ -116,7 +116,7 @@ class CableSettler:
         """
         elapsed = 0.0
         while True:
-            moved_state = self._step(state, np.zeros(6))
+            moved_state = self.step(state, np.zeros(6))
             moved = float(np.max(np.abs(moved_state.points - state.points)))
             state = moved_state
             elapsed += self.period
@@ -151,7 +151,7 @@ class CableSettler:
         """
         periods, velocity = self.motion_periods(state.poses, end)
         for _ in range(periods):
-            state = self._step(state, velocity)
+            state = self.step(state, velocity)
             if check is not None and not check(state.points, state.poses):
                 return None
         return self.settle(state)
@@ -163,7 +163,7 @@ class CableSettler:
         model.plant.SetPositionsAndVelocities(context, state.physics)
         return float(np.sum(np.linalg.norm(np.diff(model.centreline(context), axis=0), axis=1)))
 
-    def _step(self, state: CableState, velocity: np.ndarray) -> CableState:
+    def step(self, state: CableState, velocity: np.ndarray) -> CableState:
         """One period under a held velocity, as the plant's discrete update does it."""
         physics, points, _ = self.plant.step(state.physics, state.poses, velocity, state.time)
         return CableState(

@@ -30,7 +30,9 @@ from dlo_drake.planning.isg import METHODS
 from dlo_drake.scenario import ScenarioError, load_scenario
 from dlo_drake.shapes import validate_points
 from dlo_drake.studies.base import CONTROLLERS, RunMaker
-from dlo_drake.studies.cable_targets import cable_walker
+from dlo_drake.studies.cable_targets import CHORD_TOLERANCE, cable_walker
+from dlo_drake.studies.cable_targets import SETTLER as CABLE_SETTLER
+from dlo_drake.studies.failure_modes import failure_mode_lines
 from dlo_drake.studies.pool import RunSpec
 from dlo_drake.studies.reporting import (
     CONTROLLER_LABELS,
@@ -287,12 +289,7 @@ def _distribution_lines(summaries: list[dict]) -> list[str]:
         f"+-{d.start_rotation_deg:.0f} deg) settled on the plant; then two random gripper "
         "motions, start -> initial shape -> desired shape. Per motion and gripper the clamp "
         f"moves by dx, dy ~ N(0, ({mm(d.displacement_sd, 0)} mm)^2) and the heading turns by a "
-        f"uniform angle in +-{d.rotation_max_deg:.0f} deg, carried out in steps of at most "
-        f"{mm(d.linear_step, 0)} mm and {d.angular_step} rad with the plant's equilibrium "
-        "followed from step to step; a motion is drawn again when an equilibrium fails, the "
-        f"grippers come closer than {d.min_gripper_distance} L or farther than "
-        f"{d.max_gripper_distance} L or a segment's length is off l_s by more than "
-        f"{100 * d.max_strain:.1f} %, or the shape intersects itself.",
+        f"uniform angle in +-{d.rotation_max_deg:.0f} deg, " + _motion_text(targets[0]["plant"]),
         "",
         "Measured on these tasks (initial -> desired shape):",
         "",
@@ -316,14 +313,66 @@ def _distribution_lines(summaries: list[dict]) -> list[str]:
         + ";",
         "- hard subset (opposite concavity or a large rotation): " + share("hard") + ".",
         "",
-        "Reachability: every generated desired shape is an equilibrium of the plant. The "
-        "scenario loader rescales an explicit point list's segments to exactly l_s, while the "
-        "plant's equilibria are stretched slightly, so the desired shape the loop is given lies "
-        "a little off the generated equilibrium: e_mean between the two median "
-        f"{_percentile(floors, 50) * 1e6:.0f} um, max {max(floors) * 1e6:.0f} um. The best "
-        "reachable e_mean is at most that (other gripper poses can come closer still).",
+        _reachability_text(targets[0]["plant"])
+        + "so the desired shape the loop is given lies a little off the generated one: e_mean "
+        f"between the two median {_percentile(floors, 50) * 1e6:.0f} um, max "
+        f"{max(floors) * 1e6:.0f} um. The best reachable e_mean is at most that (other "
+        "gripper poses can come closer still).",
         "",
     ]
+
+
+def _motion_text(plant: str) -> str:
+    """How the generator carries out a motion on `plant`, and what it rejects."""
+    d = DISTRIBUTION
+    limits = (
+        f"the grippers come closer than {d.min_gripper_distance} L or farther than "
+        f"{d.max_gripper_distance} L"
+    )
+    if plant != "MultibodyCable":
+        return (
+            f"carried out in steps of at most {mm(d.linear_step, 0)} mm and {d.angular_step} "
+            "rad with the plant's equilibrium followed from step to step; a motion is drawn "
+            f"again when an equilibrium fails, {limits} or a segment's length is off l_s by "
+            f"more than {100 * d.max_strain:.1f} %, or the shape intersects itself."
+        )
+    c = CABLE_SETTLER
+    return (
+        "simulated on the plant's own physics (`dlo_drake/studies/cable_targets.py`): the "
+        f"tools' reference ramps to the drawn poses at a held velocity (at most "
+        f"{mm(c['speed'], 0)} mm/s per clamp and {c['angular_speed']} rad/s per heading), "
+        f"stepped and checked every {c['period']} s, then the tools are held still until no "
+        f"feature point moved more than {c['tolerance'] * 1e6:.0f} um in {c['period']} s (at "
+        f"most {c['max_settle_time']:.0f} s). Friction makes the cable's rest shape "
+        "path-dependent, so each shape is where the cable came to rest after that motion "
+        "from that start (the start shape is laid flat and settled by the same rule). A "
+        f"motion is drawn again when the plant fails or does not settle in time, {limits} or "
+        f"a segment is stretched by more than {100 * d.max_strain:.1f} % after any step, or "
+        "the resting shape intersects itself or has a segment shorter than l_s by more than "
+        f"{100 * CHORD_TOLERANCE:.0f} % (the scenario loader's tolerance; a segment is a chord "
+        "of rigid links, shorter where they bend)."
+    )
+
+
+def _reachability_text(plant: str) -> str:
+    """Why the generated desired shape is reachable on `plant`, and the loader's projection."""
+    if plant != "MultibodyCable":
+        return (
+            "Reachability: every generated desired shape is an equilibrium of the plant. The "
+            "scenario loader rescales an explicit point list's segments to exactly l_s, while "
+            "the plant's equilibria are stretched slightly, "
+        )
+    return (
+        "Reachability: every generated desired shape is where the cable came to rest after "
+        "the generator's motion from the generator's physical state of the initial shape "
+        "(tests/studies/test_cable_targets.py replays that motion through the closed loop's "
+        "plant system and finds the same shape). The closed loop starts from the initial shape "
+        "laid afresh from its points (the links of each segment straight, the tools at the "
+        "points' clamp headings) and settled, not from the generator's state, so with friction "
+        "the desired shape is exactly reachable from the loop's start only up to that "
+        "difference. The scenario loader also rescales an explicit point list's segments to "
+        "exactly l_s, while the cable's segments are chords of its links, "
+    )
 
 
 def report(summaries: list[dict], limits: dict, out: Path, meta: dict) -> tuple[str, list]:
@@ -402,6 +451,7 @@ def report(summaries: list[dict], limits: dict, out: Path, meta: dict) -> tuple[
             ["controller", "planner", "success < 0.01 L", "median (mm)", "target"], rows
         ),
         "",
+        *failure_mode_lines(summaries, STOPS, SUCCESS_M),
         "## Failures",
         "",
         f"The runs with the settle rule that did not converge, any controller and planner (up "
