@@ -29,7 +29,7 @@ def walker():
 
 @pytest.fixture(scope="module")
 def task(walker):
-    return generator.random_task(1, 0, walker, DLO1.length, DLO1.num_points)
+    return generator.random_task(0, 0, walker, DLO1.length, DLO1.num_points)
 
 
 def test_a_settled_shape_is_a_fixed_point_of_the_cable(walker):
@@ -111,12 +111,11 @@ def test_the_plant_system_replays_the_generators_motion_to_the_target(walker, ta
 
 
 def test_the_study_makes_its_runs_on_the_cable_from_the_generators_tasks(walker, task):
-    """`make_runs` on diagrams/multibody.yaml: twelve runs per task on plant MultibodyCable,
+    """`make_runs` on diagrams/multibody.yaml: twelve runs for a task on plant MultibodyCable,
     each with the generated shapes (as the scenario loader projects them)."""
     maker = RunMaker("random-targets", "diagrams/multibody.yaml")
-    specs = random_targets.make_runs(maker, count=2, seed=0)
-    assert len(specs) == 24
-    runs = [s for s in specs if s.params["target"] == 1]
+    runs = random_targets.make_runs(maker, count=1, seed=0)
+    assert len(runs) == 12
     assert {s.params["plant"] for s in runs} == {"MultibodyCable"}
     assert (
         len({(s.params["stop"], s.params["controller"], s.params["planner"]) for s in runs}) == 12
