@@ -1,4 +1,4 @@
-"""Random reachable targets (issue 18): of the shapes the cable can take, what fraction does the
+"""Random reachable targets: of the shapes the cable can take, what fraction does the
 loop reach, and how close?
 
 `--count M --seed S` draws M tasks on the plant itself (`dlo_drake.studies.target_generator`):
@@ -60,7 +60,7 @@ IN_ALL = False
 PAPER = False
 STOPS = ("threshold", "settle")
 SUCCESS_M = 0.005  # The second success level, e_mean < 5 mm.
-# The benchmark of issue 18, on the mass-spring plant with the settle rule.
+# The benchmark, on the mass-spring plant with the settle rule.
 TARGET_SUCCESS = 0.95  # at least this share of runs converged (e_mean < 0.01 L)...
 TARGET_MEDIAN_M = 0.002  # ...and a median final e_mean at most this, m.
 
@@ -375,6 +375,18 @@ def _reachability_text(plant: str) -> str:
     )
 
 
+def _benchmark_heading(summaries: list[dict]) -> str:
+    """The benchmark's heading: the target is the mass-spring plant's; another plant's runs are
+    held against it for comparison only (they are reported as measured)."""
+    target = (
+        f"settle, success at 0.01 L >= {TARGET_SUCCESS:.0%}, median e_mean <= "
+        f"{TARGET_MEDIAN_M * 1e3:g} mm"
+    )
+    if {s.get("plant") for s in summaries} <= {"MassSpring"}:
+        return f"## Benchmark: {target}"
+    return f"## The mass-spring plant's benchmark, for comparison only: {target}"
+
+
 def report(summaries: list[dict], limits: dict, out: Path, meta: dict) -> tuple[str, list]:
     """The markdown report and its figures (written to `out`)."""
     figures = [
@@ -433,7 +445,7 @@ def report(summaries: list[dict], limits: dict, out: Path, meta: dict) -> tuple[
         "",
         _results_table([s for s in summaries if s.get("opposite_concavity")]),
         "",
-        "## Benchmark (issue 18): settle, success at 0.01 L >= 95 %, median e_mean <= 2 mm",
+        _benchmark_heading(summaries),
         "",
     ]
     rows = [

@@ -1,4 +1,4 @@
-"""Random reachable shape-control tasks, made on the plant itself (issue 18).
+"""Random reachable shape-control tasks, made on the plant itself (docs/method.md 8.1).
 
 A task is an initial shape and a desired shape that are both equilibria of the plant, reached
 from one another by moving the grippers, so the desired shape is exactly reachable:
