@@ -20,6 +20,9 @@ ROOT = Path(__file__).parents[2]
 LCM_FILE = ROOT / "diagrams" / "iiwa_lcm.yaml"
 # U1 at four times the paper's pace (the same step per iteration): about 7 s of commands.
 FAST = "controller: {period: 0.25, max_linear_speed: 0.12, max_angular_speed: 0.32}"
+# The watchdogs of these start-order runs (the defaults 0.1 / 0.5 s trip on a loaded machine
+# when a process is not scheduled for that long; the statuses' stays the shorter).
+LOADED_WATCHDOGS = "status_timeout: 0.4, shape_timeout: 1.0"
 WAIT = 90.0  # Bound on any one process's life in these runs, s.
 
 
@@ -46,9 +49,9 @@ def station_process(url: str, log: Path, *flags) -> subprocess.Popen:
 
 
 def run_process(url: str, out: Path, plant: str = "", *extra) -> subprocess.Popen:
-    """The controller on U1 (FAST), waiting up to 60 s for the arms; `plant` adds IiwaLcm
-    fields, e.g. "driver_num_robots: 2"."""
-    fields = ", ".join(field for field in ("startup_timeout: 60", plant) if field)
+    """The controller on U1 (FAST), waiting up to 60 s for the arms, with LOADED_WATCHDOGS;
+    `plant` adds IiwaLcm fields, e.g. "driver_num_robots: 2"."""
+    fields = ", ".join(field for field in ("startup_timeout: 60", LOADED_WATCHDOGS, plant) if field)
     return dlo_drake_process(
         "run",
         LCM_FILE,

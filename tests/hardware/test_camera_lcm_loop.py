@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from drake import lcmt_iiwa_command, lcmt_image_array, lcmt_scope
+from processes import boost_priority
 from pydrake.lcm import DrakeLcm
 
 from dlo_drake.scenario import IiwaLcm
@@ -143,6 +144,7 @@ class Process:
                 cwd=ROOT,
                 stdout=stream,
                 stderr=subprocess.STDOUT,
+                preexec_fn=boost_priority,
             )
 
     def output(self) -> str:

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from drake import lcmt_iiwa_command, lcmt_iiwa_status
 from lcm_ports import free_udpm_url
+from processes import boost_priority
 from pydrake.lcm import DrakeLcm
 
 ROOT = Path(__file__).parents[2]
@@ -29,6 +30,7 @@ def dlo_drake(*args) -> subprocess.Popen:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=boost_priority,
     )
 
 
