@@ -361,6 +361,39 @@ def studies(root: Path) -> list[str]:
     ]
 
 
+def random_targets(root: Path) -> list[str]:
+    plants = (("docs/results", "the mass-spring plant"), ("docs/results/multibody", "the cable"))
+    sentences = []
+    for folder, plant in plants:
+        stats = _json(root, f"{folder}/random-targets_stats.json")
+        meta = _json(root, f"{folder}/random-targets_meta.json")
+        if stats is None or meta is None:
+            continue
+
+        def cell(controller: str, stats=stats) -> str:
+            rows = [b for b in stats["benchmark"] if b["controller"] == controller]
+            return ", ".join(
+                f"{b['planner']} {b['success_threshold']:.0%} ({_mm(b['median_e_mean_m'])} mm)"
+                for b in rows
+            )
+
+        sentences.append(
+            f"on {plant} ({stats['targets']} targets, `{meta['sweep']['command']}`): "
+            f"ours {cell('ours')}; the paper's controller {cell('paper')}"
+        )
+    if not sentences:
+        return []
+    return [
+        "- Random reachable targets, each made on the plant itself, stop rule `settle`, success "
+        "at 0.01 L by planner (median final e_mean): "
+        + "; ".join(sentences)
+        + ". The mass-spring target is 95 % and 2 mm; the cable is reported as measured "
+        "([report](docs/results/random-targets.md), "
+        "[on the cable](docs/results/multibody/random-targets.md): failure modes, the hard "
+        "subset, the threshold rule)."
+    ]
+
+
 def multibody(root: Path) -> list[str]:
     lines = _paired(root, "multibody", "multibody.yaml")
     if not lines:
@@ -400,6 +433,7 @@ BULLETS = [
     iteration_cost,
     reliability,
     studies,
+    random_targets,
 ]
 
 
