@@ -161,10 +161,19 @@ def table_contrast(image: np.ndarray, table: np.ndarray, config: VfpConfig) -> n
     """(H, W) float32: how much each pixel differs from the table, |bgr - table| (Euclidean
     over the channels, after pre-smoothing) / (the table's mean level + 20), `table` being
     `table_estimate`'s. About 0.01 on the table, 0.3 to 1 on a cable of any colour."""
-    smooth = image
-    if config.presmooth_px > 1:
-        k = config.presmooth_px | 1
-        smooth = cv2.GaussianBlur(image, (k, k), 0)
+    return _contrast(_presmoothed(image, config), table)
+
+
+def _presmoothed(image: np.ndarray, config: VfpConfig) -> np.ndarray:
+    """`image` after the Gaussian pre-smoothing of `presmooth_px` (itself when <= 1)."""
+    if config.presmooth_px <= 1:
+        return image
+    k = config.presmooth_px | 1
+    return cv2.GaussianBlur(image, (k, k), 0)
+
+
+def _contrast(smooth: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """`table_contrast` of the pre-smoothed image `smooth`."""
     difference = cv2.absdiff(smooth, table).astype(np.float32)
     squared = cv2.transform(cv2.multiply(difference, difference), np.ones((1, 3), np.float32))
     brightness = cv2.transform(table, np.full((1, 3), 1.0 / 3.0)).astype(np.float32)
@@ -173,9 +182,10 @@ def table_contrast(image: np.ndarray, table: np.ndarray, config: VfpConfig) -> n
 
 def _table_difference(image: np.ndarray, table: np.ndarray, config: VfpConfig):
     """(mask, cable-dark image) of the "table" method: hysteresis on `table_contrast`."""
-    contrast = table_contrast(image, table, config)
+    smooth = _presmoothed(image, config)
+    contrast = _contrast(smooth, table)
     weak = cv2.compare(contrast, config.table_contrast_low, cv2.CMP_GE)
-    _table_seen_around(contrast, weak, image, table, config)
+    _table_seen_around(contrast, weak, smooth, table, config)
     count, labels = cv2.connectedComponents(weak, connectivity=8)
     strong = np.zeros(count, bool)
     strong[labels[contrast >= config.table_contrast]] = True
@@ -185,10 +195,10 @@ def _table_difference(image: np.ndarray, table: np.ndarray, config: VfpConfig):
     return mask, dark
 
 
-def _table_seen_around(contrast, weak, image, table, config: VfpConfig) -> None:
-    """Drop from `weak` (in place) the weak pixels (`contrast`: `table_contrast`'s) that match
-    the table estimated half a window away in one of 8 directions (their difference from it
-    under `table_contrast_low`).
+def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None:
+    """Drop from `weak` (in place) the weak pixels (`contrast`: `table_contrast`'s, of the
+    pre-smoothed image `smooth`) that match the table estimated half a window away in one of
+    8 directions (their difference from it under `table_contrast_low`).
 
     Near the table's own edge (its border, a large dark object) the centred median mixes the
     two sides, and a strip of table between that edge and a cable parallel to it differs
@@ -204,64 +214,69 @@ def _table_seen_around(contrast, weak, image, table, config: VfpConfig) -> None:
     # The table: the frame's prevailing background (not a large object beside the cable, an
     # arm, whose colour its tool shares).
     prevailing = np.median(table[::8, ::8].reshape(-1, 3), axis=0).astype(np.float32)
-    # The estimate with a border of 2 shifts (replicated), flat: one gather per look-up.
+    # The estimate with a border of 2 shifts (replicated), flat per channel: one gather per
+    # look-up.
     pad = 2 * shift
     padded = cv2.copyMakeBorder(table, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
-    flat = padded.reshape(-1, 3).astype(np.float32)
+    planes = np.stack(cv2.split(padded)).reshape(3, -1)
     stride = padded.shape[1]
+    steps = shift * np.array([dv * stride + du for du, dv in _DIRECTIONS])
     # Where any direction is asked, on every 8th pixel (the estimate is smooth at that
-    # scale), grown by one step: only weak pixels there are examined.
+    # scale), grown by one step: only weak pixels there are examined. None: a plain table.
     grid_rows, grid_cols = np.mgrid[0:height:8, 0:width:8]
     grid = ((grid_rows + pad) * stride + grid_cols + pad).ravel()
-    anywhere = np.zeros(grid.shape, bool)
-    for step in _steps(shift, stride):
-        anywhere |= _asked(flat, grid, step, prevailing, config)[1]
-    anywhere = cv2.dilate(anywhere.reshape(grid_rows.shape).astype(np.uint8), np.ones((3, 3)))
+    asked_points, _ = _asked(planes, grid, steps, prevailing, config)
+    if asked_points.size == 0:
+        return
+    anywhere = np.zeros(grid.shape, np.uint8)
+    anywhere[asked_points] = 1
+    anywhere = cv2.dilate(anywhere.reshape(grid_rows.shape), np.ones((3, 3)))
     near = cv2.resize(anywhere, (width, height), interpolation=cv2.INTER_NEAREST)
     rows, cols = np.nonzero(cv2.bitwise_and(weak, weak, mask=near))
     if rows.size == 0:
         return
-    smooth = image
-    if config.presmooth_px > 1:
-        k = config.presmooth_px | 1
-        smooth = cv2.GaussianBlur(image, (k, k), 0)
-    colours = smooth[rows, cols].astype(np.float32)
-    index = (rows + pad) * stride + cols + pad
-    # Squared contrasts: (|colour - seen| / (brightness + 20))^2 against the threshold's square.
-    least = np.square(contrast[rows, cols])
-    for step in _steps(shift, stride):
-        seen, asked = _asked(flat, index, step, prevailing, config)
-        value = _squared_contrast(colours[asked], seen[asked])
-        least[asked] = np.minimum(least[asked], value)
-    table_beside = least < config.table_contrast_low**2
+    # Squared contrasts: (|colour - seen| / (brightness + 20))^2 against the threshold's
+    # square; a pixel is dropped when its own, or that against any asked direction, is under.
+    pixels, seen = _asked(planes, (rows + pad) * stride + cols + pad, steps, prevailing, config)
+    colours = smooth[rows[pixels], cols[pixels]].T.astype(np.float32)
+    beside = _squared_contrast(colours, seen) < config.table_contrast_low**2
+    table_beside = np.square(contrast[rows, cols]) < config.table_contrast_low**2
+    table_beside[pixels[beside]] = True
     weak[rows[table_beside], cols[table_beside]] = 0
-
-
-def _steps(shift: int, stride: int):
-    """The flat index steps of `shift` px in each of 8 directions."""
-    return [shift * (dv * stride + du) for du, dv in _DIRECTIONS]
 
 
 _DIRECTIONS = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1))
 
 
 def _squared_contrast(colours: np.ndarray, table: np.ndarray) -> np.ndarray:
-    """`table_contrast`'s measure of `colours` against `table` (both (K, 3)), squared."""
+    """`table_contrast`'s measure of `colours` against `table` (float32 (3, ...), channels
+    first, broadcast together), squared. Of integer (or half-integer) levels, the sums are
+    exact: the same whatever the order of the channels or the shape."""
     difference = colours - table
-    brightness = table.sum(axis=1) / 3.0 + 20.0
-    return np.einsum("ij,ij->i", difference, difference) / (brightness * brightness)
+    squared = difference[0] * difference[0]
+    squared += difference[1] * difference[1]
+    squared += difference[2] * difference[2]
+    brightness = (table[0] + table[1] + table[2]) / 3.0 + 20.0
+    return squared / (brightness * brightness)
 
 
-def _asked(flat, index, step, prevailing, config: VfpConfig):
-    """(the table estimate one `step` on from the pixels at flat `index`, whether it is asked
-    there): where it differs from the centred estimate (an edge of the table within the
-    window; elsewhere the centred estimate is the table) and is the table (the same a step
-    further on, not a mix across the edge; of the prevailing table's colour)."""
-    centred, seen, further = flat[index], flat[index + step], flat[index + 2 * step]
-    edge = _squared_contrast(centred, seen) >= TABLE_EDGE_CONTRAST**2
+def _asked(planes, index, steps, prevailing, config: VfpConfig):
+    """(k, seen) of the asked looks from the pixels at flat `index` into `planes` (the padded
+    estimate, (3, P) uint8): a look is one flat `steps` (one per direction) on; asked where
+    its estimate `seen` (float32 (3, K)) differs from the centred one (an edge of the table
+    within the window; elsewhere the centred estimate is the table) and is the table (the
+    same a step further on, not a mix across the edge; of the prevailing table's colour);
+    k: the index of each asked look's pixel in `index` (a pixel once per asked direction)."""
+    centred = planes[:, index].astype(np.float32)
+    seen = planes[:, index[None, :] + steps[:, None]].astype(np.float32)
+    edge = _squared_contrast(centred[:, None], seen) >= TABLE_EDGE_CONTRAST**2
+    direction, pixels = np.nonzero(edge)
+    seen = seen[:, direction, pixels]
+    further = planes[:, index[pixels] + 2 * steps[direction]].astype(np.float32)
     plateau = _squared_contrast(further, seen) < TABLE_EDGE_CONTRAST**2
-    tabletop = _squared_contrast(prevailing[None], seen) < config.table_contrast_low**2
-    return seen, edge & plateau & tabletop
+    tabletop = _squared_contrast(prevailing[:, None], seen) < config.table_contrast_low**2
+    asked = plateau & tabletop
+    return pixels[asked], seen[:, asked]
 
 
 def _grey_threshold(image: np.ndarray, config: VfpConfig):
