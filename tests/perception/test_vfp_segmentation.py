@@ -211,3 +211,68 @@ def test_the_path_stops_where_the_cable_runs_out_of_the_frame():
     assert cut[-1, 1] >= 479 - 5.5 > cut[-2, 1]
     whole = vfp.cut_at_frame_border(down[::-1][:-20], 3.5, (480, 640))
     assert len(whole) == 180
+
+
+def seen_from_beside_reference(image, config):
+    """`weak` after the table seen from beside, read from its definition (docs/method.md 9.1)
+    whole-frame in float64: each direction's shifted estimates as slices of the padded
+    estimate, the coarse probe of every 8th pixel grown by one step, then each weak pixel
+    there dropped when its own contrast or that against an asked direction is under the low
+    threshold."""
+    height, width = image.shape[:2]
+    table = vfp_segmentation.table_estimate(image, config.background_kernel_px)
+    contrast = vfp_segmentation.table_contrast(image, table, config)
+    weak = contrast >= config.table_contrast_low
+    shift = config.background_kernel_px // 2
+    pad = 2 * shift
+    padded = cv2.copyMakeBorder(table, pad, pad, pad, pad, cv2.BORDER_REPLICATE).astype(float)
+    smooth = cv2.GaussianBlur(image, (5, 5), 0).astype(float)
+    prevailing = np.median(table[::8, ::8].reshape(-1, 3), axis=0)
+
+    def at(k, du, dv):
+        top, left = pad + k * shift * dv, pad + k * shift * du
+        return padded[top : top + height, left : left + width]
+
+    def squared(colours, seen):
+        return ((colours - seen) ** 2).sum(axis=-1) / (seen.mean(axis=-1) + 20.0) ** 2
+
+    edge, low = vfp_segmentation.TABLE_EDGE_CONTRAST**2, config.table_contrast_low**2
+    asked_any = np.zeros((height, width), bool)
+    beside = contrast.astype(float) ** 2 < low
+    for du, dv in vfp_segmentation._DIRECTIONS:
+        seen = at(1, du, dv)
+        asked = (squared(at(0, 0, 0), seen) >= edge) & (squared(at(2, du, dv), seen) < edge)
+        asked &= squared(prevailing, seen) < low
+        asked_any |= asked
+        beside |= asked & (squared(smooth, seen) < low)
+    probe = cv2.dilate(asked_any[::8, ::8].astype(np.uint8), np.ones((3, 3)))
+    near = cv2.resize(probe, (width, height), interpolation=cv2.INTER_NEAREST) > 0
+    return weak & ~(near & beside)
+
+
+@pytest.mark.parametrize(
+    ("strip_px", "changes"),
+    [
+        (10.0, {}),
+        (14.0, {"cable_bgr": (130.0, 120.0, 115.0)}),
+        (10.0, {"noise_sigma": 5.0, "gradient": 0.45}),
+        (None, {}),
+    ],
+)
+def test_the_table_seen_from_beside_is_its_definition(strip_px, changes):
+    """The vectorised step (the 8 directions at once, only the weak pixels near a table edge
+    examined, a plain table skipped) drops exactly the pixels its definition drops: by a
+    strip of table between the cable and the table's edge, and on a plain table (none)."""
+    config = vfp.VfpConfig()
+    if strip_px is not None:
+        bottom = render(Scene(family="U")).visible_px[:, 1].max()
+        changes = {**changes, "table_edge_px": 480.0 - (bottom + 3.5 + strip_px)}
+    image = render(Scene(family="U", **changes)).image
+    table = vfp_segmentation.table_estimate(image, config.background_kernel_px)
+    contrast = vfp_segmentation.table_contrast(image, table, config)
+    weak = cv2.compare(contrast, config.table_contrast_low, cv2.CMP_GE)
+    before = np.count_nonzero(weak)
+    smooth = cv2.GaussianBlur(image, (5, 5), 0)
+    vfp_segmentation._table_seen_around(contrast, weak, smooth, table, config)
+    np.testing.assert_array_equal(weak > 0, seen_from_beside_reference(image, config))
+    assert (np.count_nonzero(weak) < before) == (strip_px is not None)
