@@ -225,23 +225,36 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     # scale), grown by one step: only weak pixels there are examined. None: a plain table.
     grid_rows, grid_cols = np.mgrid[0:height:8, 0:width:8]
     grid = ((grid_rows + pad) * stride + grid_cols + pad).ravel()
-    asked_points, _ = _asked(planes, grid, steps, prevailing, config)
-    if asked_points.size == 0:
+    seen = planes[:, grid[None, :] + steps[:, None]].astype(np.float32)
+    direction, points = np.nonzero(_edge(planes[:, grid].astype(np.float32)[:, None], seen))
+    seen = seen[:, direction, points]
+    asked = _the_table(
+        planes, grid[points] + steps[direction], steps[direction], seen, prevailing, config
+    )
+    if not asked.any():
         return
     anywhere = np.zeros(grid.shape, np.uint8)
-    anywhere[asked_points] = 1
+    anywhere[points[asked]] = 1
     anywhere = cv2.dilate(anywhere.reshape(grid_rows.shape), np.ones((3, 3)))
     near = cv2.resize(anywhere, (width, height), interpolation=cv2.INTER_NEAREST)
     rows, cols = np.nonzero(cv2.bitwise_and(weak, weak, mask=near))
     if rows.size == 0:
         return
     # Squared contrasts: (|colour - seen| / (brightness + 20))^2 against the threshold's
-    # square; a pixel is dropped when its own, or that against any asked direction, is under.
-    pixels, seen = _asked(planes, (rows + pad) * stride + cols + pad, steps, prevailing, config)
-    colours = smooth[rows[pixels], cols[pixels]].T.astype(np.float32)
-    beside = _squared_contrast(colours, seen) < config.table_contrast_low**2
+    # square. A pixel is dropped when its own is under, or that against a direction's
+    # estimate where that direction is asked (the matches are few: asked only at those).
+    index = (rows + pad) * stride + cols + pad
+    colours = smooth[rows, cols].T.astype(np.float32)
+    seen = planes[:, index[None, :] + steps[:, None]].astype(np.float32)
+    matches = _squared_contrast(colours[:, None], seen) < config.table_contrast_low**2
+    direction, pixels = np.nonzero(matches)
+    seen, index = seen[:, direction, pixels], index[pixels]
+    asked = _edge(planes[:, index].astype(np.float32), seen)
+    asked &= _the_table(
+        planes, index + steps[direction], steps[direction], seen, prevailing, config
+    )
     table_beside = np.square(contrast[rows, cols]) < config.table_contrast_low**2
-    table_beside[pixels[beside]] = True
+    table_beside[pixels[asked]] = True
     weak[rows[table_beside], cols[table_beside]] = 0
 
 
@@ -250,8 +263,8 @@ _DIRECTIONS = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, 
 
 def _squared_contrast(colours: np.ndarray, table: np.ndarray) -> np.ndarray:
     """`table_contrast`'s measure of `colours` against `table` (float32 (3, ...), channels
-    first, broadcast together), squared. Of integer (or half-integer) levels, the sums are
-    exact: the same whatever the order of the channels or the shape."""
+    first, broadcast together), squared. Of integer (or half-integer) levels, the squares
+    and their sums are exact in float32: a pixel's value is the same in any batch or order."""
     difference = colours - table
     squared = difference[0] * difference[0]
     squared += difference[1] * difference[1]
@@ -260,23 +273,19 @@ def _squared_contrast(colours: np.ndarray, table: np.ndarray) -> np.ndarray:
     return squared / (brightness * brightness)
 
 
-def _asked(planes, index, steps, prevailing, config: VfpConfig):
-    """(k, seen) of the asked looks from the pixels at flat `index` into `planes` (the padded
-    estimate, (3, P) uint8): a look is one flat `steps` (one per direction) on; asked where
-    its estimate `seen` (float32 (3, K)) differs from the centred one (an edge of the table
-    within the window; elsewhere the centred estimate is the table) and is the table (the
-    same a step further on, not a mix across the edge; of the prevailing table's colour);
-    k: the index of each asked look's pixel in `index` (a pixel once per asked direction)."""
-    centred = planes[:, index].astype(np.float32)
-    seen = planes[:, index[None, :] + steps[:, None]].astype(np.float32)
-    edge = _squared_contrast(centred[:, None], seen) >= TABLE_EDGE_CONTRAST**2
-    direction, pixels = np.nonzero(edge)
-    seen = seen[:, direction, pixels]
-    further = planes[:, index[pixels] + 2 * steps[direction]].astype(np.float32)
+def _edge(centred, seen) -> np.ndarray:
+    """Whether the estimates `seen` differ from the `centred` ones (float32 (3, ...)): an edge
+    of the table within the window (elsewhere the centred estimate is the table)."""
+    return _squared_contrast(centred, seen) >= TABLE_EDGE_CONTRAST**2
+
+
+def _the_table(planes, index, step, seen, prevailing, config: VfpConfig) -> np.ndarray:
+    """Whether each estimate `seen` (float32 (3, K)), that of the pixels at flat `index` into
+    `planes` (the padded estimate, (3, P) uint8), is the table: the same one flat `step`
+    further on (not a mix across an edge) and of the prevailing table's colour."""
+    further = planes[:, index + step].astype(np.float32)
     plateau = _squared_contrast(further, seen) < TABLE_EDGE_CONTRAST**2
-    tabletop = _squared_contrast(prevailing[:, None], seen) < config.table_contrast_low**2
-    asked = plateau & tabletop
-    return pixels[asked], seen[:, asked]
+    return plateau & (_squared_contrast(prevailing[:, None], seen) < config.table_contrast_low**2)
 
 
 def _grey_threshold(image: np.ndarray, config: VfpConfig):
