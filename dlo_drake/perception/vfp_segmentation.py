@@ -237,9 +237,10 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     anywhere[points[asked]] = 1
     anywhere = cv2.dilate(anywhere.reshape(grid_rows.shape), np.ones((3, 3)))
     near = cv2.resize(anywhere, (width, height), interpolation=cv2.INTER_NEAREST)
-    rows, cols = np.nonzero(cv2.bitwise_and(weak, weak, mask=near))
-    if rows.size == 0:
+    examined = cv2.findNonZero(cv2.bitwise_and(weak, weak, mask=near))
+    if examined is None:
         return
+    cols, rows = examined.reshape(-1, 2).T
     # Squared contrasts: (|colour - seen| / (brightness + 20))^2 against the threshold's
     # square. A pixel is dropped when its own is under, or that against a direction's
     # estimate where that direction is asked (the matches are few: asked only at those).
