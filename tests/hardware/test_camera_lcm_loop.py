@@ -48,13 +48,15 @@ STILL_MEAN_TOLERANCE, STILL_MAX_TOLERANCE = 0.005, 0.008
 # The converging run's shape watchdog, s. The default 0.5 s suits a 10 Hz camera; these frames
 # come at 5 Hz from a CPU render sharing 2 cores with three processes and whatever else runs
 # (the camera process runs at a lower priority than the arms), and on a loaded machine frames
-# came over a second apart. The shape watchdog's own test keeps the default (0.5 s), longer
-# than `STATUS_TIMEOUT_S`, so a dead camera, not a late status, is what trips it.
+# came over a second apart. The shape watchdog's own test keeps the default.
 CONVERGING_SHAPE_TIMEOUT_S = 2.0
-# The status watchdog of every run here, s: the default 0.1 s tripped when the machine was
-# loaded (`make stress-test`: three processes beside two busy loops on 2 cores) and a process
-# was not scheduled for that long. The default's trip is a reliability case of its own.
-STATUS_TIMEOUT_S = 0.4
+# The status watchdog of every run here, s: the default 0.1 s, and 0.4 s, tripped when the
+# machine was loaded (`make stress-test`: four processes beside two busy loops on 2 cores): a
+# station that stalls catches up faster than real time, and its statuses, ahead of the
+# controller's clock by more than half this, are ignored. Longer than the shapes' default, so
+# a dead camera, not a late status, trips the dead-camera test. The default's own trip is a
+# reliability case.
+STATUS_TIMEOUT_S = 1.0
 SHAPE_HELD_S = 0.05  # The controller's hold before it exits on a fault (simulation.py), s.
 
 
