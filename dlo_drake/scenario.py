@@ -457,6 +457,17 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:  # noqa: C901
         if problem:
             raise ScenarioError(f"{where}: {problem}")
     source_tag = "!" + type(scenario.shape_source).__name__
+    if (
+        plant.measures_shape
+        and isinstance(scenario.shape_source, GroundTruth)
+        and not scenario.shape_source.ideal
+    ):
+        fail(
+            "shape_source",
+            f"!GroundTruth {{}} with plant !{plant.config.__name__} (its shape is measured: "
+            "no latency or noise to add)",
+            scenario.shape_source,
+        )
     if plant.measures_shape and shape_source_type(scenario.shape_source).renders:
         fail(
             "shape_source",

@@ -6,12 +6,22 @@ from pydrake.systems.framework import DiagramBuilder
 from dlo_drake.diagram.parts import PlantCamera, ShapeSource, ShapeSourceRequest
 from dlo_drake.perception.camera import add_top_camera, centreline_height
 from dlo_drake.perception.frame_faults import FrameFaultInjector, FrameFaults
+from dlo_drake.perception.late_points import LatePoints
 from dlo_drake.perception.vfp_system import VfpShapeSource
 
 
 def add_ground_truth(builder: DiagramBuilder, request: ShapeSourceRequest) -> ShapeSource:
-    """`!GroundTruth`: the loop sees the true points; nothing is added."""
-    return ShapeSource(dlo_points=request.true_points)
+    """`!GroundTruth`: the loop sees the true points (nothing is added), or, with a latency or
+    noise, them as the `LatePoints` sensor reports them."""
+    config = request.scenario.shape_source
+    if config.ideal:
+        return ShapeSource(dlo_points=request.true_points)
+    sensor = builder.AddNamedSystem(
+        "late_points",
+        LatePoints(request.true_points.size(), config.latency, config.noise, config.seed),
+    )
+    builder.Connect(request.true_points, sensor.GetInputPort("true_points"))
+    return ShapeSource(dlo_points=sensor.GetOutputPort("dlo_points"))
 
 
 def add_camera(builder: DiagramBuilder, request: ShapeSourceRequest) -> ShapeSource:

@@ -2,6 +2,7 @@
 controller's DLO points come from. Built by dlo_drake.diagram.shape_sources."""
 
 import dataclasses
+import math
 
 from dlo_drake.perception.camera import TopCamera
 from dlo_drake.perception.frame_faults import FrameFaults, frame_faults_problem
@@ -10,11 +11,31 @@ from dlo_drake.perception.vfp_config import VfpConfig, VfpConfigError
 
 @dataclasses.dataclass
 class GroundTruth:
-    """`shape_source: !GroundTruth {}`: the controller reads the plant's true DLO points."""
+    """`shape_source: !GroundTruth {}`: the controller reads the plant's true DLO points; with
+    `latency` or `noise`, as a sensor with that delay and error would report them
+    (dlo_drake.perception.late_points: a camera's latency and VFP error rehearsed on a
+    simulated plant)."""
+
+    latency: float = 0.0  # s: the points the loop reads are this old.
+    noise: float = 0.0  # m: Gaussian error of each coordinate (standard deviation).
+    seed: int = 0  # The noise's seed.
 
     def problem(self, field: str) -> str | None:
-        """Nothing to check: no fields."""
+        """The first field that is not a finite number >= 0 (an integer seed), or None."""
+        for name in ("latency", "noise"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                return f"{field}.{name}: expected a finite number >= 0, got {value!r}"
+            if not (math.isfinite(value) and value >= 0):
+                return f"{field}.{name}: expected a finite number >= 0, got {value!r}"
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            return f"{field}.seed: expected an integer >= 0, got {self.seed!r}"
         return None
+
+    @property
+    def ideal(self) -> bool:
+        """Whether the loop reads the true points as they are (no latency, no noise)."""
+        return self.latency == 0 and self.noise == 0
 
 
 @dataclasses.dataclass
