@@ -4,20 +4,21 @@
                         [--scenarios FILE] [--initial-shapes K] [--planners P,...]
                         [--count M] [--seed S]
 
-STUDY is one of table6, n, lambda, concavity, isg-vs-linear, random-targets or all (the first
-five: the paper's studies), or several of them separated by commas. Every study runs on the
-scenarios of FILE (default diagrams/mass_spring.yaml) and so on the plant FILE names, e.g.
-`--scenarios diagrams/multibody.yaml` for the MultibodyPlant cable. `--initial-shapes K` runs
-a subset: table6 and isg-vs-linear take initial shapes 1..K of each desired shape (default all
-five), and `--planners` the planners isg-vs-linear compares (default isg,linear,none). A run
-that an earlier study of the same command made (the same scenario after its override) is not
-run again: its summary is reused. random-targets draws M reachable targets with seed S on the
-plant of the scenario file's first scenario (dlo_drake.studies.random_targets). For each study,
-DIR gets
-STUDY.json (the run summaries with the study's parameters), STUDY_meta.json (the sweep's
-timing and the reachable limit of each desired shape), STUDY*.png figures and STUDY.md (the
-report beside the paper's numbers); `all` or several studies also write DIR/README.md, an
-index, and DIR/all_meta.json. `--report-only` rewrites the reports from those JSON files. Until
+STUDY is one of table6, n, lambda, concavity, isg-vs-linear, random-targets, shape-latency or
+all (the first five: the paper's studies), or several of them separated by commas. Every study
+runs on the scenarios of FILE (default diagrams/mass_spring.yaml) and so on the plant FILE
+names, e.g. `--scenarios diagrams/multibody.yaml` for the MultibodyPlant cable.
+`--initial-shapes K` runs a subset: table6 and isg-vs-linear take initial shapes 1..K of each
+desired shape (default all five), and `--planners` the planners isg-vs-linear compares
+(default isg,linear,none). A run that an earlier study of the same command made (the same
+scenario after its override) is not run again: its summary is reused. random-targets draws M
+reachable targets with seed S on the plant of the scenario file's first scenario
+(dlo_drake.studies.random_targets); shape-latency runs U1, L1, S1 and M1 with the loop reading
+late, noisy shapes (dlo_drake.studies.shape_latency). For each study, DIR gets STUDY.json (the
+run summaries with the study's parameters), STUDY_meta.json (the sweep's timing and the
+reachable limit of each desired shape), STUDY*.png figures and STUDY.md (the report beside the
+paper's numbers); `all` or several studies also write DIR/README.md, an index, and
+DIR/all_meta.json. `--report-only` rewrites the reports from those JSON files. Until
 `reproduce` is wired into `dlo-drake`, the same command runs as
 `python -m dlo_drake.studies.cli --study STUDY ...`.
 

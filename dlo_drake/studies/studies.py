@@ -25,6 +25,7 @@ REGISTRY = {
     "concavity": "dlo_drake.studies.concavity",
     "isg-vs-linear": "dlo_drake.studies.isg_vs_linear",
     "random-targets": "dlo_drake.studies.random_targets",
+    "shape-latency": "dlo_drake.studies.shape_latency",
 }
 STUDY_NAMES = tuple(REGISTRY)
 # The studies `--study all` runs: the paper's (random-targets has its own --count and --seed).
