@@ -394,6 +394,35 @@ def random_targets(root: Path) -> list[str]:
     ]
 
 
+def shape_latency(root: Path) -> list[str]:
+    rows = _json(root, "docs/results/shape-latency.json")
+    meta = _json(root, "docs/results/shape-latency_meta.json")
+    if rows is None or meta is None:
+        return []
+
+    def converged(controller: str, latency: float, noise: float) -> str:
+        runs = [
+            r
+            for r in rows
+            if r["controller"] == controller and r["latency_s"] == latency and r["noise_m"] == noise
+        ]
+        return f"{sum(bool(r['converged']) for r in runs)} of {len(runs)}"
+
+    cells = [
+        f"{label}: {converged(controller, 0.0, 0.0)} with the true shape, "
+        f"{converged(controller, 0.0, 0.0015)} with a 1.5 mm error, "
+        f"{converged(controller, 1.0, 0.0)} with a shape one period (1 s) late, "
+        f"{converged(controller, 1.0, 0.0015)} with both"
+        for controller, label in (("ours", "ours"), ("paper", "the paper's controller"))
+    ]
+    return [
+        "- A late, noisy shape (U1, L1, S1, M1 on the mass-spring plant; `shape_source: "
+        "!GroundTruth {latency, noise}`), runs converged: "
+        + "; ".join(cells)
+        + f" (`{meta['sweep']['command']}`, [report](docs/results/shape-latency.md))."
+    ]
+
+
 def multibody(root: Path) -> list[str]:
     lines = _paired(root, "multibody", "multibody.yaml")
     if not lines:
@@ -434,6 +463,7 @@ BULLETS = [
     reliability,
     studies,
     random_targets,
+    shape_latency,
 ]
 
 
