@@ -134,6 +134,9 @@ class ControllerConfig:
     # Gain of the online Broyden correction of the Jacobian while on one target, in [0, 1]
     # (dlo_drake.control.jacobian_correction); 0 is the paper's controller.
     broyden_rate: float = 0.5
+    # With a shape source that says when each shape was measured (!GroundTruth {latency}):
+    # predict the shape now from it (docs/method.md 3.5); false is the paper's controller.
+    compensate_latency: bool = True
     intermediary_tolerance: float = 0.005  # Advance when e_mean to an intermediary < this, m.
     iterations_per_intermediary: int = 20  # ...or after this many iterations on it.
     budget_per_shape: int = 20  # Iteration budget = this x K of the ISG plan.

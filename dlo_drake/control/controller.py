@@ -11,6 +11,11 @@ from dlo_drake.control.jacobian_correction import broyden_update
 from dlo_drake.control.ocp import ShapeControlProblem
 from dlo_drake.status import SolverStatus, is_set
 
+# With a shape time: the gripper poses are recorded this often, s, over the last HISTORY_S s
+# (a shape older than that is predicted from the oldest record).
+HISTORY_PERIOD_S = 0.01
+HISTORY_S = 5.0
+
 
 @dataclasses.dataclass(frozen=True)
 class JacobianMemory:
@@ -67,6 +72,10 @@ class ShapeController(LeafSystem):
         rigidity_decay: k of the Jacobian in 1/m.
         broyden_rate: gain of the online Jacobian correction (control.jacobian_correction);
             0 is the paper's controller.
+        compensate_latency: declare the input ``shape_time`` (s on the diagram's clock, when
+            ``dlo_points`` was measured) and predict the shape now from it: the points plus
+            the Jacobian times the gripper motion since (docs/method.md section 3.5); the
+            online correction then pairs each shape with the poses it was measured at.
     """
 
     def __init__(
@@ -81,6 +90,7 @@ class ShapeController(LeafSystem):
         solver: str = "clarabel",
         rigidity_decay: float = 1.0,
         broyden_rate: float = 0.0,
+        compensate_latency: bool = False,
     ):
         super().__init__()
         self._segment_length = segment_length
@@ -98,6 +108,14 @@ class ShapeController(LeafSystem):
         self._status_index = self.DeclareDiscreteState(len(SolverStatus.get_fields()))
         self._memory_index = self.DeclareAbstractState(AbstractValue.Make(None))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._solve)
+        self._shape_time_port = None
+        if compensate_latency:
+            self._shape_time_port = self.DeclareVectorInputPort("shape_time", 1)
+            # Rows [t, poses], oldest first; t = -inf in rows not yet recorded.
+            rows = int(np.ceil(HISTORY_S / HISTORY_PERIOD_S))
+            empty = np.hstack([np.full((rows, 1), -np.inf), np.zeros((rows, 6))])
+            self._history_index = self.DeclareDiscreteState(empty.reshape(-1))
+            self.DeclarePeriodicUnrestrictedUpdateEvent(HISTORY_PERIOD_S, 0.0, self._record)
         self.DeclareStateOutputPort("gripper_velocity_command", self._command_index)
         self.DeclareStateOutputPort("solver_status", self._status_index)
 
@@ -114,6 +132,26 @@ class ShapeController(LeafSystem):
             self._broyden_rate,
         )
 
+    def _record(self, context, state):
+        """Append [t, poses] to the pose history (the oldest row drops out)."""
+        history = context.get_discrete_state(self._history_index).get_value()
+        row = np.concatenate([[context.get_time()], self._poses_port.Eval(context)])
+        state.get_mutable_discrete_state(self._history_index).SetFromVector(
+            np.concatenate([history[7:], row])
+        )
+
+    def poses_at(self, context, time: float) -> np.ndarray:
+        """The gripper poses recorded last at or before `time` (s): the oldest record for an
+        older time, the poses now for a time after the last record."""
+        rows = context.get_discrete_state(self._history_index).get_value().reshape(-1, 7)
+        recorded = np.flatnonzero(rows[:, 0] <= time + 1e-9)
+        if recorded.size == 0:
+            known = np.flatnonzero(np.isfinite(rows[:, 0]))
+            return self._poses_port.Eval(context) if known.size == 0 else rows[known[0], 1:]
+        if recorded[-1] == len(rows) - 1 and time > rows[-1, 0] + 1e-9:
+            return self._poses_port.Eval(context)
+        return rows[recorded[-1], 1:]
+
     def _solve(self, context, state):
         command = state.get_mutable_discrete_state(self._command_index)
         status_vector = state.get_mutable_discrete_state(self._status_index)
@@ -127,11 +165,23 @@ class ShapeController(LeafSystem):
             status.held_ticks += 1.0
             status_vector.SetFromVector(status[:])
             return
-        points = self._points_port.Eval(context)
+        measured = self._points_port.Eval(context)
         poses = self._poses_port.Eval(context)
         target = self._target_port.Eval(context)
+        # The poses the shape was measured at: those of its time with a shape time, else now.
+        measured_at = poses
+        if self._shape_time_port is not None:
+            measured_at = self.poses_at(context, float(self._shape_time_port.Eval(context)[0]))
         memory = context.get_abstract_state(self._memory_index).get_value()
-        correction = self._correction(memory, points, poses, target)
+        correction = self._correction(memory, measured, measured_at, target)
+        points = measured
+        if measured_at is not poses:  # The shape now: the measured one moved on by the model.
+            points = measured + (
+                correction
+                + diminishing_rigidity_jacobian(
+                    measured.reshape(-1, 2), measured_at, self._segment_length, self._rigidity_decay
+                )
+            ) @ (poses - measured_at)
         jacobian = correction + diminishing_rigidity_jacobian(
             points.reshape(-1, 2), poses, self._segment_length, self._rigidity_decay
         )
@@ -142,5 +192,5 @@ class ShapeController(LeafSystem):
         status.failed_solves += 0.0 if solution.success else 1.0
         status_vector.SetFromVector(status[:])
         state.get_mutable_abstract_state(self._memory_index).set_value(
-            JacobianMemory(points.copy(), poses.copy(), target.copy(), jacobian, correction)
+            JacobianMemory(measured.copy(), measured_at.copy(), target.copy(), jacobian, correction)
         )

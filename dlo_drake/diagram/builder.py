@@ -73,8 +73,10 @@ def build_diagram(
     )
     plant = registry.adder(plant_type)(builder, request)
     true_points = _add_true_points(builder, scenario, plant)
-    planner, controller = _add_planner_and_controller(builder, scenario, desired_points)
     source = registry.adder(source_type)(builder, ShapeSourceRequest(scenario, plant, true_points))
+    planner, controller = _add_planner_and_controller(
+        builder, scenario, desired_points, timed_shapes=source.shape_time is not None
+    )
     _connect_loop(builder, plant, source, planner, controller)
     ports = _loop_ports(plant, source, planner, controller, true_points)
     _export_ports(builder, ports, plant, source)
@@ -133,9 +135,10 @@ def _add_true_points(builder: DiagramBuilder, scenario: Scenario, plant: Plant) 
 
 
 def _add_planner_and_controller(
-    builder: DiagramBuilder, scenario: Scenario, desired_points: np.ndarray
+    builder: DiagramBuilder, scenario: Scenario, desired_points: np.ndarray, timed_shapes: bool
 ) -> tuple[IntermediaryShapePlanner, ShapeController]:
-    """The ISG planner and the OCP shape controller of the scenario."""
+    """The ISG planner and the OCP shape controller of the scenario (compensating the shapes'
+    latency when they come with their time and the scenario asks for it)."""
     params, control = scenario.dlo_params(), scenario.controller
     planner = builder.AddNamedSystem(
         "planner",
@@ -164,6 +167,7 @@ def _add_planner_and_controller(
             solver=control.solver,
             rigidity_decay=control.rigidity_decay,
             broyden_rate=control.broyden_rate,
+            compensate_latency=timed_shapes and control.compensate_latency,
         ),
     )
     return planner, controller
@@ -173,6 +177,8 @@ def _connect_loop(builder, plant: Plant, source: ShapeSource, planner, controlle
     """Close the loop: shape source -> planner -> controller -> plant."""
     if source.shape_valid is not None:
         builder.Connect(source.shape_valid, controller.GetInputPort("shape_valid"))
+    if controller.HasInputPort("shape_time"):
+        builder.Connect(source.shape_time, controller.GetInputPort("shape_time"))
     builder.Connect(source.dlo_points, planner.GetInputPort("dlo_points"))
     builder.Connect(source.dlo_points, controller.GetInputPort("dlo_points"))
     builder.Connect(plant.gripper_poses, controller.GetInputPort("gripper_poses"))

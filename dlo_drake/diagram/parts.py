@@ -136,6 +136,8 @@ class ShapeSource:
     Attributes:
         dlo_points: what the loop sees, the DLO's N points (2N) in m.
         shape_valid: a flag set when ``dlo_points`` is a fresh measurement, or None (always).
+        shape_time: when ``dlo_points`` was measured (1,), s on the diagram's clock, or None
+            (now).
         vfp: the VFP system, when the points come from frames.
         color_image: the frames the VFP sees (logged), or None.
         calibration: their calibration, or None.
@@ -143,6 +145,7 @@ class ShapeSource:
 
     dlo_points: OutputPort
     shape_valid: OutputPort | None = None
+    shape_time: OutputPort | None = None
     vfp: VfpShapeSource | None = None
     color_image: OutputPort | None = None
     calibration: PlaneCalibration | None = None

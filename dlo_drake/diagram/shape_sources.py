@@ -21,7 +21,10 @@ def add_ground_truth(builder: DiagramBuilder, request: ShapeSourceRequest) -> Sh
         LatePoints(request.true_points.size(), config.latency, config.noise, config.seed),
     )
     builder.Connect(request.true_points, sensor.GetInputPort("true_points"))
-    return ShapeSource(dlo_points=sensor.GetOutputPort("dlo_points"))
+    return ShapeSource(
+        dlo_points=sensor.GetOutputPort("dlo_points"),
+        shape_time=sensor.GetOutputPort("shape_time") if config.latency > 0 else None,
+    )
 
 
 def add_camera(builder: DiagramBuilder, request: ShapeSourceRequest) -> ShapeSource:

@@ -22,6 +22,7 @@ class LatePoints(LeafSystem):
         - true_points
         output_ports:
         - dlo_points
+        - shape_time
 
     Every sample period p (`SAMPLE_PERIOD_S` or less, `latency` = k p) the true points (2N, m)
     enter a queue k samples long, started full of the initial points; the output is the
@@ -30,6 +31,8 @@ class LatePoints(LeafSystem):
     noise). A system whose periodic event falls at the same instant as a sample reads the
     points exactly `latency` s old; between samples they are up to p younger. With `latency`
     = 0 the output is the input (plus noise, drawn afresh every `SAMPLE_PERIOD_S`).
+    ``shape_time`` (1,) is when the output's points were sampled, s (the time now without
+    latency).
 
     Args:
         size: 2N.
@@ -47,17 +50,20 @@ class LatePoints(LeafSystem):
         self._period = latency / self._steps if self._steps else SAMPLE_PERIOD_S
         self._input = self.DeclareVectorInputPort("true_points", size)
         if self._steps:
-            # [index of the latest sample, the k samples oldest first]; index -1 until the
-            # initialization fills the queue (systems initialized at the same instant, such as
-            # a planner making its plan, read the input itself).
+            # [index of the latest sample, the k sample times, the k samples], oldest first;
+            # index -1 until the initialization fills the queue (systems initialized at the
+            # same instant, such as a planner making its plan, read the input itself).
             self._queue = self.DeclareDiscreteState(
-                np.concatenate([[-1.0], np.zeros(self._steps * size)])
+                np.concatenate([[-1.0], np.zeros(self._steps * (1 + size))])
             )
             self.DeclareInitializationDiscreteUpdateEvent(self._fill)
             self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._push)
         prerequisites = {self.all_sources_ticket()}
         self.DeclareVectorOutputPort(
             "dlo_points", size, self._output, prerequisites_of_calc=prerequisites
+        )
+        self.DeclareVectorOutputPort(
+            "shape_time", 1, self._shape_time, prerequisites_of_calc=prerequisites
         )
 
     @property
@@ -66,22 +72,31 @@ class LatePoints(LeafSystem):
         return self._period
 
     def _fill(self, context, discrete_state):
-        points = self._input.Eval(context)
+        points, k = self._input.Eval(context), self._steps
         discrete_state.get_mutable_vector(self._queue).SetFromVector(
-            np.concatenate([[0.0], np.tile(points, self._steps)])
+            np.concatenate([[0.0], np.full(k, context.get_time()), np.tile(points, k)])
         )
 
     def _push(self, context, discrete_state):
-        state = context.get_discrete_state(self._queue).get_value()
-        index, samples = state[0], state[1:]
+        state, k = context.get_discrete_state(self._queue).get_value(), self._steps
+        index, times, samples = state[0], state[1 : 1 + k], state[1 + k :]
         discrete_state.get_mutable_vector(self._queue).SetFromVector(
-            np.concatenate([[index + 1.0], samples[self._size :], self._input.Eval(context)])
+            np.concatenate(
+                [
+                    [index + 1.0],
+                    times[1:],
+                    [context.get_time()],
+                    samples[self._size :],
+                    self._input.Eval(context),
+                ]
+            )
         )
 
     def _output(self, context, output: BasicVector):
         if self._steps:
             state = context.get_discrete_state(self._queue).get_value()
-            index, points = int(state[0]), state[1 : 1 + self._size]
+            first = 1 + self._steps
+            index, points = int(state[0]), state[first : first + self._size]
             if index < 0:
                 points = self._input.Eval(context)
         else:
@@ -90,3 +105,10 @@ class LatePoints(LeafSystem):
             rng = np.random.default_rng([self._seed, max(index, 0)])
             points = points + self._noise * rng.standard_normal(self._size)
         output.SetFromVector(points)
+
+    def _shape_time(self, context, output: BasicVector):
+        state = context.get_discrete_state(self._queue).get_value() if self._steps else None
+        if state is None or state[0] < 0:
+            output.SetFromVector([context.get_time()])
+        else:
+            output.SetFromVector([state[1]])

@@ -28,11 +28,14 @@ class Reader(LeafSystem):
     def __init__(self, period: float):
         super().__init__()
         self.input = self.DeclareVectorInputPort("points", 2)
-        self.seen = []
+        self.seen, self.times = [], []
         self.DeclarePeriodicPublishEvent(period, 0.0, self._read)
+
+        self.time = self.DeclareVectorInputPort("shape_time", 1)
 
     def _read(self, context):
         self.seen.append((context.get_time(), self.input.Eval(context).copy()))
+        self.times.append(self.time.Eval(context)[0])
 
 
 def run(latency: float, noise: float = 0.0, seed: int = 0, period: float = 0.25, until=3.0):
@@ -42,8 +45,10 @@ def run(latency: float, noise: float = 0.0, seed: int = 0, period: float = 0.25,
     reader = builder.AddSystem(Reader(period))
     builder.Connect(clock.get_output_port(), late.GetInputPort("true_points"))
     builder.Connect(late.GetOutputPort("dlo_points"), reader.input)
+    builder.Connect(late.GetOutputPort("shape_time"), reader.time)
     simulator = Simulator(builder.Build())
     simulator.AdvanceTo(until)
+    run.shape_times = reader.times
     return late, reader.seen
 
 
@@ -53,6 +58,8 @@ def test_a_reader_sees_the_points_exactly_latency_old(latency):
     assert latency / late.sample_period == pytest.approx(round(latency / late.sample_period))
     assert late.sample_period <= SAMPLE_PERIOD_S + 1e-12
     period = late.sample_period
+    # shape_time is when the points were sampled: the clock's x.
+    np.testing.assert_allclose(run.shape_times, [p[0] for _, p in seen], atol=1e-9)
     for t, points in seen:
         np.testing.assert_allclose(points[1], 2.0 * points[0] + 1.0, atol=1e-9)
         sampled = points[0]  # When the points the reader sees were sampled, s.
