@@ -1,7 +1,8 @@
 """Shape latency and error: U1, L1, S1 and M1 with the loop reading the true points late by 0,
 0.5, 1 and 1.5 s (one control period is 1 s) and with a Gaussian error of 0 and 1.5 mm per
-coordinate (`shape_source: !GroundTruth {latency, noise}`), with this project's controller and
-the paper's (64 runs): how much of a camera's delay and error the loop tolerates.
+coordinate (`shape_source: !GroundTruth {latency, noise}`), with this project's controller
+(which predicts the shape now from a late one, docs/method.md 3.5) and the paper's (which does
+not) (64 runs): how much of a camera's delay and error the loop tolerates.
 """
 
 from pathlib import Path
@@ -37,8 +38,7 @@ def make_runs(maker: RunMaker, **options) -> list[RunSpec]:
     return [
         maker.spec(
             scenario,
-            controller_sections(rate)
-            | {"shape_source": {"latency": latency, "noise": noise, "seed": 0}},
+            _sections(rate) | {"shape_source": {"latency": latency, "noise": noise, "seed": 0}},
             f"{controller}/{scenario}/latency{latency:g}/noise{noise * 1e3:g}mm",
             controller=controller,
             latency_s=latency,
@@ -49,6 +49,14 @@ def make_runs(maker: RunMaker, **options) -> list[RunSpec]:
         for latency in LATENCIES_S
         for noise in NOISES_M
     ]
+
+
+def _sections(rate: float | None) -> dict:
+    """The controller's override: ours compensates the latency; the paper's does not."""
+    sections = controller_sections(rate)
+    if rate is not None:
+        sections["controller"] = {**sections["controller"], "compensate_latency": False}
+    return sections
 
 
 def report(summaries: list[dict], limits: dict, out: Path, meta: dict) -> tuple[str, list]:
@@ -62,8 +70,10 @@ def report(summaries: list[dict], limits: dict, out: Path, meta: dict) -> tuple[
         "give them. The control period is 1 s. The quasi-static mass-spring plant moves the "
         "grippers and settles half a period after each control tick, so on it a latency below "
         "0.5 s changes nothing, and one in [0.5, 1.5) s makes every solve see the shape of the "
-        "step before. e_mean is measured on the true points; ✗ marks a run that did not "
-        "converge (its outcome says why).",
+        "step before. Ours predicts the shape now from the late one and the gripper motion "
+        "since it was measured (docs/method.md 3.5, `controller.compensate_latency`); the "
+        "paper's controller uses the late shape as it is. e_mean is measured on the true "
+        "points; ✗ marks a run that did not converge (its outcome says why).",
         "",
         "![e_mean against latency](shape_latency.png)",
         "",
