@@ -56,6 +56,10 @@ CONVERGING_SHAPE_TIMEOUT_S = 2.0
 # controller's clock by more than half this, are ignored. Longer than the shapes' default, so
 # a dead camera, not a late status, trips the dead-camera test. The default's own trip is a
 # reliability case.
+# Under that load the converging run can still fail, and rightly: frames then come up to a
+# control period late, the shapes on DLO_POINTS carry no capture time yet, so the controller
+# cannot predict the shape now (docs/method.md 3.5; study shape-latency), and the loop wanders
+# until the emulated driver's external-torque stop ends it.
 STATUS_TIMEOUT_S = 1.0
 SHAPE_HELD_S = 0.05  # The controller's hold before it exits on a fault (simulation.py), s.
 
