@@ -175,7 +175,7 @@ class ShapeController(LeafSystem):
         memory = context.get_abstract_state(self._memory_index).get_value()
         correction = self._correction(memory, measured, measured_at, target)
         points = measured
-        if measured_at is not poses:  # The shape now: the measured one moved on by the model.
+        if self._shape_time_port is not None:  # The shape now: the measured one moved on.
             points = measured + (
                 correction
                 + diminishing_rigidity_jacobian(
