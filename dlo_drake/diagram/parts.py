@@ -82,6 +82,8 @@ class Plant:
     Attributes:
         command: input ``gripper_velocity_command`` (6) in m/s and rad/s.
         dlo_points: output, the DLO's N' points (2N') in m.
+        shape_time: output, when ``dlo_points`` was measured (1,), s on the diagram's clock, or
+            None (a simulated plant's points are of now).
         gripper_poses: output [x1, y1, phi1, x2, y2, phi2] in m and rad.
         settled_initial_points: () -> the shape the DLO settled to at start, (N', 2) in m
             (with real arms: the measured one, known once connected).
@@ -102,6 +104,7 @@ class Plant:
     gripper_poses: OutputPort
     settled_initial_points: typing.Callable[[], np.ndarray]
     dlo_height: float = 0.0
+    shape_time: OutputPort | None = None
     scene: OutputPort | None = None
     camera: PlantCamera | None = None
     joint_limit_status: OutputPort | None = None

@@ -108,6 +108,7 @@ def add_iiwa_lcm(builder: DiagramBuilder, request: PlantRequest) -> Plant:
     return Plant(
         command=system.GetInputPort("gripper_velocity_command"),
         dlo_points=system.GetOutputPort("dlo_points"),
+        shape_time=system.GetOutputPort("shape_time") if interface.timed_shapes else None,
         gripper_poses=system.GetOutputPort("gripper_poses"),
         settled_initial_points=lambda: interface.settled_initial_points,
         dlo_height=scenario.plant.clamp_height,

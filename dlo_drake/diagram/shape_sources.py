@@ -11,11 +11,12 @@ from dlo_drake.perception.vfp_system import VfpShapeSource
 
 
 def add_ground_truth(builder: DiagramBuilder, request: ShapeSourceRequest) -> ShapeSource:
-    """`!GroundTruth`: the loop sees the true points (nothing is added), or, with a latency or
-    noise, them as the `LatePoints` sensor reports them."""
+    """`!GroundTruth`: the loop sees the true points (nothing is added; with the time a
+    measuring plant gives them), or, with a latency or noise, them as the `LatePoints` sensor
+    reports them."""
     config = request.scenario.shape_source
     if config.ideal:
-        return ShapeSource(dlo_points=request.true_points)
+        return ShapeSource(dlo_points=request.true_points, shape_time=request.plant.shape_time)
     sensor = builder.AddNamedSystem(
         "late_points",
         LatePoints(request.true_points.size(), config.latency, config.noise, config.seed),

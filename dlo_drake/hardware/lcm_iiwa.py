@@ -8,11 +8,15 @@ the wrong size: here a status that does not decode, has the wrong size, holds po
 the joint limits, is a duplicate or older than the last one used, or jumps further than the
 velocity limits allow, is ignored and counted, and never reaches the controller; when no usable
 status arrives for `status_timeout` the watchdog stops the arms. The DLO points come from the
-shape channel (drake.lcmt_scope, see lcm_io). Clamp poses are computed from the measured joint
-positions by forward kinematics on the project's model; the same differential IK as the
-simulated arms turns gripper commands into joint commands, and the safety module sits between
+shape channel (drake.lcmt_scope, see lcm_io), stamped by default with their frames' capture time
+(`shape_stamps`): then exported with it as ``shape_time`` (s on this diagram's clock), so that the
+controller predicts the shape now from a late one, and ignored when stale. Clamp poses are computed
+from the measured joint positions by forward kinematics on the project's model; the same
+differential IK as the simulated arms turns gripper commands into joint commands, and the safety
+module sits between
 (dlo_drake.hardware.safety). The interface exports the simulated plants' ports
-(`gripper_velocity_command` in, `dlo_points`, `gripper_poses` out) plus `fault`.
+(`gripper_velocity_command` in, `dlo_points`, `gripper_poses` out) plus `fault` (and
+`shape_time`).
 
 Layouts: a drake-iiwa-driver per arm (`driver_num_robots: 1`, channels with the left and
 right suffixes), or one driver run with `--num_robots 2` for both arms (`driver_num_robots: 2`:
@@ -52,12 +56,14 @@ from dlo_drake.hardware.lcm_io import (
     joint_motion_problem,
     wait_for_streams,
 )
+from dlo_drake.hardware.message_stream import Problem
 from dlo_drake.hardware.safety import (
     GripperCommandSafety,
     GripperLimits,
     JointCommandSafety,
     LinkWatchdog,
 )
+from dlo_drake.hardware.shape_stamps import CLOCK_TOLERANCE_S, capture_age_problem
 from dlo_drake.plants.arm_command_path import ArmCommandPath
 from dlo_drake.plants.arm_rig import ArmModel, arm_models, load_directives
 from dlo_drake.plants.clamp_pose_sensor import planar_pose
@@ -228,9 +234,9 @@ class IiwaLcmInterface:
                 lcm_url,
                 config.shape_channel,
                 lcmt_scope,
-                lambda message: dlo_points_problem(message, params.num_points),
+                lambda message: _shape_problem(message, params.num_points, config),
                 period,
-                clock_slack=0.5 * config.shape_timeout,
+                clock_slack=_shape_clock_slack(config),
             ),
         )
         self._first_links = None
@@ -353,6 +359,9 @@ class IiwaLcmInterface:
             gripper_safety.GetInputPort("gripper_velocity_command"), "gripper_velocity_command"
         )
         builder.ExportOutput(decoder.get_output_port(), "dlo_points")
+        self.timed_shapes = config.shape_stamps == "capture"
+        if self.timed_shapes:
+            builder.ExportOutput(self._shape_input.GetOutputPort("sent_at"), "shape_time")
         builder.ExportOutput(sensor.get_output_port(), "gripper_poses")
         builder.ExportOutput(watchdog.GetOutputPort("fault"), "fault")
         self._export_log_ports(builder, decoders)
@@ -443,6 +452,24 @@ class IiwaLcmInterface:
         return self._watchdog.fault_message(
             self.diagram.GetSubsystemContext(self._watchdog, context)
         )
+
+
+def _shape_clock_slack(config) -> float:
+    """How far a shape's utime may advance beyond the time between two arrivals, s. Capture
+    stamps advance faster when a late frame is followed by a prompt one: by up to the range of
+    the ages the stale check lets through, shape_timeout plus the clock tolerance."""
+    if config.shape_stamps == "capture":
+        return config.shape_timeout + CLOCK_TOLERANCE_S
+    return 0.5 * config.shape_timeout
+
+
+def _shape_problem(message: lcmt_scope, num_points: int, config) -> Problem | None:
+    """Why a shape message cannot be used: its content (`dlo_points_problem`), or, with
+    capture stamps, its age (`shape_stamps.capture_age_problem`)."""
+    problem = dlo_points_problem(message, num_points)
+    if problem is None and config.shape_stamps == "capture":
+        return capture_age_problem(message.utime, config.shape_timeout)
+    return problem
 
 
 def _link_labels(status_inputs: list[LcmMessageInput], arms: list[ArmModel]) -> dict[str, str]:

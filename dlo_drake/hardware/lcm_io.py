@@ -181,9 +181,14 @@ class LcmMessageInput(LeafSystem):
         - since_used
         - safety_events
         - used_arrival
+        - sent_at
 
     ``message`` (abstract) is the latest used message; ``received_at`` the time (s, on this
-    diagram's clock) it was handled, -1 before any; ``counts`` [used, ignored];
+    diagram's clock) it was handled, -1 before any; ``sent_at`` its utime on this diagram's
+    clock (s): ``received_at`` less its age by this computer's system clock when it was used,
+    ``time.time() - utime * 1e-6``, so meaningful only for a sender that stamps with a system
+    clock synchronised with this one (µs since the Unix epoch, as drake-iiwa-driver and
+    `camera-shapes` do), NaN before any; ``counts`` [used, ignored];
     ``since_used`` (abstract str) what arrived since the latest used message (LinkState);
     ``safety_events`` (abstract) a safety.SafetyTally "ignored: <kind>" per kind of ignored
     message (time unknown: NaN; the reason the latest problem's when it is of that kind).
@@ -226,6 +231,7 @@ class LcmMessageInput(LeafSystem):
         self._lcm.Subscribe(channel, self._receive)
         self._state_index = self.DeclareAbstractState(AbstractValue.Make(LinkState()))
         self._received_index = self.DeclareDiscreteState(np.array([-1.0]))
+        self._sent_index = self.DeclareDiscreteState(np.array([np.nan]))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._poll)
         ticket = {self.abstract_state_ticket(self._state_index)}
         self.DeclareAbstractOutputPort(
@@ -235,6 +241,7 @@ class LcmMessageInput(LeafSystem):
             prerequisites_of_calc=ticket,
         )
         self.DeclareStateOutputPort("received_at", self._received_index)
+        self.DeclareStateOutputPort("sent_at", self._sent_index)
         self.DeclareVectorOutputPort(
             "counts",
             2,
@@ -302,6 +309,7 @@ class LcmMessageInput(LeafSystem):
         )
         context.get_mutable_abstract_state(self._state_index).set_value(link)
         context.SetDiscreteState(self._received_index, [context.get_time()])
+        context.SetDiscreteState(self._sent_index, [_sent_at(context.get_time(), link)])
 
     def _receive(self, data: bytes) -> None:
         now = time.monotonic()
@@ -386,6 +394,14 @@ class LcmMessageInput(LeafSystem):
         state.get_mutable_abstract_state(self._state_index).set_value(link)
         if link.used > before.used:
             state.get_mutable_discrete_state(self._received_index).SetFromVector([now])
+            state.get_mutable_discrete_state(self._sent_index).SetFromVector([_sent_at(now, link)])
+
+
+def _sent_at(now: float, link: LinkState) -> float:
+    """The used message's utime on the diagram's clock, s, at diagram time `now` (see
+    `LcmMessageInput`); NaN before any."""
+    used = link.stream.used
+    return np.nan if used is None else now - (time.time() - used.utime * 1e-6)
 
 
 def wait_for_streams(
@@ -413,7 +429,9 @@ def wait_for_streams(
 
 
 class DloPointsPublisher(LeafSystem):
-    """Publishes ``dlo_points`` (2N, m) as lcmt_scope on a channel every ``period`` seconds.
+    """Publishes ``dlo_points`` (2N, m) as lcmt_scope on a channel every ``period`` seconds,
+    stamped with the system clock (µs since the epoch): the points are of now, as a camera
+    stamps its frame's capture (`shape_stamps.py`).
 
     Args:
         lcm_url: the LCM URL.
@@ -430,5 +448,5 @@ class DloPointsPublisher(LeafSystem):
         self.DeclarePeriodicPublishEvent(period, 0.0, self._publish)
 
     def _publish(self, context):
-        data = encode_dlo_points(self._points.Eval(context), round(context.get_time() * 1e6))
+        data = encode_dlo_points(self._points.Eval(context), round(time.time() * 1e6))
         self._lcm.Publish(self._channel, data)

@@ -69,6 +69,10 @@ class IiwaSim(ArmsConfig):
     (`dlo: multibody`) the physical cable is welded to the tools in the arms' plant."""
 
 
+# What the shape channel's utime can be (IiwaLcm.shape_stamps).
+SHAPE_STAMPS = ("capture", "arrival")
+
+
 @dataclasses.dataclass
 class IiwaLcm(ArmsConfig):
     """`plant: !IiwaLcm {...}`, two real iiwa arms over LCM, drake-iiwa-driver protocol
@@ -81,6 +85,10 @@ class IiwaLcm(ArmsConfig):
     startup_timeout: float = 5.0  # Wait this long for every link's first message, s.
     status_timeout: float = 0.1  # Stop (hold position) after this long without a status, s.
     shape_timeout: float = 0.5  # Stop (hold position) after this long without a shape, s.
+    # What the shapes' utime is: "capture" (the frame's capture time on a synchronised system
+    # clock: late shapes are predicted, stale ones ignored) or "arrival" (an ordering stamp);
+    # see dlo_drake.hardware.shape_stamps.
+    shape_stamps: str = "capture"
     joint_limit_margin: float = 0.05  # Commands stay this far inside the joint limits, rad.
     # The clamp points stay in [x_min, x_max, y_min, y_max], m.
     workspace: list[float] = dataclasses.field(default_factory=lambda: [-0.3, 1.0, -0.8, 0.8])
@@ -115,6 +123,9 @@ class IiwaLcm(ArmsConfig):
             value = getattr(self, key)
             if not (math.isfinite(value) and value >= 0):
                 return f"{field}.{key}: expected a finite number of seconds >= 0, got {value!r}"
+        if self.shape_stamps not in SHAPE_STAMPS:
+            expected = " or ".join(SHAPE_STAMPS)
+            return f"{field}.shape_stamps: expected {expected}, got {self.shape_stamps!r}"
         if self.driver_num_robots not in (1, 2):
             return (
                 f"{field}.driver_num_robots: expected 1 (a driver per arm) or 2 (one driver), "

@@ -111,10 +111,12 @@ def test_construction_does_not_wait_and_connect_names_the_silent_channel():
         ("driver_num_robots: 3", "plant.driver_num_robots"),
         ("start_command_guard: -0.1", "plant.start_command_guard"),
         ("start_command_margin: .nan", "plant.start_command_margin"),
+        ("shape_stamps: epoch", "plant.shape_stamps"),
     ],
 )
 def test_the_start_up_fields_are_validated(fields, named):
-    """A driver layout other than 1 or 2 and a negative or non-finite wait are named."""
+    """A driver layout other than 1 or 2, a negative or non-finite wait and an unknown kind of
+    shape stamp are named."""
     from dlo_drake.scenario import ScenarioError, load_scenario
 
     with pytest.raises(ScenarioError, match=named):
