@@ -1,14 +1,19 @@
 """A camera process for the real arms: frames from a camera (or a video, a folder, LCM images)
 through the VFP, published as the DLO's shape on LCM for `plant: !IiwaLcm`.
 
-    frame source ──color_image──▶ VfpShapeSource ──dlo_points, shape_valid──▶ ShapePublisher
+    frame source ──color_image, frame_time──▶ VfpShapeSource ──dlo_points, shape_valid,
+                                                               shape_time──▶ ShapePublisher
 
-Only fresh, valid shapes are published (as drake.lcmt_scope on the scenario's shape channel,
-utime on the diagram's clock, which runs at real time): when frames stop or the VFP fails,
-nothing is sent, so the controller's shape watchdog (`plant.shape_timeout`) holds the arms.
+Each frame's valid shape is published once (as drake.lcmt_scope on the scenario's shape
+channel), stamped with the frame's capture time on the system clock (utime, µs since the Unix
+epoch; `plant: !IiwaLcm {shape_stamps: capture}` predicts the shape now from it): when frames
+stop or the VFP fails, nothing is sent, so the controller's shape watchdog
+(`plant.shape_timeout`) holds the arms.
 """
 
 import dataclasses
+import math
+import time
 
 import numpy as np
 from pydrake.lcm import DrakeLcm
@@ -26,7 +31,10 @@ from dlo_drake.perception.vfp_system import VfpShapeSource
 
 class ShapePublisher(LeafSystem):
     """Every ``period`` s, publishes ``dlo_points`` (2N, m) as lcmt_scope on `channel` when
-    ``shape_valid`` is 1.0; counts what it published and what it held back.
+    ``shape_valid`` is 1.0 and its ``shape_time`` (s on the diagram's clock, which runs at real
+    time) is newer than the last one published, stamped with that time on the system clock
+    (µs since the epoch); counts what it published and the ticks it held back (no valid
+    shape).
 
     .. pydrake_system::
 
@@ -34,6 +42,7 @@ class ShapePublisher(LeafSystem):
         input_ports:
         - dlo_points
         - shape_valid
+        - shape_time
     """
 
     def __init__(self, lcm: DrakeLcm, channel: str, num_points: int, period: float):
@@ -41,16 +50,23 @@ class ShapePublisher(LeafSystem):
         self._lcm, self._channel = lcm, channel
         self._points = self.DeclareVectorInputPort("dlo_points", 2 * num_points)
         self._valid = self.DeclareVectorInputPort("shape_valid", 1)
+        self._time = self.DeclareVectorInputPort("shape_time", 1)
         self.published = 0
         self.held_back = 0
+        self._last_published = -math.inf  # The shape_time of the last shape published, s.
         self.DeclarePeriodicPublishEvent(period, 0.0, self._publish)
 
     def _publish(self, context):
         if self._valid.Eval(context)[0] < 0.5:
             self.held_back += 1
             return
-        utime = round(context.get_time() * 1e6)
+        shape_time = float(self._time.Eval(context)[0])
+        if shape_time <= self._last_published:
+            return  # This frame's shape went out already.
+        age = context.get_time() - shape_time
+        utime = round((time.time() - age) * 1e6)
         self._lcm.Publish(self._channel, encode_dlo_points(self._points.Eval(context), utime))
+        self._last_published = shape_time
         self.published += 1
 
 
@@ -111,8 +127,9 @@ def build_camera_shape_process(
     publisher = builder.AddNamedSystem(
         "publisher", ShapePublisher(lcm, channel, params.num_points, period)
     )
-    builder.Connect(source.GetOutputPort("color_image"), vfp.GetInputPort("color_image"))
-    for port in ("dlo_points", "shape_valid"):
+    for port in ("color_image", "frame_time"):
+        builder.Connect(source.GetOutputPort(port), vfp.GetInputPort(port))
+    for port in ("dlo_points", "shape_valid", "shape_time"):
         builder.Connect(vfp.GetOutputPort(port), publisher.GetInputPort(port))
     diagram = builder.Build()
     diagram.set_name("camera_shape_process")

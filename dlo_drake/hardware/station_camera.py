@@ -8,9 +8,10 @@ in the station's process, it would stop the arms' status past the controller's 1
 watchdog. So the station only writes a snapshot of what the camera sees (its time, the plant's
 joint positions and the DLO points) into shared memory every frame period
 (`SceneSnapshotWriter`); the camera process poses a copy of the scene (`StationScene`) from
-the newest snapshot, renders it, stamps the frame with the snapshot's time (µs, the station's
-clock) and publishes it. A snapshot that arrives while a frame renders replaces the waiting one:
-a slow render lowers the frame rate, never the station's pace; frames arrive a render's time
+the newest snapshot, renders it, stamps the frame with the snapshot's wall-clock time (µs since the
+Unix epoch: the capture instant, as a camera driver stamps its frames) and publishes it. A snapshot
+that arrives while a frame renders replaces the waiting one: a slow render lowers the frame rate,
+never the station's pace; frames arrive a render's time
 after the instant they show, like a real camera's. The camera process runs at a lower priority
 (nice +5): on a busy machine the arms' status comes first and the frames come later or fewer.
 The frame rate and render cost are measured by `benchmarks/frame_sources.py`.
@@ -127,23 +128,24 @@ class StationScene:
 
 
 class _SharedSnapshot:
-    """The newest snapshot in shared memory: [sequence, time (s), positions, points]; `fresh`
-    is set on every write."""
+    """The newest snapshot in shared memory: [sequence, capture time (s since the Unix epoch),
+    positions, points]; `fresh` is set on every write."""
 
     def __init__(self, context, num_positions: int, num_points: int):
         self._num_positions = num_positions
         self._values = context.Array("d", 2 + num_positions + 2 * num_points)
         self.fresh = context.Event()
 
-    def write(self, time_s: float, positions: np.ndarray, points: np.ndarray) -> None:
+    def write(self, captured_s: float, positions: np.ndarray, points: np.ndarray) -> None:
         with self._values.get_lock():
             self._values[0] += 1
-            self._values[1] = time_s
+            self._values[1] = captured_s
             self._values[2:] = np.concatenate([positions, points]).tolist()
         self.fresh.set()
 
     def read(self) -> tuple[int, float, np.ndarray, np.ndarray]:
-        """(sequence, time in s, positions, points); sequence 0 before the first write."""
+        """(sequence, capture time in s since the epoch, positions, points); sequence 0 before
+        the first write."""
         with self._values.get_lock():
             values = np.array(self._values[:])
         split = 2 + self._num_positions
@@ -151,9 +153,9 @@ class _SharedSnapshot:
 
 
 class SceneSnapshotWriter(LeafSystem):
-    """Every ``period`` s, hands the camera process what it must render: the time, the plant's
-    positions (the first `num_positions` entries of ``plant_state``) and ``dlo_points`` (2N,
-    m). Never waits for the camera.
+    """Every ``period`` s, hands the camera process what it must render: the wall-clock time
+    (the capture instant), the plant's positions (the first `num_positions` entries of
+    ``plant_state``) and ``dlo_points`` (2N, m). Never waits for the camera.
 
     .. pydrake_system::
 
@@ -180,7 +182,7 @@ class SceneSnapshotWriter(LeafSystem):
 
     def _write(self, context):
         positions = self._state.Eval(context)[: self._num_positions]
-        self._snapshot.write(context.get_time(), positions, self._points.Eval(context))
+        self._snapshot.write(time.time(), positions, self._points.Eval(context))
 
 
 class StationCamera:
@@ -293,13 +295,13 @@ def _camera_main(snapshot, stats, stop, feed, lcm_url, directives, params, clamp
         if not snapshot.fresh.wait(_WAIT_S):
             continue
         snapshot.fresh.clear()
-        sequence, time_s, positions, points = snapshot.read()
+        sequence, captured_s, positions, points = snapshot.read()
         if sequence == rendered or stop.is_set():
             continue
         rendered = sequence
         started = time.perf_counter()
         rgba = scene.render(positions, points)
-        data = encode_image_array(rgba, round(time_s * 1e6), order="rgba", quality=feed.quality)
+        data = encode_image_array(rgba, round(captured_s * 1e6), order="rgba", quality=feed.quality)
         elapsed = time.perf_counter() - started
         # Counted before it is sent: whoever has received n frames reads stats of at least n.
         with stats.get_lock():

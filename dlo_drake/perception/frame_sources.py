@@ -18,10 +18,12 @@ Two kinds:
   the image is empty from then on, or with ``loop`` the frames start again.
 - Live (`VideoDeviceSource`, `LcmImageSource`, `RealSenseSource`): a background thread reads
   the device and keeps only the newest frame, so the diagram never waits for a camera. A frame
-  is captured when it arrives (time.monotonic; a RealSense frame's own system-clock stamp),
-  put on the diagram's clock as t - (now - arrival): with a simulator paced at real time,
-  ``max_age`` is the frame's age in wall-clock seconds. `close()` (or a ``with`` block) stops
-  the thread and releases the device; `wait_for_frame` blocks until the first frame.
+  is captured when it arrives (time.monotonic), or at its own system-clock stamp (a RealSense
+  frame's, an LCM image's ``header.utime``), put on the diagram's clock as
+  t - (now - capture) when it is first shown, and keeps that time: with a simulator paced at
+  real time, ``max_age`` is the frame's age in wall-clock seconds. `close()` (or a ``with``
+  block) stops the thread and releases the device; `wait_for_frame` blocks until the first
+  frame.
 
 `open_frame_source(uri, ...)` makes a source from a string such as ``video:0``,
 ``folder:/data/frames?fps=10``, ``lcm:DLO_CAMERA`` or ``realsense:SERIAL`` (see its

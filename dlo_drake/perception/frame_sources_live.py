@@ -18,6 +18,11 @@ from dlo_drake.perception.lcm_images import LcmImageError, decode_color_image
 _LCM_IDLE_S = 0.001  # The LCM reader's sleep between empty polls, s (its added latency).
 _REALSENSE_WAIT_MS = 500  # One wait of the RealSense reader for a frameset, ms.
 _CLOSE_TIMEOUT_S = 5.0  # How long close() waits for a reader thread to stop, s.
+# An LCM image's header.utime is its capture time on this computer's system clock when it lies
+# at most this far before its arrival, s (and CLOCK_TOLERANCE_S after it); any other stamp is
+# on a clock of its sender's, and the arrival is taken as the capture.
+_LCM_STAMP_MAX_AGE_S = 10.0
+_LCM_STAMP_TOLERANCE_S = 0.05
 
 _log = logging.getLogger("dlo_drake.perception")
 
@@ -48,9 +53,9 @@ class _LatestFrame:
             self.error = reason
         self.arrived.set()
 
-    def get(self) -> tuple[np.ndarray | None, float, str | None]:
+    def get(self) -> tuple[np.ndarray | None, float, str | None, int]:
         with self._lock:
-            return self.rgba, self.captured, self.error
+            return self.rgba, self.captured, self.error, self.count
 
 
 def _read_frames(reader, latest: _LatestFrame, stop: threading.Event, name: str) -> None:
@@ -80,6 +85,9 @@ class _LiveSource(FrameSource):
         self._reader = reader
         self._hint = hint
         self._latest = _LatestFrame()
+        # (frame count, its frame_time): a frame's time on the diagram's clock, fixed when it
+        # is first shown, so that every tick shows one frame with one time.
+        self._timed: tuple[int, float] = (0, -math.inf)
         self._stop = threading.Event()
         self._thread = threading.Thread(
             target=_read_frames,
@@ -101,13 +109,14 @@ class _LiveSource(FrameSource):
         return self._latest.get()[2]
 
     def _newest(self, context):
-        rgba, captured, error = self._latest.get()
-        frame_time = context.get_time() - (time.monotonic() - captured)
-        return (None if error else rgba), frame_time
+        rgba, captured, error, count = self._latest.get()
+        if count != self._timed[0]:
+            self._timed = (count, context.get_time() - (time.monotonic() - captured))
+        return (None if error else rgba), self._timed[1]
 
     def wait_for_frame(self, timeout: float) -> None:
         self._latest.arrived.wait(timeout)
-        _, _, error = self._latest.get()
+        error = self._latest.get()[2]
         if error is not None:
             raise FrameSourceError(f"{self.name}: {error}")
         if self._latest.count == 0:
@@ -185,19 +194,20 @@ class _LcmReader:
         self._inbox: list[tuple[bytes, float]] = []
         self._open = True
         self.rejected = 0
+        self.unclocked = 0  # Frames whose stamp is not a capture time on this clock.
         self.last_utime: int | None = None
         lcm.Subscribe(channel, self._on_message)
 
     def _on_message(self, data: bytes) -> None:
         if self._open:
-            self._inbox.append((data, time.monotonic()))
+            self._inbox.append((data, time.monotonic(), time.time()))
 
     def read(self):
         self._lcm.HandleSubscriptions(0)
         if not self._inbox:
             time.sleep(_LCM_IDLE_S)
             return None
-        data, arrived = self._inbox[-1]
+        data, arrived, arrived_wall = self._inbox[-1]
         self._inbox.clear()
         try:
             rgba, utime = decode_color_image(data)
@@ -207,7 +217,24 @@ class _LcmReader:
                 _log.warning("%s: ignored a message (more are only counted): %s", self._name, error)
             return None
         self.last_utime = utime
-        return rgba, arrived
+        return rgba, arrived - self._stamp_age(utime, arrived_wall)
+
+    def _stamp_age(self, utime: int, arrived_wall: float) -> float:
+        """How long before its arrival the frame was captured, s: by its stamp when that is on
+        this computer's system clock (µs since the epoch, within the plausible range), else 0
+        (said once)."""
+        age = arrived_wall - utime * 1e-6
+        if -_LCM_STAMP_TOLERANCE_S <= age <= _LCM_STAMP_MAX_AGE_S:
+            return max(age, 0.0)
+        if not self.unclocked:
+            _log.warning(
+                "%s: a frame's header.utime is %.3g s before its arrival, not a capture time on "
+                "this computer's clock: the arrival is taken as its capture time",
+                self._name,
+                age,
+            )
+        self.unclocked += 1
+        return 0.0
 
     def close(self):
         self._open = False
@@ -216,10 +243,12 @@ class _LcmReader:
 
 class LcmImageSource(_LiveSource):
     """Frames published as lcmt_image_array on an LCM channel (`lcm_images`: JPEG, PNG, zlib or
-    raw RGB/BGR/RGBA/BGRA/grey), by a camera driver process or the fake station. The capture
-    time is the message's arrival; a message that does not decode is dropped and counted
-    (`rejected`), never raised. Over udpm://, frames above 208 kB (raw or PNG 640x480) need
-    ``&recv_buf_size=4194304`` in the URL (see `lcm_images`); JPEG frames do not.
+    raw RGB/BGR/RGBA/BGRA/grey), by a camera driver process or the fake station. The capture time is
+    the message's ``header.utime`` when that is one on this computer's system clock (µs since the
+    epoch, up to 10 s before the arrival), else its arrival (counted: `unclocked`); a message that
+    does not decode is dropped and counted (`rejected`), never raised. Over udpm://, frames above
+    208 kB (raw or PNG 640x480) need ``&recv_buf_size=4194304`` in the URL (see `lcm_images`); JPEG
+    frames do not.
 
     Args:
         channel: the LCM channel.
@@ -252,6 +281,11 @@ class LcmImageSource(_LiveSource):
     def rejected(self) -> int:
         """Messages on the channel that did not decode to a colour image."""
         return self._reader.rejected
+
+    @property
+    def unclocked(self) -> int:
+        """Frames whose header.utime was not a capture time on this computer's clock."""
+        return self._reader.unclocked
 
     @property
     def last_utime(self) -> int | None:

@@ -78,7 +78,9 @@ class FrameShape:
 class VfpShapeSource(LeafSystem):
     """Runs the VFP on each new ``color_image`` and outputs ``dlo_points`` (2N, m) on the
     calibrated table plane: the centreline from the marked tool, in metres, sampled at chord
-    l_s from the clamp point.
+    l_s from the clamp point, and ``shape_time`` (1,), when its frame was captured: the
+    optional input ``frame_time`` (s on the diagram's clock, a frame source's), or, left
+    unconnected, now (a frame rendered at the time it is seen).
 
     A frame that fails (no frame, no marker, no cable, too short; an empty image means no new
     frame arrived) sets ``shape_valid`` to 0.0 and ``dlo_points`` keeps the last good shape:
@@ -91,9 +93,11 @@ class VfpShapeSource(LeafSystem):
         name: VfpShapeSource
         input_ports:
         - color_image
+        - frame_time
         output_ports:
         - dlo_points
         - shape_valid
+        - shape_time
 
     Args:
         calibration: pixels <-> metres on the DLO's plane.
@@ -137,9 +141,12 @@ class VfpShapeSource(LeafSystem):
             ),
             prerequisites_of_calc={self._image.ticket()},
         )
-        # [last good points (2N), 1.0 once a frame was good, failed frames so far]
+        self._frame_time = self.DeclareVectorInputPort("frame_time", 1)
+        # [last good points (2N), 1.0 once a frame was good, failed frames so far, the last
+        # good shape's time]
         self._good_index, self._failed_index = 2 * num_points, 2 * num_points + 1
-        self._memory_index = self.DeclareDiscreteState(2 * num_points + 2)
+        self._time_index = 2 * num_points + 2
+        self._memory_index = self.DeclareDiscreteState(2 * num_points + 3)
         self._last_error_index = self.DeclareAbstractState(AbstractValue.Make(""))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._record)
         shape_tickets = {self._frame_shape.ticket(), self.discrete_state_ticket(self._memory_index)}
@@ -148,6 +155,12 @@ class VfpShapeSource(LeafSystem):
         )
         self.DeclareVectorOutputPort(
             "shape_valid", 1, self._calc_valid, prerequisites_of_calc={self._frame_shape.ticket()}
+        )
+        self.DeclareVectorOutputPort(
+            "shape_time",
+            1,
+            self._calc_shape_time,
+            prerequisites_of_calc=shape_tickets | {self._frame_time.ticket(), self.time_ticket()},
         )
 
     @property
@@ -197,12 +210,27 @@ class VfpShapeSource(LeafSystem):
     def _calc_valid(self, context, output):
         output.SetAtIndex(0, 0.0 if self._frame_shape.Eval(context).points is None else 1.0)
 
+    def _captured(self, context) -> float:
+        """When the current frame was captured, s on the diagram's clock."""
+        if self._frame_time.HasValue(context):
+            return float(self._frame_time.Eval(context)[0])
+        return context.get_time()
+
+    def _calc_shape_time(self, context, output):
+        if self._frame_shape.Eval(context).points is not None:
+            output.SetAtIndex(0, self._captured(context))
+            return
+        memory = context.get_discrete_state(self._memory_index).get_value()
+        output.SetAtIndex(0, memory[self._time_index])
+
     def _record(self, context, state):
         shape = self._frame_shape.Eval(context)
         memory = state.get_mutable_discrete_state(self._memory_index)
         if shape.points is not None:
             failed = memory.GetAtIndex(self._failed_index)
-            memory.SetFromVector(np.concatenate([shape.points, [1.0, failed]]))
+            memory.SetFromVector(
+                np.concatenate([shape.points, [1.0, failed, self._captured(context)]])
+            )
         else:
             memory.SetAtIndex(self._failed_index, memory.GetAtIndex(self._failed_index) + 1.0)
             state.get_mutable_abstract_state(self._last_error_index).set_value(shape.error)

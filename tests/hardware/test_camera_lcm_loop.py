@@ -30,8 +30,6 @@ from drake import lcmt_iiwa_command, lcmt_image_array, lcmt_scope
 from processes import boost_priority
 from pydrake.lcm import DrakeLcm
 
-from dlo_drake.scenario import IiwaLcm
-
 ROOT = Path(__file__).parents[2]
 LCM_FILE = ROOT / "diagrams" / "iiwa_lcm.yaml"
 CAMERA_CHANNEL, TRUTH_CHANNEL, SHAPE_CHANNEL = "DLO_CAMERA", "DLO_TRUTH", "DLO_POINTS"
@@ -45,21 +43,19 @@ STILL_SHAPES = 5  # Shapes compared with the truth while the cable lies still, b
 # the final U, the tilted view's bias along a curved cable; in-process, iiwa_camera.yaml's U1
 # has 2.8 and 4.7 mm).
 STILL_MEAN_TOLERANCE, STILL_MAX_TOLERANCE = 0.005, 0.008
-# The converging run's shape watchdog, s. The default 0.5 s suits a 10 Hz camera; these frames
-# come at 5 Hz from a CPU render sharing 2 cores with three processes and whatever else runs
-# (the camera process runs at a lower priority than the arms), and on a loaded machine frames
-# came over a second apart. The shape watchdog's own test keeps the default.
-CONVERGING_SHAPE_TIMEOUT_S = 2.0
+# The shape watchdog (and the oldest shape used) of every run here, s, and camera-shapes'
+# --max-age. The default 0.5 s suits a real camera (frames tens of ms old on arrival). The
+# shapes carry their frames' capture time (shape_stamps: capture), and these frames come from
+# a CPU render at 5 Hz sharing 2 cores with three processes and whatever else runs (the camera
+# process at a lower priority than the arms): each is 0.2 to 0.6 s old when it arrives, and on
+# a loaded machine frames came over a second apart. The controller predicts the shape now from
+# these late ones (docs/method.md 3.5; study shape-latency).
+SHAPE_TIMEOUT_S = 2.0
 # The status watchdog of every run here, s: the default 0.1 s, and 0.4 s, tripped when the
 # machine was loaded (`make stress-test`: four processes beside two busy loops on 2 cores): a
 # station that stalls catches up faster than real time, and its statuses, ahead of the
-# controller's clock by more than half this, are ignored. Longer than the shapes' default, so
-# a dead camera, not a late status, trips the dead-camera test. The default's own trip is a
+# controller's clock by more than half this, are ignored. The default's own trip is a
 # reliability case.
-# Under that load the converging run can still fail, and rightly: frames then come up to a
-# control period late, the shapes on DLO_POINTS carry no capture time yet, so the controller
-# cannot predict the shape now (docs/method.md 3.5; study shape-latency), and the loop wanders
-# until the emulated driver's external-torque stop ends it.
 STATUS_TIMEOUT_S = 1.0
 SHAPE_HELD_S = 0.05  # The controller's hold before it exits on a fault (simulation.py), s.
 
@@ -184,9 +180,10 @@ class Pipeline:
     url: str
 
     def run(self, out: Path, plant_overrides: str = "") -> Process:
-        """The controller on U1, with `STATUS_TIMEOUT_S` and the given `!IiwaLcm` fields
-        (YAML flow, e.g. "shape_timeout: 2.0")."""
-        fields = ", ".join(filter(None, (f"status_timeout: {STATUS_TIMEOUT_S}", plant_overrides)))
+        """The controller on U1, with `STATUS_TIMEOUT_S`, `SHAPE_TIMEOUT_S` and the given
+        `!IiwaLcm` fields (YAML flow, e.g. "joint_limit_margin: 0.1")."""
+        timeouts = f"status_timeout: {STATUS_TIMEOUT_S}, shape_timeout: {SHAPE_TIMEOUT_S}"
+        fields = ", ".join(filter(None, (timeouts, plant_overrides)))
         args = ("run", LCM_FILE, "--scenario", "U1", "--lcm-url", self.url, "--out", out)
         override = f"{{plant: !IiwaLcm {{{fields}}}}}"
         return Process("run", out / "run.log", (*args, "--quiet", "--override", override))
@@ -242,6 +239,8 @@ def camera_pipeline(out: Path, offset: int):
                 RENDERED_VFP,
                 "--rate",
                 CAMERA_RATE,
+                "--max-age",
+                SHAPE_TIMEOUT_S,
             ),
         )
         processes.append(shapes)
@@ -300,7 +299,7 @@ def converging_run(out: Path, offset: int) -> dict:
     with camera_pipeline(out, offset) as pipeline:
         bus = pipeline.bus
         before = still_errors(bus, 0.0, time.monotonic())
-        run = pipeline.run(out, f"shape_timeout: {CONVERGING_SHAPE_TIMEOUT_S}")
+        run = pipeline.run(out)
         bus.wait(lambda: run.process.poll() is not None, 300.0, "end of the run", run)
         bus.poll(0.5)  # The arms come to rest on the last command.
         rested, count = time.monotonic(), bus.count(SHAPE_CHANNEL)
@@ -348,9 +347,9 @@ def test_u1_converges_through_the_station_camera(tmp_path):
 @pytest.mark.slow
 def test_a_dead_camera_process_trips_the_shape_watchdog_and_the_arms_hold(tmp_path):
     """camera-shapes killed mid-run (SIGKILL): the controller exits 3 (after the last shape,
-    0.5 s of watchdog, then the summary and the log: a few seconds on a loaded machine), its
-    summary's fault names DLO_POINTS, and every command from the trip on holds the joints where
-    they were."""
+    SHAPE_TIMEOUT_S of watchdog, then the summary and the log: a few seconds on a loaded
+    machine), its summary's fault names DLO_POINTS, and every command from the trip on holds
+    the joints where they were."""
     with camera_pipeline(tmp_path, 1) as pipeline:
         bus = pipeline.bus
         run = pipeline.run(tmp_path)
@@ -364,7 +363,7 @@ def test_a_dead_camera_process_trips_the_shape_watchdog_and_the_arms_hold(tmp_pa
         bus.poll(0.3)  # The last commands in flight.
         assert run.process.returncode == 3, run.tail()
         assert SHAPE_CHANNEL in run.output()
-        assert stopped_after < IiwaLcm().shape_timeout + 10.0
+        assert stopped_after < SHAPE_TIMEOUT_S + 10.0
         clean_exit(pipeline.station, 0)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["outcome"] == "fault" and SHAPE_CHANNEL in summary["reason"]

@@ -1,12 +1,16 @@
+import time
+
 import cv2
 import numpy as np
 from drake import lcmt_scope
 from pydrake.lcm import DrakeLcm
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from dlo_drake.dlo import DLO1
 from dlo_drake.hardware.shape_publisher import (
+    ShapePublisher,
     build_camera_shape_process,
     run_camera_shape_process,
 )
@@ -30,10 +34,36 @@ def write_frame(points: np.ndarray, path) -> None:
     cv2.imwrite(str(path), np.ascontiguousarray(rgba[:, :, 2::-1]))
 
 
+def test_a_shape_is_stamped_with_its_capture_on_the_system_clock_and_sent_once():
+    """A shape captured 0.3 s before the first tick (t = 5.0, shape_time 4.7) goes out
+    stamped 0.3 s before the system clock's now; at the next ticks, with the same shape_time,
+    nothing goes out."""
+    lcm = DrakeLcm("memq://")
+    received = []
+    lcm.Subscribe("DLO_POINTS", lambda data: received.append(lcmt_scope.decode(data)))
+    builder = DiagramBuilder()
+    publisher = builder.AddSystem(ShapePublisher(lcm, "DLO_POINTS", 2, 0.1))
+    for port, value in (("dlo_points", [0.0, 0.0, 0.1, 0.0]), ("shape_valid", [1.0])):
+        source = builder.AddSystem(ConstantVectorSource(value))
+        builder.Connect(source.get_output_port(), publisher.GetInputPort(port))
+    shape_time = builder.AddSystem(ConstantVectorSource([4.7]))
+    builder.Connect(shape_time.get_output_port(), publisher.GetInputPort("shape_time"))
+    simulator = Simulator(builder.Build())
+    simulator.get_mutable_context().SetTime(5.0)
+    before = time.time()
+    simulator.AdvanceTo(5.25)  # Publishes at 5.0, 5.1 and 5.2.
+    after = time.time()
+    while lcm.HandleSubscriptions(0) > 0:
+        pass
+    assert len(received) == 1 and publisher.published == 1
+    assert before - 0.3 <= received[0].utime * 1e-6 <= after - 0.3 + 1e-6
+
+
 def test_frames_become_shapes_on_lcm_and_a_failed_frame_sends_nothing(tmp_path):
-    """Three frames, one period each: a U, a frame without the cable's marker (blank table),
-    an S; then the folder ends. Only the U and the S are published, each within 3 mm mean of
-    its true points; the blank frame and the frames after the end are held back."""
+    """Three frames, two publishing periods each: a U, a frame without the cable's marker
+    (blank table), an S; then the folder ends. Only the U and the S are published, once each,
+    in order, each within 3 mm mean of its true points; the blank frame and the frames after
+    the end are held back."""
     shapes = [
         family_shape("U", DLO1.length, DLO1.num_points, translation=(0.1, 0.0)),
         None,
@@ -55,14 +85,16 @@ def test_frames_become_shapes_on_lcm_and_a_failed_frame_sends_nothing(tmp_path):
         DLO1,
         lcm=lcm,
         channel="DLO_POINTS",
-        period=0.1,
+        period=0.05,
         clamp_offset=0.5 * DLO1.diameter,
     )
-    run_camera_shape_process(process, 0.55, realtime_rate=0.0)  # publishes at 0, 0.1, ..., 0.5
+    started = time.time()
+    run_camera_shape_process(process, 0.575, realtime_rate=0.0)  # publishes at 0, 0.05, ...
     while lcm.HandleSubscriptions(0) > 0:
         pass
-    assert [round(m.utime * 1e-5) for m in received] == [0, 2]
-    assert (process.publisher.published, process.publisher.held_back) == (2, 4)
+    assert len(received) == 2
+    assert started <= received[0].utime * 1e-6 < received[1].utime * 1e-6 <= time.time()
+    assert (process.publisher.published, process.publisher.held_back) == (2, 8)
     for message, truth in zip(received, (shapes[0], shapes[2]), strict=True):
         estimate = np.array(message.value).reshape(-1, 2)
         assert np.linalg.norm(estimate - truth, axis=1).mean() < 0.003

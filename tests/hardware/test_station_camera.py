@@ -65,17 +65,22 @@ def test_feed_rejects_a_bad_rate_or_channel():
 
 def test_station_publishes_frames_of_its_scene_and_the_truth_elsewhere():
     """With a camera the station sends JPEG frames of its scene (within 3 grey levels mean of
-    the in-process render of the same state: the arms hold without commands), stamped on its
-    clock at multiples of the frame period; the true points go to the truth channel and
-    nothing to the shape channel. Closing it ends the camera process with exit code 0."""
+    the in-process render of the same state: the arms hold without commands), each stamped with
+    its capture instant on the system clock (µs since the epoch: after the station started,
+    before the frame arrived, later than the frame before); the true points go to the truth
+    channel and nothing to the shape channel. Closing it ends the camera process with exit
+    code 0."""
     frame, _, points = station_frame_and_state()
     params, initial = u1()
     config, url = IiwaLcm(), free_udpm_url()
     listener = DrakeLcm(url)
     received = {"DLO_CAMERA": [], "DLO_TRUTH": [], config.shape_channel: []}
     for channel, messages in received.items():
-        listener.Subscribe(channel, messages.append)
+        listener.Subscribe(channel, lambda data, messages=messages: messages.append(data))
+    arrivals = []  # The system clock when each frame was handled, s.
+    listener.Subscribe("DLO_CAMERA", lambda data: arrivals.append(time.time()))
     feed = CameraFeed(rate=5.0)
+    started = time.time()
     with FakeStation(
         config, params, initial, feed, truth_channel="DLO_TRUTH", lcm_url=url
     ) as station:
@@ -87,12 +92,15 @@ def test_station_publishes_frames_of_its_scene_and_the_truth_elsewhere():
     assert station.camera.exitcode == 0
     assert len(received["DLO_CAMERA"]) >= 3, stats
     assert received[config.shape_channel] == []
-    for data in received["DLO_CAMERA"]:
+    captured = []
+    for data, arrived in zip(received["DLO_CAMERA"], arrivals, strict=True):
         rgba, utime = decode_color_image(data)
         compression = lcmt_image_array.decode(data).images[0].compression_method
         assert compression == lcmt_image.COMPRESSION_METHOD_JPEG
         assert np.mean(np.abs(rgba[:, :, :3].astype(int) - frame[:, :, :3])) < 3.0
-        assert utime % round(1e6 / feed.rate) == 0
+        assert started <= utime * 1e-6 <= arrived
+        captured.append(utime)
+    assert np.all(np.diff(captured) > 0)
     truth = lcmt_scope.decode(received["DLO_TRUTH"][-1])
     np.testing.assert_allclose(truth.value, points, atol=1e-6)
     assert stats.frames >= len(received["DLO_CAMERA"]) and stats.snapshots >= stats.frames

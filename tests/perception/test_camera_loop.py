@@ -67,7 +67,7 @@ def test_vfp_on_rendered_frames(family, position):
             period=1.0,
         )
     )
-    builder.Connect(sensor.GetOutputPort("color_image"), vfp.get_input_port())
+    builder.Connect(sensor.GetOutputPort("color_image"), vfp.GetInputPort("color_image"))
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     estimate = (
@@ -139,6 +139,26 @@ def test_a_failed_frame_keeps_the_last_good_shape_and_is_not_valid():
     assert source.last_error(context).split(":")[0].endswith("Error")  # the VFP's typed error
     image.FixValue(context, good)
     assert valid.Eval(context)[0] == 1.0
+
+
+def test_shape_time_is_the_frame_capture_and_a_failed_frame_keeps_the_good_one():
+    """Unconnected frame_time: the shape is of now. Connected: shape_time is the frame's
+    capture time, and after a failed frame (none arrived) that of the last good shape."""
+    good = rendered_frame(family_shape("U", DLO1.length, DLO1.num_points, translation=(0.1, 0)))
+    source = vfp_source()
+    simulator = Simulator(source)
+    context = simulator.get_mutable_context()
+    image, frame_time = source.GetInputPort("color_image"), source.GetInputPort("frame_time")
+    shape_time = source.GetOutputPort("shape_time")
+    image.FixValue(context, good)
+    context.SetTime(2.0)
+    assert shape_time.Eval(context)[0] == 2.0
+    frame_time.FixValue(context, [1.7])
+    assert shape_time.Eval(context)[0] == 1.7
+    simulator.AdvanceTo(2.5)  # the tick at 2.0 records the good shape and its time
+    image.FixValue(context, ImageRgba8U(0, 0))
+    frame_time.FixValue(context, [2.4])
+    assert shape_time.Eval(context)[0] == 1.7
 
 
 def test_no_shape_from_the_first_frame_is_a_shape_source_error():

@@ -247,6 +247,27 @@ def test_lcm_source_is_empty_until_a_frame_then_shows_the_newest():
         np.testing.assert_array_equal(rgba, cv2.cvtColor(marked(2), cv2.COLOR_BGR2RGBA))
 
 
+def test_lcm_frame_time_is_its_capture_stamp_on_the_system_clock():
+    """A frame stamped with its capture on this computer's clock 0.3 s before it was sent is
+    0.3 s old on arrival (frame_time says so, at every later tick too); a stamp on another
+    clock (utime 7 us: 56 years old) is counted as unclocked, and its arrival is its
+    capture."""
+    lcm = DrakeLcm("memq://")
+    with LcmImageSource("CAM", 1.0, lcm) as source:
+        context = source.CreateDefaultContext()
+        captured = round((time.time() - 0.3) * 1e6)
+        lcm.Publish("CAM", encode_image_array(marked(1), captured, compression="png"))
+        wait_until(lambda: source.last_utime == captured)
+        frame_time = sample(source, context, 2.0)[1]
+        assert 0.3 <= 2.0 - frame_time < 0.3 + 0.2 and source.unclocked == 0
+        time.sleep(0.05)  # The frame keeps its time, whatever the clocks did since.
+        assert sample(source, context, 2.01)[1] == frame_time
+        lcm.Publish("CAM", encode_image_array(marked(2), 7, compression="png"))
+        wait_until(lambda: source.last_utime == 7)
+        assert 0.0 <= 2.0 - sample(source, context, 2.0)[1] < 0.2
+        assert source.unclocked == 1
+
+
 def test_stale_lcm_frame_gives_an_empty_image():
     """A frame older than max_age (0.05 s) is not shown; its frame_time says how old it is."""
     lcm = DrakeLcm("memq://")
@@ -255,10 +276,9 @@ def test_stale_lcm_frame_gives_an_empty_image():
         source.wait_for_frame(2.0)
         context = source.CreateDefaultContext()
         assert index_of(sample(source, context, 1.0)[0]) == 1
-        time.sleep(0.1)
-        rgba, frame_time = sample(source, context, 1.001)
+        rgba, frame_time = sample(source, context, 1.1)  # Its age is on the diagram's clock.
         assert rgba is None
-        assert 0.1 <= 1.001 - frame_time < 1.0
+        assert 0.1 <= 1.1 - frame_time < 1.0
 
 
 def test_bad_lcm_messages_are_dropped_and_counted():
