@@ -62,4 +62,5 @@ def iteration_metrics(
         "solver_success": is_set([solver.success]),
         "failed_solves": int(solver.failed_solves),
         "held_ticks": int(solver.held_ticks),
+        "shape_age_s": float(solver.shape_age_s),
     }

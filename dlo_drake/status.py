@@ -16,8 +16,11 @@ from pydrake.common.containers import namedview
 PlanStatus = namedview("PlanStatus", ["kappa", "num_shapes", "iterations"])
 
 # controller.solver_status: the last OCP solve's time (s), whether it succeeded (flag), how
-# many solves failed so far, and how many ticks were held without a valid shape.
-SolverStatus = namedview("SolverStatus", ["solve_time_s", "success", "failed_solves", "held_ticks"])
+# many solves failed so far, how many ticks were held without a valid shape, and the age of the
+# shape the last solve started from (s: t - shape_time; 0 for a shape of now).
+SolverStatus = namedview(
+    "SolverStatus", ["solve_time_s", "success", "failed_solves", "held_ticks", "shape_age_s"]
+)
 
 # joint_limit_status of the simulated arms: joint-limit violations counted, the largest joint
 # speed seen as a fraction of its limit, and the number of joint samples checked.

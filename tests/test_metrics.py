@@ -27,7 +27,7 @@ def test_iteration_metrics_fields():
     """iteration_metrics reports the tick's errors and the planner's and solver's status."""
     desired = np.zeros((3, 2))
     points = np.array([[3.0, 4.0], [0.0, 1.0], [0.0, 0.0]])
-    metrics = iteration_metrics(2.0, points, points, desired, [4, 9, 17], [1e-4, 1.0, 2, 3])
+    metrics = iteration_metrics(2.0, points, points, desired, [4, 9, 17], [1e-4, 1.0, 2, 3, 0.25])
     assert metrics == {
         "time_s": 2.0,
         "iteration": 17,
@@ -40,4 +40,5 @@ def test_iteration_metrics_fields():
         "solver_success": True,
         "failed_solves": 2,
         "held_ticks": 3,
+        "shape_age_s": 0.25,
     }

@@ -59,7 +59,8 @@ class ShapeController(LeafSystem):
     and rad; ``done`` a flag (dlo_drake.status), set to stop; ``shape_valid`` a flag, set when
     ``dlo_points`` is a fresh measurement (unconnected: always); ``gripper_velocity_command`` (6)
     in m/s and rad/s; ``solver_status`` a `SolverStatus` [solve time in s, 1.0 if the last solve
-    succeeded else 0.0, number of failed solves, number of ticks held without a valid shape].
+    succeeded else 0.0, number of failed solves, number of ticks held without a valid shape, the
+    age of the shape the last solve started from in s].
 
     Args:
         num_points: N.
@@ -170,8 +171,11 @@ class ShapeController(LeafSystem):
         target = self._target_port.Eval(context)
         # The poses the shape was measured at: those of its time with a shape time, else now.
         measured_at = poses
+        status.shape_age_s = 0.0
         if self._shape_time_port is not None:
-            measured_at = self.poses_at(context, float(self._shape_time_port.Eval(context)[0]))
+            shape_time = float(self._shape_time_port.Eval(context)[0])
+            measured_at = self.poses_at(context, shape_time)
+            status.shape_age_s = context.get_time() - shape_time
         memory = context.get_abstract_state(self._memory_index).get_value()
         correction = self._correction(memory, measured, measured_at, target)
         points = measured

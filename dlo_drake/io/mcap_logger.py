@@ -25,6 +25,7 @@ from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
 from dlo_drake.io.mcap_writer import RunLogWriter
+from dlo_drake.status import PlanStatus, SolverStatus
 
 if typing.TYPE_CHECKING:
     from dlo_drake.perception.calibration import PlaneCalibration
@@ -52,7 +53,8 @@ class McapLogger(LeafSystem):
     Ports: ``dlo_points``, ``target_points``, ``desired_points`` [x1, y1, ...] in m (2N);
     ``gripper_poses`` [x1, y1, phi1, x2, y2, phi2] in m and rad; ``gripper_velocity_command``
     (6) in m/s and rad/s; ``plan_status`` [kappa (1-based), K, total iterations];
-    ``solver_status`` [last solve time s, success 1/0, failed solves, held ticks];
+    ``solver_status`` a `SolverStatus` [last solve time s, success 1/0, failed solves, held
+    ticks, shape age s];
     ``planned_shapes`` (abstract) the (K, N, 2) np.ndarray of planned shapes in m.
 
     A periodic publish every ``period`` s from t = 0 writes a sample; `write_final` writes the
@@ -95,7 +97,8 @@ class McapLogger(LeafSystem):
         camera: "PlaneCalibration | None" = None,
     ):
         super().__init__()
-        sizes = (2 * num_points,) * 3 + (6, 6, 3, 4)
+        sizes = (2 * num_points,) * 3 + (6, 6, len(PlanStatus.get_fields()))
+        sizes += (len(SolverStatus.get_fields()),)
         self._vector_ports = [
             self.DeclareVectorInputPort(name, size)
             for name, size in zip(self.VECTOR_INPUTS, sizes, strict=True)

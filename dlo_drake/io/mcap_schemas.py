@@ -24,7 +24,8 @@ own timestamps), one message per sample on each topic but ``/dlo/plan``:
 - ``/dlo/metrics``, JSON (schema ``dlo_drake.IterationMetrics``, jsonschema):
   `dlo_drake.metrics.iteration_metrics` of the tick: {time_s, iteration, kappa, K, e_mean_m,
   e_std_m (both w.r.t. the desired shape), e_target_m (mean distance to the current target),
-  ocp_solve_time_s, solver_success, failed_solves}.
+  ocp_solve_time_s, solver_success, failed_solves, held_ticks (ticks held without a valid
+  shape so far), shape_age_s (the age of the shape the tick's solve started from, s)}.
 - ``/dlo/command``, JSON (schema ``dlo_drake.GripperCommand``): {time_s,
   gripper_velocity_command (6, m/s and rad/s), gripper_poses (6, m and rad: phi as the plant
   holds it, unwrapped, where the transforms' quaternions only know it modulo 2 pi)}.
@@ -149,6 +150,8 @@ METRICS_SCHEMA = {
         "ocp_solve_time_s": _NUMBER,
         "solver_success": {"type": "boolean"},
         "failed_solves": {"type": "integer"},
+        "held_ticks": {"type": "integer"},
+        "shape_age_s": _NUMBER,
     },
 }
 _SIX = {"type": "array", "items": _NUMBER, "minItems": 6, "maxItems": 6}

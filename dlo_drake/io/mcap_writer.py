@@ -231,7 +231,8 @@ class RunLogWriter:
             gripper_poses: (6,) [x1, y1, phi1, x2, y2, phi2], m and rad.
             command: (6,) the gripper velocity command, m/s and rad/s.
             plan_status: [kappa (1-based), K, iterations].
-            solver_status: [last solve time s, success 1/0, failed solves, held ticks].
+            solver_status: a `SolverStatus` [last solve time s, success 1/0, failed solves,
+                held ticks, shape age s].
         """
         if self._closed:
             raise ValueError(f"{self._path}: the run log is closed")

@@ -65,7 +65,7 @@ def test_holds_still_without_a_valid_shape_and_counts_it():
     command = controller.GetOutputPort("gripper_velocity_command")
     np.testing.assert_array_equal(command.Eval(context), np.zeros(6))
     status = controller.GetOutputPort("solver_status").Eval(context)
-    np.testing.assert_array_equal(status, [0.0, 0.0, 0.0, 1.0])
+    np.testing.assert_array_equal(status, [0.0, 0.0, 0.0, 1.0, 0.0])
     controller.GetInputPort("shape_valid").FixValue(context, [1.0])
     simulator = Simulator(controller, context)
     simulator.AdvanceTo(0.75)  # the solve at t = 0.5
@@ -96,9 +96,9 @@ def test_a_failed_solve_commands_zero_and_counts_it(cost, solver):
     command = controller.GetOutputPort("gripper_velocity_command")
     np.testing.assert_array_equal(command.Eval(context), np.zeros(6))
     status = controller.GetOutputPort("solver_status").Eval(context)
-    np.testing.assert_array_equal(status[1:], [0.0, 1.0, 0.0])
+    np.testing.assert_array_equal(status[1:4], [0.0, 1.0, 0.0])
     controller.GetInputPort("target_points").FixValue(context, TARGET.reshape(-1))
     Simulator(controller, context).AdvanceTo(0.75)  # the solve at t = 0.5
     assert np.abs(command.Eval(context)).max() > 0.02
     status = controller.GetOutputPort("solver_status").Eval(context)
-    np.testing.assert_array_equal(status[1:], [1.0, 1.0, 0.0])
+    np.testing.assert_array_equal(status[1:4], [1.0, 1.0, 0.0])

@@ -10,6 +10,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 from dlo_drake.control.controller import HISTORY_PERIOD_S, HISTORY_S, ShapeController
 from dlo_drake.scenario import load_scenario
 from dlo_drake.simulation import run
+from dlo_drake.status import SolverStatus
 from dlo_drake.studies.base import DEFAULT_SCENARIO_FILE
 
 N = 4
@@ -60,6 +61,13 @@ def test_the_poses_of_a_past_time_are_those_recorded_last_before_it():
         )
     # After the last record: the poses now (t = 2 s).
     np.testing.assert_allclose(controller.poses_at(context, 2.5), [2, 0, 0, 5, 0, 0])
+
+
+def test_the_status_gives_the_age_of_the_shape_solved_from():
+    """Shapes measured at t = 0; the last solve at t = 2 s (period 1 s): 2 s old."""
+    controller, context = controller_after(2.5)
+    status = SolverStatus(controller.GetOutputPort("solver_status").Eval(context))
+    assert status.shape_age_s == 2.0
 
 
 def test_a_time_older_than_the_history_gets_its_oldest_record():

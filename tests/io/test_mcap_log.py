@@ -499,7 +499,7 @@ def test_non_finite_numbers_are_json_null(tmp_path):
             gripper_poses=np.zeros(6),
             command=np.full(6, np.inf),
             plan_status=np.array([1.0, 1.0, 0.0]),
-            solver_status=np.array([np.nan, 0.0, 1.0, 0.0]),
+            solver_status=np.array([np.nan, 0.0, 1.0, 0.0, 0.0]),
         )
 
     def strict(constant):
