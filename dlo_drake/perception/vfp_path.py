@@ -346,12 +346,13 @@ def cut_at_cable_end(path, image, table, gray, half_width: float, zone_px: float
     """The path up to where the cable ends, before an object at its far end (a ferrule, a
     connector's boot, bare wire, a tool) that segments with it.
 
-    In the path's last `zone_px` (at least `8 * half_width + 10`) px, the colour along it (a
-    running median over 2 half widths + 3 px of arc) is compared with the colours the cable
-    shows along the rest of the path (a striped cable's colours, a slow change of light along
-    it are the cable's), and the cable's width in the image (`cable_edges` on the cable-dark
-    image `gray`: a shadow or halo beside the cable, which a mask's border follows, leaves it
-    alone) with its median over the 30 px before that stretch. The path is cut where an
+    In the path's last `zone_px` (at least `8 * half_width + 10`) px, the colour along it (the
+    median across the cable, `_cross_colours`, then a running median over 2 half widths + 3 px
+    of arc) is compared with the colours the cable shows along the rest of the path (a
+    striped cable's colours, a slow change of light along it are the cable's), and the
+    cable's width in the image (`cable_edges` on the cable-dark image `gray`: a shadow or halo
+    beside the cable, which a mask's border follows, leaves it alone) with its median over
+    the 30 px before that stretch. The path is cut where an
     object begins, over 3 px in a row: a colour off the cable's median over those 30 px by
     over a limit (0.4 of the cable-table contrast and 6 times the colour's median spread
     there) that the rest of the cable does not show (none within a third of the limit over 2
@@ -366,8 +367,11 @@ def cut_at_cable_end(path, image, table, gray, half_width: float, zone_px: float
     before = (arc >= zone_start - 30.0) & (arc < zone_start)
     if zone_start < 20.0 or before.sum() < 10:
         return path
+    left, right, has_left, has_right, normal = cable_edges(path, 2.0 * half_width + 3.0, gray)
     window = int(2 * half_width + 3) | 1
-    colours = _running_median(colours_at(image, path), window)
+    colours = _running_median(
+        _cross_colours(image, path, left, right, has_left & has_right, normal), window
+    )
     tables = colours_at(table, path)
     cable = np.median(colours[before], axis=0)
     contrast = float(np.linalg.norm(cable - np.median(tables[before], axis=0)))
@@ -386,7 +390,6 @@ def cut_at_cable_end(path, image, table, gray, half_width: float, zone_px: float
     seen = cKDTree(reference).query_ball_point(colours, limit / 3.0, return_length=True)
     distance = np.linalg.norm(colours - cable, axis=1)
     other = (distance > limit) & (seen < max(4.0 * half_width, 5.0))
-    left, right, has_left, has_right, _ = cable_edges(path, 2.0 * half_width + 3.0, gray)
     widths = np.where(has_left & has_right, 0.5 * (right - left), np.nan)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # All-NaN windows stay NaN.
@@ -404,6 +407,19 @@ def cut_at_cable_end(path, image, table, gray, half_width: float, zone_px: float
     if not run.any():
         return path
     return path[: int(np.argmax(run)) + 1]
+
+
+def _cross_colours(image, path, left, right, both, normal) -> np.ndarray:
+    """(M, 3) the median colour across the cable at each path point: of 5 samples over the
+    inner 60 % of the span between its two edges (`cable_edges`; around the path point where
+    they are not both found). A stripe that drifts across the cable's centre, a highlight
+    narrower than the cable leave it alone; an object across the cable's width does not."""
+    centre = np.where(both, 0.5 * (left + right), 0.0)
+    span = np.where(both, right - left, 0.0)
+    offsets = centre[:, None] + np.linspace(-0.3, 0.3, 5)[None, :] * span[:, None]
+    points = path[:, None, :] + offsets[..., None] * normal[:, None, :]
+    samples = colours_at(image, points.reshape(-1, 2)).reshape(len(path), -1, 3)
+    return np.median(samples, axis=1)
 
 
 def _running_median(values: np.ndarray, window: int) -> np.ndarray:

@@ -107,3 +107,24 @@ def test_a_striped_cable_is_not_cut_where_its_other_colour_comes_back():
     image, table, dark = striped_cable(ferrule_px=12.0)
     cut = vfp_path.cut_at_cable_end(path, image, table, dark, WIDTH_PX / 2, config.end_object_px)
     assert abs(cut[-1, 0] - 388.0) < 3.0
+
+
+def test_a_stripe_drifting_onto_the_centre_of_the_cable_is_not_an_object():
+    """A yellow cable 14 px wide with a green stripe 3 px wide along its side that drifts onto
+    its centre over its last 50 px (the cable rolls): the centre shows a colour it showed
+    nowhere before, but across the cable the colour stays the cable's: the path is kept."""
+    config = VfpConfig()
+    width, yellow, green = 14.0, (40, 200, 210), (40, 140, 30)
+    # Drawn 4 times finer, then averaged down: edges blurred as a camera's are.
+    v, u = (np.mgrid[0 : 480 * 4, 0 : 640 * 4] + 0.5) / 4.0
+    stripe_v = 240.0 + 4.5 * np.clip((370.0 - u) / 20.0, 0.0, 1.0)
+    fine = np.full((*u.shape, 3), TABLE, np.uint8)
+    fine[(np.abs(v - 240.0) <= width / 2) & (u >= 100.0) & (u <= 400.0)] = yellow
+    fine[(np.abs(v - stripe_v) <= 1.5) & (u >= 100.0) & (u <= 400.0)] = green
+    image = cv2.resize(fine, (640, 480), interpolation=cv2.INTER_AREA)
+    table = table_estimate(image, config.background_kernel_px)
+    dark = 255 - cv2.convertScaleAbs(table_contrast(image, table, config), alpha=255.0)
+    path = path_to(398.0)
+    assert np.linalg.norm(image[240, 385].astype(float) - image[240, 250]) > 100.0
+    kept = vfp_path.cut_at_cable_end(path, image, table, dark, width / 2, config.end_object_px)
+    assert len(kept) == len(path)
