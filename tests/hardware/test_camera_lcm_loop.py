@@ -7,10 +7,14 @@ udpm with ttl=0 (every packet stays on this host), a distinct port per test.
 
 Run as a script (`.venv/bin/python tests/hardware/test_camera_lcm_loop.py`) it prints the
 figures of one converging run: the station's pace, the frame and shape rates, the latency from
-a frame's arrival to its shape's, and the VFP's error against the station's true points while
-the cable lies still, before and after the run.
+a frame's arrival to its shape's, the age of the shapes the controller solved from, and the
+VFP's error against the station's true points while the cable lies still, before and after
+the run. With `--pairs P --loads K --out FILE.json` it runs P pairs of converging runs, our
+controller and the paper's (`PAPER_CONTROLLER`) in turn, beside K busy-looping processes,
+and writes each run's figures and the counts.
 """
 
+import argparse
 import contextlib
 import dataclasses
 import functools
@@ -29,6 +33,8 @@ import pytest
 from drake import lcmt_iiwa_command, lcmt_image_array, lcmt_scope
 from processes import boost_priority
 from pydrake.lcm import DrakeLcm
+
+from dlo_drake.io.mcap_reader import read_run
 
 ROOT = Path(__file__).parents[2]
 LCM_FILE = ROOT / "diagrams" / "iiwa_lcm.yaml"
@@ -179,14 +185,17 @@ class Pipeline:
     shapes: Process
     url: str
 
-    def run(self, out: Path, plant_overrides: str = "") -> Process:
+    def run(self, out: Path, plant_overrides: str = "", controller: str = "") -> Process:
         """The controller on U1, with `STATUS_TIMEOUT_S`, `SHAPE_TIMEOUT_S` and the given
-        `!IiwaLcm` fields (YAML flow, e.g. "joint_limit_margin: 0.1")."""
+        `!IiwaLcm` fields (YAML flow, e.g. "joint_limit_margin: 0.1") and controller fields
+        (e.g. `PAPER_CONTROLLER`)."""
         timeouts = f"status_timeout: {STATUS_TIMEOUT_S}, shape_timeout: {SHAPE_TIMEOUT_S}"
         fields = ", ".join(filter(None, (timeouts, plant_overrides)))
         args = ("run", LCM_FILE, "--scenario", "U1", "--lcm-url", self.url, "--out", out)
-        override = f"{{plant: !IiwaLcm {{{fields}}}}}"
-        return Process("run", out / "run.log", (*args, "--quiet", "--override", override))
+        override = f"plant: !IiwaLcm {{{fields}}}" + (
+            f", controller: {{{controller}}}" * bool(controller)
+        )
+        return Process("run", out / "run.log", (*args, "--quiet", "--override", f"{{{override}}}"))
 
 
 @contextlib.contextmanager
@@ -294,12 +303,13 @@ def clean_exit(process: Process, code: int) -> None:
     assert "Traceback" not in process.output(), process.tail()
 
 
-def converging_run(out: Path, offset: int) -> dict:
-    """One U1 run through the camera pipeline; its figures (see the module docstring)."""
+def converging_run(out: Path, offset: int, controller: str = "") -> dict:
+    """One U1 run through the camera pipeline, with the given controller fields; its figures
+    (see the module docstring)."""
     with camera_pipeline(out, offset) as pipeline:
         bus = pipeline.bus
         before = still_errors(bus, 0.0, time.monotonic())
-        run = pipeline.run(out)
+        run = pipeline.run(out, controller=controller)
         bus.wait(lambda: run.process.poll() is not None, 300.0, "end of the run", run)
         bus.poll(0.5)  # The arms come to rest on the last command.
         rested, count = time.monotonic(), bus.count(SHAPE_CHANNEL)
@@ -316,6 +326,7 @@ def converging_run(out: Path, offset: int) -> dict:
         r"camera: (\d+) frames .*\(([\d.]+) Hz\).*mean (\d+) ms, max (\d+)", station_line
     )
     shapes_used = summary["lcm_links"][SHAPE_CHANNEL]["used"]
+    ages = [metrics["shape_age_s"] for metrics in read_run(out / "run.mcap").metrics]
     return {
         "summary": summary,
         "station_realtime_factor": pace,
@@ -325,6 +336,7 @@ def converging_run(out: Path, offset: int) -> dict:
         "render_max_ms": int(camera.group(4)),
         "shapes_used_per_s": shapes_used / summary["simulated_time_s"],
         "frame_to_shape_ms": np.percentile(latency, [50, 90, 100]) * 1e3,
+        "shape_age_s_p50_p90_max": np.percentile(ages, [50, 90, 100]),
         "still_before": before,
         "still_after": after,
     }
@@ -394,24 +406,71 @@ def test_every_process_stops_cleanly_on_sigterm(tmp_path):
     assert "x real time" in pipeline.station.output()
 
 
-def main() -> None:
-    with tempfile.TemporaryDirectory() as directory:
-        figures = converging_run(Path(directory), 30)
-    summary = figures.pop("summary")
-    print(
-        f"U1 {summary['outcome']}: e_mean {summary['e_mean_m'] * 1e3:.2f} mm in "
-        f"{summary['iterations']} iterations, {summary['simulated_time_s']:.1f} s"
-    )
+# The paper's controller: the shape used as it is, no online Jacobian correction.
+PAPER_CONTROLLER = "compensate_latency: false, broyden_rate: 0.0"
+
+
+def printable(figures: dict) -> dict:
+    """The figures of a converging run as JSON values (the still cable's errors in mm)."""
+    summary = figures["summary"]
+    row = {
+        "outcome": summary["outcome"],
+        "iterations": summary["iterations"],
+        "e_mean_mm": round(summary["e_mean_m"] * 1e3, 2),
+    }
     for key, value in figures.items():
         if key.startswith("still_"):
-            print(
-                f"{key}: {len(value)} shapes, error mean {value.mean() * 1e3:.2f} mm, "
-                f"max {value.max() * 1e3:.2f} mm"
-            )
-        else:
-            print(
-                f"{key}: {np.round(value, 3).tolist() if isinstance(value, np.ndarray) else value}"
-            )
+            row[f"{key}_mean_max_mm"] = [round(value.mean() * 1e3, 2), round(value.max() * 1e3, 2)]
+        elif key != "summary":
+            row[key] = np.round(value, 3).tolist() if isinstance(value, np.ndarray) else value
+    return row
+
+
+def paired_runs(pairs: int, loads: int) -> dict:
+    """`pairs` converging runs of our controller and of the paper's, in turn, beside `loads`
+    busy loops: each run's figures (or why it failed) and the counts."""
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(loads)]
+    rows = []
+    try:
+        for index in range(2 * pairs):
+            name, fields = ("ours", "") if index % 2 == 0 else ("paper", PAPER_CONTROLLER)
+            with tempfile.TemporaryDirectory() as directory:
+                try:
+                    row = printable(converging_run(Path(directory), 30 + index, fields))
+                except AssertionError as error:
+                    row = {"outcome": "test failed", "reason": str(error)[:800]}
+            rows.append({"run": index, "controller": name, **row})
+            print(json.dumps(rows[-1]), flush=True)
+    finally:
+        for process in busy:
+            process.kill()
+    counts = {
+        name: {
+            "runs": sum(row["controller"] == name for row in rows),
+            "converged": sum(
+                row["controller"] == name and row["outcome"] == "converged" for row in rows
+            ),
+            "iterations": [row.get("iterations") for row in rows if row["controller"] == name],
+        }
+        for name in ("ours", "paper")
+    }
+    return {"loads": loads, "counts": counts, "runs": rows}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--pairs", type=int, default=0, help="pairs of runs, ours and the paper's")
+    parser.add_argument("--loads", type=int, default=0, help="busy-looping processes beside them")
+    parser.add_argument("--out", type=Path, help="the results JSON (with --pairs)")
+    args = parser.parse_args()
+    if args.pairs > 0:
+        result = paired_runs(args.pairs, args.loads)
+        if args.out is not None:
+            args.out.write_text(json.dumps(result, indent=1) + "\n")
+        print(json.dumps(result["counts"]))
+        return
+    with tempfile.TemporaryDirectory() as directory:
+        print(json.dumps(printable(converging_run(Path(directory), 30)), indent=1))
 
 
 if __name__ == "__main__":
