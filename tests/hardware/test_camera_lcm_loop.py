@@ -63,6 +63,9 @@ SHAPE_TIMEOUT_S = 2.0
 # controller's clock by more than half this, are ignored. The default's own trip is a
 # reliability case.
 STATUS_TIMEOUT_S = 1.0
+# The least fraction of the camera's frames whose shape the controller uses: a frame is lost
+# when its VFP fails, or when two arrive within one camera-shapes tick.
+SHAPES_PER_FRAME = 0.7
 SHAPE_HELD_S = 0.05  # The controller's hold before it exits on a fault (simulation.py), s.
 
 
@@ -344,13 +347,15 @@ def converging_run(out: Path, offset: int, controller: str = "") -> dict:
 
 @pytest.mark.slow
 def test_u1_converges_through_the_station_camera(tmp_path):
-    """The controller converges U1 on the camera's shapes alone, at least 3 of them a second;
-    the shapes of the still cable, before and after, lie within the stated tolerance of the
-    station's true points; every process exits cleanly."""
+    """The controller converges U1 on the camera's shapes alone, using a shape of most frames
+    the camera sent (SHAPES_PER_FRAME: one shape goes out per frame, at the rate a loaded
+    machine renders them, not at CAMERA_RATE); the shapes of the still cable, before and
+    after, lie within the stated tolerance of the station's true points; every process exits
+    cleanly."""
     figures = converging_run(tmp_path, 0)
     summary = figures["summary"]
     assert summary["converged"], summary["reason"]
-    assert figures["shapes_used_per_s"] > 0.6 * CAMERA_RATE
+    assert figures["shapes_used_per_s"] > SHAPES_PER_FRAME * figures["camera_rate_hz"]
     for errors in (figures["still_before"], figures["still_after"]):
         assert len(errors) >= STILL_SHAPES
         assert errors.mean() < STILL_MEAN_TOLERANCE and errors.max() < STILL_MAX_TOLERANCE
