@@ -5,13 +5,13 @@ udpm with ttl=0 (every packet stays on this host), a distinct port per test.
           ▲  (true points on DLO_TRUTH, for the figures)                                     │
           └────────────────────────────── IIWA_COMMAND_* ◀─────────────────────────────────────┘
 
-Run as a script (`.venv/bin/python tests/hardware/test_camera_lcm_loop.py`) it prints the
-figures of one converging run: the station's pace, the frame and shape rates, the latency from
-a frame's arrival to its shape's, the age of the shapes the controller solved from, and the
-VFP's error against the station's true points while the cable lies still, before and after
-the run. With `--pairs P --loads K --out FILE.json` it runs P pairs of converging runs, our
-controller and the paper's (`PAPER_CONTROLLER`) in turn, beside K busy-looping processes,
-and writes each run's figures and the counts.
+Run as a script (`PYTHONPATH=tests .venv/bin/python tests/hardware/test_camera_lcm_loop.py`)
+it prints the figures of one converging run: the station's pace, the frame and shape rates,
+the latency from a frame's arrival to its shape's, the age of the shapes the controller solved
+from, and the VFP's error against the station's true points while the cable lies still,
+before and after the run. With `--pairs P --loads K --out FILE.json` it runs P pairs of
+converging runs, our controller and the paper's (`PAPER_CONTROLLER`) in turn, beside K
+busy-looping processes, and writes each run's figures and the counts.
 """
 
 import argparse
