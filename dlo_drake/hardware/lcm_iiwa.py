@@ -13,8 +13,7 @@ shape channel (drake.lcmt_scope, see lcm_io), stamped by default with their fram
 controller predicts the shape now from a late one, and ignored when stale. Clamp poses are computed
 from the measured joint positions by forward kinematics on the project's model; the same
 differential IK as the simulated arms turns gripper commands into joint commands, and the safety
-module sits between
-(dlo_drake.hardware.safety). The interface exports the simulated plants' ports
+module sits between (dlo_drake.hardware.safety). The interface exports the simulated plants' ports
 (`gripper_velocity_command` in, `dlo_points`, `gripper_poses` out) plus `fault` (and
 `shape_time`).
 
