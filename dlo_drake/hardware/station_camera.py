@@ -7,13 +7,13 @@ takes far longer than the arms' 5 ms status period and holds Python's GIL throug
 in the station's process, it would stop the arms' status past the controller's 100 ms status
 watchdog. So the station only writes a snapshot of what the camera sees (its time, the plant's
 joint positions and the DLO points) into shared memory every frame period
-(`SceneSnapshotWriter`); the camera process poses a copy of the scene (`StationScene`) from
-the newest snapshot, renders it, stamps the frame with the snapshot's wall-clock time (µs since the
-Unix epoch: the capture instant, as a camera driver stamps its frames) and publishes it. A snapshot
-that arrives while a frame renders replaces the waiting one: a slow render lowers the frame rate,
-never the station's pace; frames arrive a render's time
-after the instant they show, like a real camera's. The camera process runs at a lower priority
-(nice +5): on a busy machine the arms' status comes first and the frames come later or fewer.
+(`SceneSnapshotWriter`); the camera process poses a copy of the scene (`StationScene`) from the
+newest snapshot, renders it, stamps the frame with the snapshot's wall-clock time (µs since the
+Unix epoch: the capture instant, as a camera driver stamps its frames) and publishes it. A
+snapshot that arrives while a frame renders replaces the waiting one: a slow render lowers the
+frame rate, never the station's pace; frames arrive a render's time after the instant they show,
+like a real camera's. The camera process runs at a lower priority (nice +5): on a busy machine
+the arms' status comes first and the frames come later or fewer.
 The frame rate and render cost are measured by `benchmarks/frame_sources.py`.
 
 The camera process ignores SIGINT (a terminal's Ctrl-C goes to the station, which stops it) and

@@ -19,7 +19,7 @@ _LCM_IDLE_S = 0.001  # The LCM reader's sleep between empty polls, s (its added 
 _REALSENSE_WAIT_MS = 500  # One wait of the RealSense reader for a frameset, ms.
 _CLOSE_TIMEOUT_S = 5.0  # How long close() waits for a reader thread to stop, s.
 # An LCM image's header.utime is its capture time on this computer's system clock when it lies
-# at most this far before its arrival, s (and CLOCK_TOLERANCE_S after it); any other stamp is
+# at most this far before its arrival, s (and _LCM_STAMP_TOLERANCE_S after it); any other stamp is
 # on a clock of its sender's, and the arrival is taken as the capture.
 _LCM_STAMP_MAX_AGE_S = 10.0
 _LCM_STAMP_TOLERANCE_S = 0.05
