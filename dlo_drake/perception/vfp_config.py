@@ -101,10 +101,13 @@ class VfpConfig:
     # Cut the centreline where the colour along it stops being the cable's (a ferrule, a
     # connector, a tool at the far end; `vfp_path.cut_at_cable_end`). Never with a given mask.
     cut_at_cable_end: bool = True
-    # Pull the far end back to half a cable width inside the cable's visible end, where the
-    # centreline (the outline's medial axis) ends (`vfp_path.place_far_end`); not after a cut
-    # before an object, never with a given mask.
+    # Pull the far end back to `far_end_inset_widths` cable widths inside the cable's visible
+    # end (`vfp_path.place_far_end`); not after a cut before an object, never with a given mask.
     place_far_end: bool = True
+    # 0.5: where the centreline (the outline's medial axis) ends, the centre of a round end's
+    # cap, as a drawn or simulated cable's last point lies. Hand annotations of cut ends may
+    # stop further in (the cables dataset's: a median 1.8 widths inside the tip).
+    far_end_inset_widths: float = 0.5
     # How far back from the path's far end an object there is looked for, px (at least 8 half
     # widths + 10 px); a branch there is not a touching object.
     end_object_px: float = 40.0
@@ -187,6 +190,7 @@ class VfpConfig:
             "max_bridge_colour_change",
             "min_spacing_px",
             "end_object_px",
+            "far_end_inset_widths",
         )
         for name in positive + non_negative:
             value = getattr(self, name)

@@ -165,7 +165,7 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
     path = straighten_end(path, config)
     # Cut before an object, the path ends where the cable meets it, not the table.
     if table is not None and config.place_far_end and not cut:
-        path = place_far_end(path, image, table, half_width)
+        path = place_far_end(path, image, table, half_width, config.far_end_inset_widths)
     path = _attach_start(path, marker, image, half_width, config)
     return path, gaps
 
@@ -454,17 +454,17 @@ def straighten_end(path: np.ndarray, config: VfpConfig) -> np.ndarray:
     return np.vstack([kept, kept[-1] + steps[:, None] * direction])
 
 
-def place_far_end(path, image, table, half_width: float) -> np.ndarray:
-    """The path shortened along its end's line to the end of the centreline: one half width
-    of the cable inside the cable's visible end, where the medial axis of the cable's outline
-    ends (the centre of the end's inscribed circle; a drawn cable's last point, at the centre
-    of its round cap).
+def place_far_end(path, image, table, half_width: float, inset_widths: float = 0.5) -> np.ndarray:
+    """The path shortened along its end's line to `inset_widths` of the cable's width inside
+    the cable's visible end; with 0.5, to the end of the centreline, where the medial axis of
+    the cable's outline ends (the centre of the end's inscribed circle; a drawn cable's last
+    point, at the centre of its round cap).
 
     The visible end is where the cable's share of the colour along that line (the colour
     less the `table` estimate's, projected on the cable's median colour over the path's last
     20 px less the table's) falls to one half, searched from `3 * half_width + 3` px back
     from the path's end to as far beyond it (sub-pixel, linear between samples 0.25 px
-    apart). The half width is the image's own there (`cable_edges` on those shares across
+    apart). The width is the image's own there (`cable_edges` on those shares across
     the path), so a mask grown by blur, a halo or a shadow does not set it. The path is never
     extended (a skeleton of the mask cannot end short of the cable but on an object as dark
     as it); without a clear crossing, or with too faint a cable, it is kept.
@@ -506,7 +506,7 @@ def place_far_end(path, image, table, half_width: float) -> np.ndarray:
     both = has_left & has_right
     if both.sum() < 5:
         return path
-    end = visible_end - 0.5 * float(np.median((right - left)[both]))
+    end = visible_end - inset_widths * float(np.median((right - left)[both]))
     if end >= 0.0:
         return path
     kept = path[arc < arc[-1] + end]

@@ -46,6 +46,23 @@ def test_an_overshooting_far_end_is_pulled_back_to_half_a_width_inside_the_cable
         assert np.all(np.diff(path[:, 0]) > 0)
 
 
+def test_the_far_end_inset_is_counted_in_cable_widths_from_the_visible_end():
+    """With `inset_widths` w the path ends w of the cable's widths inside the visible end:
+    0.5 ends at the drawn centreline's end, and each further width of inset moves the end
+    back by the drawn cable's width (7 px, about 8 px at half contrast with its anti-aliased
+    edges), linearly within half a pixel."""
+    image, table, _ = straight_cable()
+    ends = {
+        inset: vfp_path.place_far_end(path_to(404.0), image, table, 3.5, inset)[-1, 0]
+        for inset in (0.5, 1.0, 1.5, 2.5)
+    }
+    assert abs(ends[0.5] - 400.0) < 0.5
+    width = ends[0.5] - ends[1.5]
+    assert WIDTH_PX <= width <= WIDTH_PX + 2.0
+    for inset, end in ends.items():
+        assert abs(end - (ends[0.5] - (inset - 0.5) * width)) < 0.5, inset
+
+
 def test_a_far_end_short_of_the_cable_is_kept():
     """The path is never extended: a skeleton ends short of the cable only at an object."""
     image, table, _ = straight_cable()
