@@ -296,7 +296,15 @@ def main():  # noqa: C901  (the benchmark protocol, step by step)
                         )
                         label = f"{image_path.stem} c{k} e{end} {mode}: {outcome}"
                         misses.append((label, errors.get("error", ""), drawing))
-    summary = {"folder": args.folder.name, "mask": args.mask, "num_points": NUM_POINTS}
+    defaults = vars(vfp.VfpConfig())
+    summary = {
+        "folder": args.folder.name,
+        "mask": args.mask,
+        "num_points": NUM_POINTS,
+        "config": None if args.config is None else args.config.name,
+        # The fields that differ from VfpConfig's defaults.
+        "config_changes": {k: v for k, v in vars(config).items() if v != defaults[k]},
+    }
     for mode in ("clean", "cluttered"):
         rows = [r for r in records if r["mode"] == mode]
         returned = [r for r in rows if r["outcome"] != "error"]

@@ -197,6 +197,21 @@ def vfp_real(root: Path) -> list[str]:
         f"the visible tip), {kinds['short']} stop short, {kinds['interior']} have interior",
         "points off.",
     ]
+    convention = _json(root, "benchmarks/vfp_real_simple_dataset_ends.json")
+    if convention:
+        text.append(
+            "With the dataset's annotation convention for a cut end (`--config "
+            "benchmarks/vfp_cables_dataset.yaml`: point N 1.5 widths inside the visible tip, "
+            f"not 0.5): clean {rates(convention['clean'])}; cluttered "
+            f"{rates(convention['cluttered'])}."
+        )
+    paper = _json(root, "benchmarks/vfp_real_simple_paper.json")
+    if paper:
+        text.append(
+            "The paper's segmentation (`--config benchmarks/vfp_paper_segmentation.yaml`: "
+            f"Otsu and edges) on the same photos: clean {rates(paper['clean'])}; cluttered "
+            f"{rates(paper['cluttered'])}."
+        )
     if masked:
         text.append(f"With the annotated masks (`--mask`): clean {rates(masked['clean'])}.")
     if hard:
