@@ -158,7 +158,7 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
     cut = False
     if table is not None and config.cut_at_cable_end:
         whole = len(path)
-        path = cut_at_cable_end(path, image, table, gray, half_width, config.end_object_px)
+        path = cut_at_cable_end(path, image, table, half_width, config.end_object_px)
         cut = len(path) < whole
     if config.refine_centreline:
         path = _refine_centreline(path, half_width, gray, config)
@@ -342,24 +342,23 @@ def _smooth(path: np.ndarray, half_width: float) -> np.ndarray:
     return (cumulative[i + half + 1] - cumulative[i - half]) / (2 * half + 1)[:, None]
 
 
-def cut_at_cable_end(path, image, table, gray, half_width: float, zone_px: float):
+def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     """The path up to where the cable ends, before an object at its far end (a ferrule, a
     connector's boot, bare wire, a tool) that segments with it.
 
-    In the path's last `zone_px` (at least `8 * half_width + 10`) px, the colour along it (the
-    median across the cable, `_cross_colours`, then a running median over 2 half widths + 3 px
-    of arc) is compared with the colours the cable shows along the rest of the path (a
-    striped cable's colours, a slow change of light along it are the cable's), and the
-    cable's width in the image (`cable_edges` on the cable-dark image `gray`: a shadow or halo
-    beside the cable, which a mask's border follows, leaves it alone) with its median over
-    the 30 px before that stretch. The path is cut where an
-    object begins, over 3 px in a row: a colour off the cable's median over those 30 px by
-    over a limit (0.4 of the cable-table contrast and 6 times the colour's median spread
-    there) that the rest of the cable does not show (none within a third of the limit over 2
-    widths of arc or more), or the width off by over a third (and 1 px). The path's last pixel
-    is spared: a mask's skeleton ends about half a width inside the mask, so the path's own
-    end still lies on the cable, and an object there as short as a cable's width (a ferrule)
-    is still seen.
+    In the path's last `zone_px` (at least `8 * half_width + 10`) px, the cable's colour and
+    width across the path (`_cross_section`: the colour weighted by the cable's share of each
+    sample, the width its integral, so a two-tone cable's stripe drifting across it moves
+    neither much; the colour then a running median over 2 half widths + 3 px of arc) are
+    compared with the cable's: its colours along the rest of the path (a striped cable's
+    colours, a slow change of light along it are the cable's) and its median width over the
+    30 px before that stretch. The path is cut where an object begins, over 3 px in a row: a
+    colour off the cable's median over those 30 px by over a limit (a third of the
+    cable-table contrast and 6 times the colour's median spread there) that the rest of the
+    cable does not show (none within a third of the limit over 2 widths of arc or more), or
+    the width off by over a third (and 1 px). The path's last pixel is spared: a mask's
+    skeleton ends about half a width inside the mask, so the path's own end still lies on the
+    cable, and an object there as short as a cable's width (a ferrule) is still seen.
     """
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
     zone_start = arc[-1] - max(8.0 * half_width + 10.0, zone_px)
@@ -367,21 +366,19 @@ def cut_at_cable_end(path, image, table, gray, half_width: float, zone_px: float
     before = (arc >= zone_start - 30.0) & (arc < zone_start)
     if zone_start < 20.0 or before.sum() < 10:
         return path
-    left, right, has_left, has_right, normal = cable_edges(path, 2.0 * half_width + 3.0, gray)
     window = int(2 * half_width + 3) | 1
-    colours = _running_median(
-        _cross_colours(image, path, left, right, has_left & has_right, normal), window
-    )
     tables = colours_at(table, path)
+    colours, widths = _cross_section(path, image, tables, 2.0 * half_width + 3.0, before)
+    colours = _running_median(colours, window)
     cable = np.median(colours[before], axis=0)
     contrast = float(np.linalg.norm(cable - np.median(tables[before], axis=0)))
     if contrast < 10.0:
         return path
-    # A colour change counts when it exceeds 0.4 of the contrast and 6 times the colour's own
-    # spread along the cable before (its median distance from the cable's colour: shading and
-    # highlights on a cable about as light as the table).
+    # A colour change counts when it exceeds a third of the contrast and 6 times the colour's
+    # own spread along the cable before (its median distance from the cable's colour: shading
+    # and highlights on a cable about as light as the table).
     spread = float(np.median(np.linalg.norm(colours[before] - cable, axis=1)))
-    limit = max(0.4 * contrast, 6.0 * spread)
+    limit = max(contrast / 3.0, 6.0 * spread)
     # The cable's colours: along the path from a window past the marker to the zone.
     reference = colours[(arc >= window) & (arc < zone_start)]
     # A colour is the cable's where the cable shows one within a third of the limit of it
@@ -390,7 +387,6 @@ def cut_at_cable_end(path, image, table, gray, half_width: float, zone_px: float
     seen = cKDTree(reference).query_ball_point(colours, limit / 3.0, return_length=True)
     distance = np.linalg.norm(colours - cable, axis=1)
     other = (distance > limit) & (seen < max(4.0 * half_width, 5.0))
-    widths = np.where(has_left & has_right, 0.5 * (right - left), np.nan)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # All-NaN windows stay NaN.
         widths = np.nanmedian(
@@ -409,17 +405,44 @@ def cut_at_cable_end(path, image, table, gray, half_width: float, zone_px: float
     return path[: int(np.argmax(run)) + 1]
 
 
-def _cross_colours(image, path, left, right, both, normal) -> np.ndarray:
-    """(M, 3) the median colour across the cable at each path point: of 5 samples over the
-    inner 60 % of the span between its two edges (`cable_edges`; around the path point where
-    they are not both found). A stripe that drifts across the cable's centre, a highlight
-    narrower than the cable leave it alone; an object across the cable's width does not."""
-    centre = np.where(both, 0.5 * (left + right), 0.0)
-    span = np.where(both, right - left, 0.0)
-    offsets = centre[:, None] + np.linspace(-0.3, 0.3, 5)[None, :] * span[:, None]
-    points = path[:, None, :] + offsets[..., None] * normal[:, None, :]
-    samples = colours_at(image, points.reshape(-1, 2)).reshape(len(path), -1, 3)
-    return np.median(samples, axis=1)
+def _cross_section(path, image, tables, reach: float, before) -> tuple[np.ndarray, np.ndarray]:
+    """(colours (M, 3), half widths (M,) px): the cable's colour and half width across each
+    path point, from the colours along the normal (samples 0.5 px apart, `reach` px each side).
+
+    Each sample's share of the cable is its colour's distance from the table's there (`tables`
+    (M, 3), the table estimate at the path) over half the cable's at the path (its median
+    over the points `before`), at most 1. The cross-section is the run of samples around the
+    path with a share of 0.35 or more (a fainter shadow, the table's noise end it); the half
+    width is half the integral of the shares over it (blurred edges count as far as they
+    reach), the colour their share-weighted mean. A stripe of a two-tone cable drifting
+    across it, a highlight narrower than the cable barely move either; an object across the
+    cable's width does. The width is NaN where the path's own point is fainter than the level.
+    """
+    step = 0.5
+    offsets = np.arange(-reach, reach + 1e-9, step)
+    tangent = np.gradient(path, axis=0)
+    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
+    normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
+    samples = (path[:, None, :] + offsets[None, :, None] * normal[:, None, :]).astype(np.float32)
+    profile = cv2.remap(
+        image, samples[..., 0], samples[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+    ).astype(float)
+    contrast = np.linalg.norm(profile - tables[:, None, :], axis=2)
+    middle = len(offsets) // 2
+    centre = contrast[:, middle - 1 : middle + 2].max(axis=1)
+    level = max(0.5 * float(np.median(centre[before])), 1e-9)
+    share = np.minimum(contrast / level, 1.0)
+    # The run of samples around the middle with a share of 0.35 or more, on each side.
+    on = share >= 0.35
+    inside = np.zeros_like(on)
+    inside[:, middle:] = np.cumprod(on[:, middle:], axis=1)
+    inside[:, : middle + 1] = np.cumprod(on[:, middle::-1], axis=1)[:, ::-1]
+    weight = np.where(inside, share, 0.0)
+    total = weight.sum(axis=1)
+    weight[total == 0.0, middle] = 1.0  # Off the cable: the path point's own colour.
+    colours = (weight[..., None] * profile).sum(axis=1) / weight.sum(axis=1)[:, None]
+    widths = np.where(centre >= level, 0.5 * step * total, np.nan)
+    return colours, widths
 
 
 def _running_median(values: np.ndarray, window: int) -> np.ndarray:

@@ -91,7 +91,7 @@ def test_the_width_across_a_cable_ignores_a_faint_shadow_beside_it():
 
 
 def striped_cable(ferrule_px: float = 0.0):
-    """(image, table, cable-dark image) of a yellow cable from u = 100 to 400 at v = 240 with
+    """(image, table) of a yellow cable from u = 100 to 400 at v = 240 with
     green stretches 30 px long every 60 px and a green last 35 px (a yellow-green earth wire),
     the yellow stretch before it; optionally a black ferrule over its last `ferrule_px`."""
     image = np.full((480, 640, 3), TABLE, np.uint8)
@@ -107,9 +107,7 @@ def striped_cable(ferrule_px: float = 0.0):
     if ferrule_px:
         stretch(400 - ferrule_px, 400 + 2, (30, 30, 30))
     image = cv2.GaussianBlur(image, (0, 0), 0.8)
-    table = table_estimate(image, VfpConfig().background_kernel_px)
-    dark = 255 - cv2.convertScaleAbs(table_contrast(image, table, VfpConfig()), alpha=255.0)
-    return image, table, dark
+    return image, table_estimate(image, VfpConfig().background_kernel_px)
 
 
 def test_a_striped_cable_is_not_cut_where_its_other_colour_comes_back():
@@ -117,12 +115,12 @@ def test_a_striped_cable_is_not_cut_where_its_other_colour_comes_back():
     shows further back: not an object at its end, the path is kept; a black ferrule on the same
     cable, a colour it shows nowhere, is still cut off."""
     config = VfpConfig()
-    image, table, dark = striped_cable()
+    image, table = striped_cable()
     path = path_to(398.0)
-    kept = vfp_path.cut_at_cable_end(path, image, table, dark, WIDTH_PX / 2, config.end_object_px)
+    kept = vfp_path.cut_at_cable_end(path, image, table, WIDTH_PX / 2, config.end_object_px)
     assert len(kept) == len(path)
-    image, table, dark = striped_cable(ferrule_px=12.0)
-    cut = vfp_path.cut_at_cable_end(path, image, table, dark, WIDTH_PX / 2, config.end_object_px)
+    image, table = striped_cable(ferrule_px=12.0)
+    cut = vfp_path.cut_at_cable_end(path, image, table, WIDTH_PX / 2, config.end_object_px)
     assert abs(cut[-1, 0] - 388.0) < 3.0
 
 
@@ -140,8 +138,45 @@ def test_a_stripe_drifting_onto_the_centre_of_the_cable_is_not_an_object():
     fine[(np.abs(v - stripe_v) <= 1.5) & (u >= 100.0) & (u <= 400.0)] = green
     image = cv2.resize(fine, (640, 480), interpolation=cv2.INTER_AREA)
     table = table_estimate(image, config.background_kernel_px)
-    dark = 255 - cv2.convertScaleAbs(table_contrast(image, table, config), alpha=255.0)
     path = path_to(398.0)
     assert np.linalg.norm(image[240, 385].astype(float) - image[240, 250]) > 100.0
-    kept = vfp_path.cut_at_cable_end(path, image, table, dark, width / 2, config.end_object_px)
+    kept = vfp_path.cut_at_cable_end(path, image, table, width / 2, config.end_object_px)
     assert len(kept) == len(path)
+
+
+def two_tone_cable(roll: bool = True, collar: bool = False):
+    """(image, table) of a cable 8 px wide from u = 100 to 400 at v = 240, yellow along its
+    upper side and green along its lower one, the yellow fainter against the table than half
+    the green; with `roll` the boundary between the two drifts by 1.5 px across the centre
+    over u = 345 to 365 (the cable rolls: the centre turns green); with `collar` a black
+    collar 10 px wide over u = 372 to 382, then a grey pin 2.5 px wide to u = 398."""
+    yellow, green = (100, 200, 210), (60, 130, 50)
+    # Drawn 4 times finer, then averaged down: edges blurred as a camera's are.
+    v, u = (np.mgrid[0 : 480 * 4, 0 : 640 * 4] + 0.5) / 4.0
+    boundary = 240.75 - (1.5 * np.clip((u - 345.0) / 20.0, 0.0, 1.0) if roll else 0.0)
+    length = (u >= 100.0) & (u <= (372.0 if collar else 400.0))
+    fine = np.full((*u.shape, 3), TABLE, np.uint8)
+    fine[(np.abs(v - 240.0) <= 4.0) & length & (v < boundary)] = yellow
+    fine[(np.abs(v - 240.0) <= 4.0) & length & (v >= boundary)] = green
+    if collar:
+        fine[(np.abs(v - 240.0) <= 5.0) & (u > 372.0) & (u <= 382.0)] = (30, 30, 30)
+        fine[(np.abs(v - 240.0) <= 1.25) & (u > 382.0) & (u <= 398.0)] = (150, 150, 150)
+    image = cv2.resize(fine, (640, 480), interpolation=cv2.INTER_AREA)
+    return image, table_estimate(image, VfpConfig().background_kernel_px)
+
+
+def test_a_two_tone_cable_rolling_at_its_end_is_not_cut_and_a_collar_on_it_is():
+    """The centre of a two-tone cable turns from its faint tone to its dark one as the cable
+    rolls near its end: measured at half the centre's contrast its width would shrink to the
+    dark tone's, and the colour at its centre be one the cable showed nowhere; across the
+    whole cable neither changes much, and the path is kept. A black collar wider than the
+    cable, then a thin pin, is still cut off where the collar begins."""
+    config = VfpConfig()
+    path = path_to(398.0)
+    image, table = two_tone_cable()
+    assert image[240, 385, 1] < image[240, 250, 1] - 40  # The centre does turn green.
+    kept = vfp_path.cut_at_cable_end(path, image, table, 4.0, config.end_object_px)
+    assert len(kept) == len(path)
+    image, table = two_tone_cable(collar=True)
+    cut = vfp_path.cut_at_cable_end(path, image, table, 4.0, config.end_object_px)
+    assert abs(cut[-1, 0] - 372.0) < 3.0
