@@ -356,9 +356,10 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     colour off the cable's median over those 30 px by over a limit (a third of the
     cable-table contrast and 6 times the colour's median spread there) that the rest of the
     cable does not show (none within a third of the limit over 2 widths of arc or more), or
-    the width off by over a third (and 1 px). The path's last pixel is spared: a mask's
-    skeleton ends about half a width inside the mask, so the path's own end still lies on the
-    cable, and an object there as short as a cable's width (a ferrule) is still seen.
+    the width off by over a third (and 1 px, and 6 times its median spread there). The path's
+    last pixel is spared: a mask's skeleton ends about half a width inside the mask, so the
+    path's own end still lies on the cable, and an object there as short as a cable's width
+    (a ferrule) is still seen.
     """
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
     zone_start = arc[-1] - max(8.0 * half_width + 10.0, zone_px)
@@ -396,8 +397,11 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     if measured.sum() < 5:
         return path
     width = max(float(np.median(widths[measured])), 1.0)
+    # As for the colour: a width change counts when it also exceeds 6 times the width's own
+    # spread there (its median distance from the cable's width).
+    width_spread = float(np.median(np.abs(widths[measured] - width)))
     with np.errstate(invalid="ignore"):
-        wider = np.abs(widths - width) > max(width / 3.0, 1.0)
+        wider = np.abs(widths - width) > max(width / 3.0, 1.0, 6.0 * width_spread)
     bad = (other | wider) & (arc >= zone_start) & (arc < fade_start)
     run = np.convolve(bad, np.ones(3, int), mode="valid") == 3
     if not run.any():
