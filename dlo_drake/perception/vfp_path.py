@@ -496,13 +496,9 @@ def place_far_end(path, image, table, half_width: float, inset_widths: float = 0
     s0, s1 = share[k - 1], share[k]
     visible_end = steps[k - 1] + (s0 - 0.5) / (s0 - s1) * (steps[k] - steps[k - 1])
     # The cable's width from the same shares across it (the cable-dark image is smoothed).
-    shares = cv2.transform(
-        cv2.subtract(image.astype(np.float32), table.astype(np.float32)),
-        (to_cable / (to_cable @ to_cable))[None, :].astype(np.float32),
-    )
-    left, right, has_left, has_right, _ = cable_edges(
-        path[stretch], 2.0 * half_width + 3.0, 100.0 * (1.0 - shares)
-    )
+    across = 2.0 * half_width + 3.0
+    dark = _share_darkness(image, table, to_cable, path[stretch], across)
+    left, right, has_left, has_right, _ = cable_edges(path[stretch], across, dark)
     both = has_left & has_right
     if both.sum() < 5:
         return path
@@ -511,6 +507,26 @@ def place_far_end(path, image, table, half_width: float, inset_widths: float = 0
         return path
     kept = path[arc < arc[-1] + end]
     return np.vstack([kept, path[-1] + end * direction])
+
+
+def _share_darkness(image, table, to_cable, points, reach: float) -> np.ndarray:
+    """(H, W) float32: 100 (1 - the cable's share of the colour, `place_far_end`'s), the
+    cable dark, computed only in the box of the pixels that profiles of `reach` px across
+    the `points` read (2 px more each side, for the bilinear neighbours); 0 elsewhere."""
+    height, width = image.shape[:2]
+    (u0, v0), (u1, v1) = points.min(axis=0), points.max(axis=0)
+    margin = reach + 2.0
+    box = (
+        slice(max(int(math.floor(v0 - margin)), 0), min(int(math.ceil(v1 + margin)) + 1, height)),
+        slice(max(int(math.floor(u0 - margin)), 0), min(int(math.ceil(u1 + margin)) + 1, width)),
+    )
+    shares = cv2.transform(
+        cv2.subtract(image[box].astype(np.float32), table[box].astype(np.float32)),
+        (to_cable / (to_cable @ to_cable))[None, :].astype(np.float32),
+    )
+    dark = np.zeros((height, width), np.float32)
+    dark[box] = 100.0 * (1.0 - shares)
+    return dark
 
 
 def _attach_start(
