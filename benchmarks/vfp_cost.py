@@ -5,10 +5,10 @@ with noise sigma 5) at 640x480 and 1280x720, runs `dlo_drake.perception.vfp.dete
 many times and prints the median and 99th percentile of the whole call and of each stage, and
 the point error against the rendered truth. Pipelines, side by side on the same frames:
 
-- guo_hall: the default (the table segmentation; cv2.ximgproc.thinning, THINNING_GUOHALL,
-  each mask piece in its box);
+- guo_hall: the default (the table segmentation; cv2.ximgproc.thinning's THINNING_GUOHALL,
+  pixel for pixel, each mask piece on its own: `vfp_thinning`);
 - background: the same with the grey "background" segmentation (a dark cable);
-- zhang_suen: the same with cv2.ximgproc's Zhang-Suen;
+- zhang_suen: the same with Zhang-Suen (OpenCV's, pixel for pixel);
 - skimage: the same pipeline with its thinning swapped for skimage.morphology.skeletonize
   (also per piece).
 

@@ -11,7 +11,8 @@ The algorithm of Almaghout & Klimchik (2022b), as summarised in the paper's sect
    cable all do; grey-level thresholds and the paper's edge filter are options; or a mask
    from another segmenter, `dlo_mask`), then cleaned by morphology (opening removes noise,
    closing bridges small gaps). Marker-coloured pixels never count as cable.
-3. Centreline: Guo-Hall thinning (1992; `cv2.ximgproc.thinning`) gives a one-pixel skeleton.
+3. Centreline: Guo-Hall thinning (1992; `cv2.ximgproc.thinning`'s, pixel for pixel, on the
+   mask's border only: `vfp_thinning`) gives a one-pixel skeleton.
 4. Path: the skeleton pixels become a graph (8-neighbours, plus "bridges" between skeleton
    ends of different pieces that face each other across a gap of up to `gap_bridge_px`). The
    walk starts at the skeleton pixel nearest the marker; the centreline is the longest
@@ -58,8 +59,8 @@ exceptions never escape. Bad arguments (N, spacing) raise ValueError, a bad conf
 VfpConfigError.
 
 Modules: `vfp_config` (settings, VFP.yaml), `vfp_errors`, `vfp_segmentation` (marker, cable
-mask), `vfp_path` (centreline), `vfp_doubts`, `vfp_debug` (drawings), `vfp_io` (files, the
-`dlo-drake vfp` command's library side); this module's names are the public API.
+mask), `vfp_thinning`, `vfp_path` (centreline), `vfp_doubts`, `vfp_debug` (drawings), `vfp_io`
+(files, the `dlo-drake vfp` command's library side); this module's names are the public API.
 
 Faulted frames (measured on rendered 640x480 frames, `tests/reliability/perception_fault_cases.py`):
 Gaussian noise up to sigma 20 grey levels and motion blur up to about the cable's width leave

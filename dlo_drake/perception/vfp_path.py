@@ -17,6 +17,7 @@ from dlo_drake.perception.vfp_doubts import end_jumps, find_doubt
 from dlo_drake.perception.vfp_errors import AmbiguousStartError, NoDloError
 from dlo_drake.perception.vfp_sampling import colours_at, in_mask
 from dlo_drake.perception.vfp_segmentation import Marker
+from dlo_drake.perception.vfp_thinning import thinned
 
 # Ring of the 8 neighbours (dv, du) in circular order, for the skeleton-end test.
 _RING = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
@@ -28,16 +29,14 @@ def thin(pieces, config: VfpConfig):
     """(pixels, half width): the (u, v) of the one-pixel skeleton of the mask pieces as a
     (K, 2) int array, and the cable's half width in px (mask area / skeleton length / 2).
 
-    Each piece is thinned inside its own bounding box: cv2.ximgproc.thinning sweeps its whole
-    input once per iteration, so this costs a fraction of thinning the full frame.
+    Each piece is thinned on its own (`vfp_thinning.thinned`: OpenCV's thinning of the piece's
+    bounding box, examining only the mask's border pixels).
     """
     thinning_type = THINNING_TYPES[config.thinning]
     pixels, area = [], 0
     for (rows, cols), piece in pieces:
-        padded = np.pad(piece.astype(np.uint8) * 255, 1)
-        thin = cv2.ximgproc.thinning(padded, thinningType=thinning_type)
-        vs, us = np.nonzero(thin)
-        pixels.append(np.column_stack([us - 1 + cols.start, vs - 1 + rows.start]))
+        vs, us = thinned(piece, thinning_type)
+        pixels.append(np.column_stack([us + cols.start, vs + rows.start]))
         area += int(np.count_nonzero(piece))
     pixels = np.concatenate(pixels) if pixels else np.zeros((0, 2), np.int64)
     return pixels, max(0.5 * area / max(len(pixels), 1), 1.0)

@@ -1,0 +1,87 @@
+"""The VFP's thinning: `cv2.ximgproc.thinning`'s Guo-Hall and Zhang-Suen, pixel for pixel, on
+the mask's border pixels only.
+
+OpenCV sweeps every pixel of its input twice per iteration (two sub-iterations, each removing
+at once the pixels its rule marks from the image as it was before it) until an iteration
+removes nothing. Each rule reads only a pixel's 8 neighbours, so it is a table of the 256
+neighbourhoods; and it removes only pixels with a background 4-neighbour (asserted on the
+tables), so only those are examined: the mask's border, grown by the 4-neighbours of what
+each sub-iteration removes. On a cable a few pixels wide this is a few thousand pixels per
+sub-iteration instead of the whole bounding box.
+"""
+
+import cv2
+import numpy as np
+
+# Neighbour k of a pixel is bit k of its neighbourhood code, in OpenCV's order p2 ... p9:
+# (dv, du) = up, up-right, right, down-right, down, down-left, left, up-left.
+_NEIGHBOURS = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
+
+
+def _removal_table(thinning_type: int, sub_iteration: int) -> np.ndarray:
+    """(256,) bool: whether OpenCV's rule of `thinning_type` removes a set pixel with each
+    neighbourhood code in `sub_iteration` (0 or 1)."""
+    codes = np.arange(256)
+    p2, p3, p4, p5, p6, p7, p8, p9 = ((codes >> k) & 1 for k in range(8))
+    if thinning_type == cv2.ximgproc.THINNING_GUOHALL:
+        c = (
+            ((1 - p2) & (p3 | p4))
+            + ((1 - p4) & (p5 | p6))
+            + ((1 - p6) & (p7 | p8))
+            + ((1 - p8) & (p9 | p2))
+        )
+        n1 = (p9 | p2) + (p3 | p4) + (p5 | p6) + (p7 | p8)
+        n2 = (p2 | p3) + (p4 | p5) + (p6 | p7) + (p8 | p9)
+        n = np.minimum(n1, n2)
+        m = ((p6 | p7 | (1 - p9)) & p8) if sub_iteration == 0 else ((p2 | p3 | (1 - p5)) & p4)
+        removed = (c == 1) & (n >= 2) & (n <= 3) & (m == 0)
+    else:
+        ring = (p2, p3, p4, p5, p6, p7, p8, p9, p2)
+        a = sum((ring[k] == 0) & (ring[k + 1] == 1) for k in range(8))
+        b = p2 + p3 + p4 + p5 + p6 + p7 + p8 + p9
+        m1 = p2 * p4 * p6 if sub_iteration == 0 else p2 * p4 * p8
+        m2 = p4 * p6 * p8 if sub_iteration == 0 else p2 * p6 * p8
+        removed = (a == 1) & (b >= 2) & (b <= 6) & (m1 == 0) & (m2 == 0)
+    assert not removed[(p2 & p4 & p6 & p8) == 1].any()  # Only border pixels are removed.
+    return removed
+
+
+_TABLES = {
+    thinning_type: (_removal_table(thinning_type, 0), _removal_table(thinning_type, 1))
+    for thinning_type in (cv2.ximgproc.THINNING_GUOHALL, cv2.ximgproc.THINNING_ZHANGSUEN)
+}
+
+
+def thinned(mask: np.ndarray, thinning_type: int) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, cols) of the pixels of the boolean `mask` that
+    `cv2.ximgproc.thinning(np.pad(mask, 1) * 255, thinningType=thinning_type)` keeps, in
+    row-major order (`np.nonzero`'s), in `mask`'s own coordinates."""
+    tables = _TABLES[thinning_type]
+    padded = np.pad(mask.astype(np.uint8), 1)
+    width = padded.shape[1]
+    image = padded.ravel()
+    neighbours = np.array([dv * width + du for dv, du in _NEIGHBOURS])
+    four = neighbours[::2]
+    pixels = np.flatnonzero(image)
+    border = pixels[(image[pixels[:, None] + four] == 0).any(axis=1)]
+    listed = np.zeros(image.size, bool)
+    listed[border] = True
+    idle = 0  # Sub-iterations in a row that removed nothing: at 2 the image is thinned.
+    while idle < 2:
+        for table in tables:
+            codes = np.packbits(image[border[:, None] + neighbours], axis=1, bitorder="little")
+            removed = table[codes[:, 0]]
+            gone = border[removed]
+            if gone.size == 0:
+                idle += 1
+                continue
+            idle = 0
+            image[gone] = 0
+            # Their set 4-neighbours join the border (repeats are harmless: examined twice).
+            near = (gone[:, None] + four).ravel()
+            near = near[(image[near] == 1) & ~listed[near]]
+            listed[near] = True
+            border = np.concatenate([border[~removed], near])
+    kept = pixels[image[pixels] == 1]
+    rows, cols = np.divmod(kept, width)
+    return rows - 1, cols - 1
