@@ -176,8 +176,16 @@ def _contrast(smooth: np.ndarray, table: np.ndarray) -> np.ndarray:
     """`table_contrast` of the pre-smoothed image `smooth`."""
     difference = cv2.absdiff(smooth, table).astype(np.float32)
     squared = cv2.transform(cv2.multiply(difference, difference), np.ones((1, 3), np.float32))
-    brightness = cv2.transform(table, np.full((1, 3), 1.0 / 3.0)).astype(np.float32)
-    return cv2.sqrt(squared) / (brightness + 20.0)
+    return cv2.sqrt(squared) / (_brightness(table).astype(np.float32) + 20.0)
+
+
+def _brightness(table: np.ndarray) -> np.ndarray:
+    """(H, W) uint8: the mean of `table`'s 3 channels, rounded to the nearest level (a sum of
+    3 levels is never a half-integer 3 times over). From integer sums: the same as
+    `cv2.transform` with weights 1/3, which takes its slow general path for 3 -> 1 channels."""
+    blue, green, red = cv2.split(table)
+    total = cv2.add(cv2.add(blue, green, dtype=cv2.CV_16U), red, dtype=cv2.CV_16U)
+    return cv2.convertScaleAbs(total, alpha=1.0 / 3.0)
 
 
 def _table_difference(image: np.ndarray, table: np.ndarray, config: VfpConfig):
@@ -187,10 +195,11 @@ def _table_difference(image: np.ndarray, table: np.ndarray, config: VfpConfig):
     weak = cv2.compare(contrast, config.table_contrast_low, cv2.CMP_GE)
     _table_seen_around(contrast, weak, smooth, table, config)
     count, labels = cv2.connectedComponents(weak, connectivity=8)
-    strong = np.zeros(count, bool)
-    strong[labels[contrast >= config.table_contrast]] = True
-    strong[0] = False
-    mask = np.where(strong[labels], 255, 0).astype(np.uint8)
+    strong = np.zeros(count, np.uint8)
+    strong[labels[contrast >= config.table_contrast]] = 255
+    strong[0] = 0
+    # Every weak component strong (often: the cable and nothing else): the weak mask itself.
+    mask = weak if strong[1:].all() else strong[labels]
     dark = 255 - cv2.convertScaleAbs(contrast, alpha=255.0)
     return mask, dark
 
@@ -214,26 +223,21 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     # The table: the frame's prevailing background (not a large object beside the cable, an
     # arm, whose colour its tool shares).
     prevailing = np.median(table[::8, ::8].reshape(-1, 3), axis=0).astype(np.float32)
-    # The estimate with a border of 2 shifts (replicated), flat per channel: one gather per
-    # look-up.
-    pad = 2 * shift
-    padded = cv2.copyMakeBorder(table, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
-    planes = np.stack(cv2.split(padded)).reshape(3, -1)
-    stride = padded.shape[1]
-    steps = shift * np.array([dv * stride + du for du, dv in _DIRECTIONS])
+    # (dv, du) of one step in each direction, px.
+    steps = shift * np.array([(dv, du) for du, dv in _DIRECTIONS])
     # Where any direction is asked, on every 8th pixel (the estimate is smooth at that
     # scale), grown by one step: only weak pixels there are examined. None: a plain table.
     grid_rows, grid_cols = np.mgrid[0:height:8, 0:width:8]
-    grid = ((grid_rows + pad) * stride + grid_cols + pad).ravel()
-    seen = planes[:, grid[None, :] + steps[:, None]].astype(np.float32)
-    direction, points = np.nonzero(_edge(planes[:, grid].astype(np.float32)[:, None], seen))
+    rows, cols = grid_rows.ravel(), grid_cols.ravel()
+    seen = _estimate_at(table, rows[None, :] + steps[:, :1], cols[None, :] + steps[:, 1:])
+    direction, points = np.nonzero(_edge(_estimate_at(table, rows, cols)[:, None], seen))
     seen = seen[:, direction, points]
     asked = _the_table(
-        planes, grid[points] + steps[direction], steps[direction], seen, prevailing, config
+        table, rows[points], cols[points], steps[direction], seen, prevailing, config
     )
     if not asked.any():
         return
-    anywhere = np.zeros(grid.shape, np.uint8)
+    anywhere = np.zeros(rows.shape, np.uint8)
     anywhere[points[asked]] = 1
     anywhere = cv2.dilate(anywhere.reshape(grid_rows.shape), np.ones((3, 3)))
     near = cv2.resize(anywhere, (width, height), interpolation=cv2.INTER_NEAREST)
@@ -244,19 +248,27 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     # Squared contrasts: (|colour - seen| / (brightness + 20))^2 against the threshold's
     # square. A pixel is dropped when its own is under, or that against a direction's
     # estimate where that direction is asked (the matches are few: asked only at those).
-    index = (rows + pad) * stride + cols + pad
     colours = smooth[rows, cols].T.astype(np.float32)
-    seen = planes[:, index[None, :] + steps[:, None]].astype(np.float32)
+    seen = _estimate_at(table, rows[None, :] + steps[:, :1], cols[None, :] + steps[:, 1:])
     matches = _squared_contrast(colours[:, None], seen) < config.table_contrast_low**2
     direction, pixels = np.nonzero(matches)
-    seen, index = seen[:, direction, pixels], index[pixels]
-    asked = _edge(planes[:, index].astype(np.float32), seen)
+    seen = seen[:, direction, pixels]
+    asked = _edge(_estimate_at(table, rows[pixels], cols[pixels]), seen)
     asked &= _the_table(
-        planes, index + steps[direction], steps[direction], seen, prevailing, config
+        table, rows[pixels], cols[pixels], steps[direction], seen, prevailing, config
     )
     table_beside = np.square(contrast[rows, cols]) < config.table_contrast_low**2
     table_beside[pixels[asked]] = True
     weak[rows[table_beside], cols[table_beside]] = 0
+
+
+def _estimate_at(table: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """(3, ...) float32, channels first: the estimate `table` ((H, W, 3) uint8) at the pixels
+    (`rows`, `cols`), broadcast together; off the frame that of its nearest border pixel."""
+    height, width = table.shape[:2]
+    index = np.clip(rows, 0, height - 1) * width + np.clip(cols, 0, width - 1)
+    colours = table.reshape(-1, 3).take(index, axis=0)
+    return np.moveaxis(colours, -1, 0).astype(np.float32)
 
 
 _DIRECTIONS = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1))
@@ -280,11 +292,11 @@ def _edge(centred, seen) -> np.ndarray:
     return _squared_contrast(centred, seen) >= TABLE_EDGE_CONTRAST**2
 
 
-def _the_table(planes, index, step, seen, prevailing, config: VfpConfig) -> np.ndarray:
-    """Whether each estimate `seen` (float32 (3, K)), that of the pixels at flat `index` into
-    `planes` (the padded estimate, (3, P) uint8), is the table: the same one flat `step`
+def _the_table(table, rows, cols, step, seen, prevailing, config: VfpConfig) -> np.ndarray:
+    """Whether each estimate `seen` (float32 (3, K)), that of `table` one (dv, du) `step`
+    ((K, 2) px) from each pixel (`rows`, `cols`), is the table: the same one more step
     further on (not a mix across an edge) and of the prevailing table's colour."""
-    further = planes[:, index + step].astype(np.float32)
+    further = _estimate_at(table, rows + 2 * step[:, 0], cols + 2 * step[:, 1])
     plateau = _squared_contrast(further, seen) < TABLE_EDGE_CONTRAST**2
     return plateau & (_squared_contrast(prevailing[:, None], seen) < config.table_contrast_low**2)
 
