@@ -124,7 +124,10 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
     near = near[component[near] == piece]
     start = int(near[np.argmin(distance[near])])
     order = _longest_path(graph, start)
-    on_bridge = [frozenset(pair) in bridge_set for pair in itertools.pairwise(order)]
+    if bridge_set:
+        on_bridge = [frozenset(pair) in bridge_set for pair in itertools.pairwise(order)]
+    else:
+        on_bridge = [False] * (len(order) - 1)
     first, stop = end_jumps(order, on_bridge, pixels, dlo_mask, image, half_width, config)
     order, on_bridge = order[first:stop], on_bridge[first : stop - 1]
     raw = pixels[order].astype(float)
@@ -174,9 +177,10 @@ def _longest_path(graph, start: int) -> list[int]:
     lengths, predecessors = dijkstra(graph, directed=False, indices=start, return_predecessors=True)
     lengths[~np.isfinite(lengths)] = -1.0
     node = int(np.argmax(lengths))
+    predecessor = predecessors.tolist()  # Python ints: a fast walk back along the path.
     order = [node]
     while node != start:
-        node = int(predecessors[node])
+        node = predecessor[node]
         order.append(node)
     order.reverse()
     return order
@@ -509,9 +513,11 @@ def place_far_end(path, image, table, half_width: float, inset_widths: float = 0
 
 
 def _share_darkness(image, table, to_cable, points, reach: float) -> np.ndarray:
-    """(H, W) float32: 100 (1 - the cable's share of the colour, `place_far_end`'s), the
-    cable dark, computed only in the box of the pixels that profiles of `reach` px across
-    the `points` read (2 px more each side, for the bilinear neighbours); 0 elsewhere."""
+    """float32: 100 (1 - the cable's share of the colour, `place_far_end`'s), the cable dark,
+    computed only in the box of the pixels that profiles of `reach` px across the `points`
+    read (2 px more each side, for the bilinear neighbours), 0 elsewhere; from the frame's
+    origin to the box's far corner (the frame's pixel coordinates, and its border where the
+    box meets it)."""
     height, width = image.shape[:2]
     (u0, v0), (u1, v1) = points.min(axis=0), points.max(axis=0)
     margin = reach + 2.0
@@ -523,7 +529,7 @@ def _share_darkness(image, table, to_cable, points, reach: float) -> np.ndarray:
         cv2.subtract(image[box].astype(np.float32), table[box].astype(np.float32)),
         (to_cable / (to_cable @ to_cable))[None, :].astype(np.float32),
     )
-    dark = np.zeros((height, width), np.float32)
+    dark = np.zeros((box[0].stop, box[1].stop), np.float32)
     dark[box] = 100.0 * (1.0 - shares)
     return dark
 
