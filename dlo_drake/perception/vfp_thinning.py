@@ -46,6 +46,9 @@ def _removal_table(thinning_type: int, sub_iteration: int) -> np.ndarray:
     return removed
 
 
+_GATHER = np.uint64(sum(1 << (56 - 7 * k) for k in range(8)))
+_TOP_BYTE = np.uint64(56)
+
 _TABLES = {
     thinning_type: (_removal_table(thinning_type, 0), _removal_table(thinning_type, 1))
     for thinning_type in (cv2.ximgproc.THINNING_GUOHALL, cv2.ximgproc.THINNING_ZHANGSUEN)
@@ -66,21 +69,26 @@ def thinned(mask: np.ndarray, thinning_type: int) -> tuple[np.ndarray, np.ndarra
     border = pixels[(image[pixels[:, None] + four] == 0).any(axis=1)]
     listed = np.zeros(image.size, bool)
     listed[border] = True
+    slot = np.zeros(image.size, np.intp)  # Scratch: one of the repeats of a pixel is kept.
     idle = 0  # Sub-iterations in a row that removed nothing: at 2 the image is thinned.
     while idle < 2:
         for table in tables:
-            codes = np.packbits(image[border[:, None] + neighbours], axis=1, bitorder="little")
-            removed = table[codes[:, 0]]
+            # Each border pixel's 8 neighbours as the bytes of a little-endian uint64; the
+            # multiplication moves byte k's bit to bit 56 + k (no two products overlap).
+            around = image.take(border[:, None] + neighbours).view("<u8")[:, 0]
+            removed = table[(around * _GATHER) >> _TOP_BYTE]
             gone = border[removed]
             if gone.size == 0:
                 idle += 1
                 continue
             idle = 0
             image[gone] = 0
-            # Their set 4-neighbours join the border (repeats are harmless: examined twice).
+            # Their set 4-neighbours not yet on it join the border, each once.
             near = (gone[:, None] + four).ravel()
             near = near[(image[near] == 1) & ~listed[near]]
             listed[near] = True
+            slot[near] = np.arange(len(near))
+            near = near[slot[near] == np.arange(len(near))]
             border = np.concatenate([border[~removed], near])
     kept = pixels[image[pixels] == 1]
     rows, cols = np.divmod(kept, width)
