@@ -92,14 +92,20 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
     bridge_set = {frozenset((a, b)) for a, b, _ in bridges}
 
     # Start: of the skeleton pieces (bridges joined) that come within max_start_distance_px of
-    # the marker's boundary the largest, and its pixel nearest the marker.
-    distance, _ = cKDTree(contour).query(pixels.astype(float))
-    near = np.flatnonzero(distance <= config.max_start_distance_px)
+    # the marker's boundary the largest, and its pixel nearest the marker. Distances only of
+    # the pixels in the marker's box grown by the reach (the others are farther): inf there.
+    reach = config.max_start_distance_px
+    tree = cKDTree(contour)
+    inside = (pixels >= contour.min(axis=0) - reach) & (pixels <= contour.max(axis=0) + reach)
+    around = np.flatnonzero(inside.all(axis=1))
+    distance = np.full(count, np.inf)
+    distance[around], _ = tree.query(pixels[around].astype(float))
+    near = np.flatnonzero(distance <= reach)
     if near.size == 0:
         raise NoDloError(
             f"no cable starts at the marker: the nearest centreline pixel is "
-            f"{distance.min():.1f} px from it, more than max_start_distance_px = "
-            f"{config.max_start_distance_px}",
+            f"{tree.query(pixels.astype(float))[0].min():.1f} px from it, more than "
+            f"max_start_distance_px = {reach}",
             canvas(
                 image,
                 marker_mask=marker_mask,
@@ -108,7 +114,7 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
                 message="no DLO at the marker",
             ),
         )
-    piece = _start_piece(component, near, distance, config.max_start_distance_px)
+    piece = _start_piece(component, near, distance, reach)
     if piece is None:
         raise AmbiguousStartError(
             "doubtful centreline: two pieces of skeleton start at the marker about as close "
