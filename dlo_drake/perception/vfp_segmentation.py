@@ -174,8 +174,9 @@ def _presmoothed(image: np.ndarray, config: VfpConfig) -> np.ndarray:
 
 def _contrast(smooth: np.ndarray, table: np.ndarray) -> np.ndarray:
     """`table_contrast` of the pre-smoothed image `smooth`."""
-    difference = cv2.absdiff(smooth, table).astype(np.float32)
-    squared = cv2.transform(cv2.multiply(difference, difference), np.ones((1, 3), np.float32))
+    difference = cv2.absdiff(smooth, table)
+    squared = cv2.multiply(difference, difference, dtype=cv2.CV_32F)  # Exact: integers.
+    squared = cv2.transform(squared, np.ones((1, 3), np.float32))
     return cv2.sqrt(squared) / (_brightness(table).astype(np.float32) + 20.0)
 
 
