@@ -342,23 +342,39 @@ def _grey_threshold(image: np.ndarray, config: VfpConfig):
 def _components(mask: np.ndarray, marker_colour: np.ndarray, config: VfpConfig):
     """(kept mask, pieces): `mask` without the marker colours (and `marker_margin_px` around
     them), its components of at least `min_dlo_area_px`."""
-    excluded = marker_colour
-    if config.marker_margin_px > 0:
-        excluded = cv2.dilate(marker_colour, disc(2 * config.marker_margin_px + 1))
-    mask = cv2.bitwise_and(mask, cv2.bitwise_not(excluded))
-    # Components: labels from connectedComponents, boxes from the (much cheaper) outer contours;
-    # a component's pixel count is at most its box's area, so small boxes are skipped unread.
-    _, labels = cv2.connectedComponents(mask, connectivity=8)
+    mask = mask.copy()
+    # The marker colours grown by the margin, in their box grown by it (zero elsewhere).
+    x, y, w, h = cv2.boundingRect(marker_colour)
+    if w > 0:
+        margin = max(config.marker_margin_px, 0)
+        height, width = mask.shape
+        box = (
+            slice(max(y - margin, 0), min(y + h + margin, height)),
+            slice(max(x - margin, 0), min(x + w + margin, width)),
+        )
+        excluded = marker_colour[box]
+        if margin > 0:
+            excluded = cv2.dilate(excluded, disc(2 * margin + 1))
+        mask[box] &= cv2.bitwise_not(excluded)
+    # Components: boxes from the (cheap) outer contours, a component's pixel count being at most
+    # its box's area, so small boxes are skipped unread; labels from connectedComponents in each
+    # remaining box (a component lies in its box), or in the whole frame if that is smaller.
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    boxes = [(contour, cv2.boundingRect(contour)) for contour in contours]
+    boxes = [(contour, box) for contour, box in boxes if box[2] * box[3] >= config.min_dlo_area_px]
+    whole = None
+    if sum(w * h for _, (_, _, w, h) in boxes) > mask.size:
+        whole = cv2.connectedComponents(mask, connectivity=8)[1]
     kept = np.zeros_like(mask)
     pieces = []
-    for contour in contours:
-        x, y, w, h = cv2.boundingRect(contour)
-        if w * h < config.min_dlo_area_px:
-            continue
+    for contour, (x, y, w, h) in boxes:
         u, v = contour[0, 0]
         box = (slice(y, y + h), slice(x, x + w))
-        piece = labels[box] == labels[v, u]
+        if whole is None:
+            labels = cv2.connectedComponents(mask[box], connectivity=8)[1]
+            piece = labels == labels[v - y, u - x]
+        else:
+            piece = whole[box] == whole[v, u]
         if np.count_nonzero(piece) >= config.min_dlo_area_px:
             kept[box][piece] = 255
             pieces.append((box, piece))
