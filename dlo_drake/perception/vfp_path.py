@@ -7,6 +7,7 @@ import warnings
 
 import cv2
 import numpy as np
+from scipy.ndimage import median_filter
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
@@ -432,11 +433,9 @@ def _cross_colours(image, path, left, right, both, normal) -> np.ndarray:
 
 
 def _running_median(values: np.ndarray, window: int) -> np.ndarray:
-    """(M, C) per-column running median over `window` rows (shrinking at the ends)."""
-    half = window // 2
-    padded = np.pad(values, ((half, half), (0, 0)), mode="edge")
-    strided = np.lib.stride_tricks.sliding_window_view(padded, window, axis=0)
-    return np.median(strided, axis=2)
+    """(M, C) per-column running median over an odd `window` of rows, the first and last rows
+    repeated beyond the ends (scipy's 1-D median filter: the middle value, as np.median's)."""
+    return np.column_stack([median_filter(column, window, mode="nearest") for column in values.T])
 
 
 def straighten_end(path: np.ndarray, config: VfpConfig) -> np.ndarray:
