@@ -28,18 +28,34 @@ _HALF_NEIGHBOURS = ((0, 1), (1, -1), (1, 0), (1, 1))
 
 def thin(pieces, config: VfpConfig):
     """(pixels, half width): the (u, v) of the one-pixel skeleton of the mask pieces as a
-    (K, 2) int array, and the cable's half width in px (mask area / skeleton length / 2).
+    (K, 2) int array, piece by piece (row-major in each), and the cable's half width in px
+    (mask area / skeleton length / 2).
 
-    Each piece is thinned on its own (`vfp_thinning.thinned`: OpenCV's thinning of the piece's
-    bounding box, examining only the mask's border pixels).
+    Each piece is thinned as on its own (`vfp_thinning.thinned`: OpenCV's thinning of its
+    bounding box), all in one pass over the box of all of them: the thinning reads only a
+    pixel's 8 neighbours, and no two pieces (8-connected components) touch.
     """
-    thinning_type = THINNING_TYPES[config.thinning]
+    if not pieces:
+        return np.zeros((0, 2), np.int64), 1.0
+    top = min(rows.start for (rows, _), _ in pieces)
+    left = min(cols.start for (_, cols), _ in pieces)
+    bottom = max(rows.stop for (rows, _), _ in pieces)
+    right = max(cols.stop for (_, cols), _ in pieces)
+    boxes = [
+        (slice(rows.start - top, rows.stop - top), slice(cols.start - left, cols.stop - left))
+        for (rows, cols), _ in pieces
+    ]
+    union = np.zeros((bottom - top, right - left), bool)
+    for box, (_, piece) in zip(boxes, pieces, strict=True):
+        union[box] |= piece
+    skeleton = np.zeros_like(union)
+    skeleton[thinned(union, THINNING_TYPES[config.thinning])] = True
     pixels, area = [], 0
-    for (rows, cols), piece in pieces:
-        vs, us = thinned(piece, thinning_type)
+    for box, ((rows, cols), piece) in zip(boxes, pieces, strict=True):
+        vs, us = np.nonzero(skeleton[box] & piece)
         pixels.append(np.column_stack([us + cols.start, vs + rows.start]))
         area += int(np.count_nonzero(piece))
-    pixels = np.concatenate(pixels) if pixels else np.zeros((0, 2), np.int64)
+    pixels = np.concatenate(pixels)
     return pixels, max(0.5 * area / max(len(pixels), 1), 1.0)
 
 
