@@ -7,6 +7,7 @@ import warnings
 
 import cv2
 import numpy as np
+from scipy.ndimage import median_filter
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
@@ -17,6 +18,7 @@ from dlo_drake.perception.vfp_doubts import end_jumps, find_doubt
 from dlo_drake.perception.vfp_errors import AmbiguousStartError, NoDloError
 from dlo_drake.perception.vfp_sampling import colours_at, in_mask
 from dlo_drake.perception.vfp_segmentation import Marker
+from dlo_drake.perception.vfp_thinning import thinned
 
 # Ring of the 8 neighbours (dv, du) in circular order, for the skeleton-end test.
 _RING = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
@@ -26,20 +28,34 @@ _HALF_NEIGHBOURS = ((0, 1), (1, -1), (1, 0), (1, 1))
 
 def thin(pieces, config: VfpConfig):
     """(pixels, half width): the (u, v) of the one-pixel skeleton of the mask pieces as a
-    (K, 2) int array, and the cable's half width in px (mask area / skeleton length / 2).
+    (K, 2) int array, piece by piece (row-major in each), and the cable's half width in px
+    (mask area / skeleton length / 2).
 
-    Each piece is thinned inside its own bounding box: cv2.ximgproc.thinning sweeps its whole
-    input once per iteration, so this costs a fraction of thinning the full frame.
+    Each piece is thinned as on its own (`vfp_thinning.thinned`: OpenCV's thinning of its
+    bounding box), all in one pass over the box of all of them: the thinning reads only a
+    pixel's 8 neighbours, and no two pieces (8-connected components) touch.
     """
-    thinning_type = THINNING_TYPES[config.thinning]
+    if not pieces:
+        return np.zeros((0, 2), np.int64), 1.0
+    top = min(rows.start for (rows, _), _ in pieces)
+    left = min(cols.start for (_, cols), _ in pieces)
+    bottom = max(rows.stop for (rows, _), _ in pieces)
+    right = max(cols.stop for (_, cols), _ in pieces)
+    boxes = [
+        (slice(rows.start - top, rows.stop - top), slice(cols.start - left, cols.stop - left))
+        for (rows, cols), _ in pieces
+    ]
+    union = np.zeros((bottom - top, right - left), bool)
+    for box, (_, piece) in zip(boxes, pieces, strict=True):
+        union[box] |= piece
+    skeleton = np.zeros_like(union)
+    skeleton[thinned(union, THINNING_TYPES[config.thinning])] = True
     pixels, area = [], 0
-    for (rows, cols), piece in pieces:
-        padded = np.pad(piece.astype(np.uint8) * 255, 1)
-        thin = cv2.ximgproc.thinning(padded, thinningType=thinning_type)
-        vs, us = np.nonzero(thin)
-        pixels.append(np.column_stack([us - 1 + cols.start, vs - 1 + rows.start]))
+    for box, ((rows, cols), piece) in zip(boxes, pieces, strict=True):
+        vs, us = np.nonzero(skeleton[box] & piece)
+        pixels.append(np.column_stack([us + cols.start, vs + rows.start]))
         area += int(np.count_nonzero(piece))
-    pixels = np.concatenate(pixels) if pixels else np.zeros((0, 2), np.int64)
+    pixels = np.concatenate(pixels)
     return pixels, max(0.5 * area / max(len(pixels), 1), 1.0)
 
 
@@ -93,14 +109,20 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
     bridge_set = {frozenset((a, b)) for a, b, _ in bridges}
 
     # Start: of the skeleton pieces (bridges joined) that come within max_start_distance_px of
-    # the marker's boundary the largest, and its pixel nearest the marker.
-    distance, _ = cKDTree(contour).query(pixels.astype(float))
-    near = np.flatnonzero(distance <= config.max_start_distance_px)
+    # the marker's boundary the largest, and its pixel nearest the marker. Distances only of
+    # the pixels in the marker's box grown by the reach (the others are farther): inf there.
+    reach = config.max_start_distance_px
+    tree = cKDTree(contour)
+    inside = (pixels >= contour.min(axis=0) - reach) & (pixels <= contour.max(axis=0) + reach)
+    around = np.flatnonzero(inside.all(axis=1))
+    distance = np.full(count, np.inf)
+    distance[around], _ = tree.query(pixels[around].astype(float))
+    near = np.flatnonzero(distance <= reach)
     if near.size == 0:
         raise NoDloError(
             f"no cable starts at the marker: the nearest centreline pixel is "
-            f"{distance.min():.1f} px from it, more than max_start_distance_px = "
-            f"{config.max_start_distance_px}",
+            f"{tree.query(pixels.astype(float))[0].min():.1f} px from it, more than "
+            f"max_start_distance_px = {reach}",
             canvas(
                 image,
                 marker_mask=marker_mask,
@@ -109,7 +131,7 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
                 message="no DLO at the marker",
             ),
         )
-    piece = _start_piece(component, near, distance, config.max_start_distance_px)
+    piece = _start_piece(component, near, distance, reach)
     if piece is None:
         raise AmbiguousStartError(
             "doubtful centreline: two pieces of skeleton start at the marker about as close "
@@ -125,7 +147,10 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
     near = near[component[near] == piece]
     start = int(near[np.argmin(distance[near])])
     order = _longest_path(graph, start)
-    on_bridge = [frozenset(pair) in bridge_set for pair in itertools.pairwise(order)]
+    if bridge_set:
+        on_bridge = [frozenset(pair) in bridge_set for pair in itertools.pairwise(order)]
+    else:
+        on_bridge = [False] * (len(order) - 1)
     first, stop = end_jumps(order, on_bridge, pixels, dlo_mask, image, half_width, config)
     order, on_bridge = order[first:stop], on_bridge[first : stop - 1]
     raw = pixels[order].astype(float)
@@ -175,9 +200,10 @@ def _longest_path(graph, start: int) -> list[int]:
     lengths, predecessors = dijkstra(graph, directed=False, indices=start, return_predecessors=True)
     lengths[~np.isfinite(lengths)] = -1.0
     node = int(np.argmax(lengths))
+    predecessor = predecessors.tolist()  # Python ints: a fast walk back along the path.
     order = [node]
     while node != start:
-        node = int(predecessors[node])
+        node = predecessor[node]
         order.append(node)
     order.reverse()
     return order
@@ -450,11 +476,9 @@ def _cross_section(path, image, tables, reach: float, before) -> tuple[np.ndarra
 
 
 def _running_median(values: np.ndarray, window: int) -> np.ndarray:
-    """(M, C) per-column running median over `window` rows (shrinking at the ends)."""
-    half = window // 2
-    padded = np.pad(values, ((half, half), (0, 0)), mode="edge")
-    strided = np.lib.stride_tricks.sliding_window_view(padded, window, axis=0)
-    return np.median(strided, axis=2)
+    """(M, C) per-column running median over an odd `window` of rows, the first and last rows
+    repeated beyond the ends (scipy's 1-D median filter: the middle value, as np.median's)."""
+    return np.column_stack([median_filter(column, window, mode="nearest") for column in values.T])
 
 
 def straighten_end(path: np.ndarray, config: VfpConfig) -> np.ndarray:
@@ -523,13 +547,9 @@ def place_far_end(path, image, table, half_width: float, inset_widths: float = 0
     s0, s1 = share[k - 1], share[k]
     visible_end = steps[k - 1] + (s0 - 0.5) / (s0 - s1) * (steps[k] - steps[k - 1])
     # The cable's width from the same shares across it (the cable-dark image is smoothed).
-    shares = cv2.transform(
-        cv2.subtract(image.astype(np.float32), table.astype(np.float32)),
-        (to_cable / (to_cable @ to_cable))[None, :].astype(np.float32),
-    )
-    left, right, has_left, has_right, _ = cable_edges(
-        path[stretch], 2.0 * half_width + 3.0, 100.0 * (1.0 - shares)
-    )
+    across = 2.0 * half_width + 3.0
+    dark = _share_darkness(image, table, to_cable, path[stretch], across)
+    left, right, has_left, has_right, _ = cable_edges(path[stretch], across, dark)
     both = has_left & has_right
     if both.sum() < 5:
         return path
@@ -538,6 +558,28 @@ def place_far_end(path, image, table, half_width: float, inset_widths: float = 0
         return path
     kept = path[arc < arc[-1] + end]
     return np.vstack([kept, path[-1] + end * direction])
+
+
+def _share_darkness(image, table, to_cable, points, reach: float) -> np.ndarray:
+    """float32: 100 (1 - the cable's share of the colour, `place_far_end`'s), the cable dark,
+    computed only in the box of the pixels that profiles of `reach` px across the `points`
+    read (2 px more each side, for the bilinear neighbours), 0 elsewhere; from the frame's
+    origin to the box's far corner (the frame's pixel coordinates, and its border where the
+    box meets it)."""
+    height, width = image.shape[:2]
+    (u0, v0), (u1, v1) = points.min(axis=0), points.max(axis=0)
+    margin = reach + 2.0
+    box = (
+        slice(max(int(math.floor(v0 - margin)), 0), min(int(math.ceil(v1 + margin)) + 1, height)),
+        slice(max(int(math.floor(u0 - margin)), 0), min(int(math.ceil(u1 + margin)) + 1, width)),
+    )
+    shares = cv2.transform(
+        cv2.subtract(image[box].astype(np.float32), table[box].astype(np.float32)),
+        (to_cable / (to_cable @ to_cable))[None, :].astype(np.float32),
+    )
+    dark = np.zeros((box[0].stop, box[1].stop), np.float32)
+    dark[box] = 100.0 * (1.0 - shares)
+    return dark
 
 
 def _attach_start(
