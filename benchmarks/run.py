@@ -300,9 +300,7 @@ def profiles_for_misses(targets: dict) -> dict:
     if missed & {"vfp_speedup", "vfp_rate"}:
         import vfp_cost
 
-        out["vfp_640x480"] = profile(
-            lambda: vfp_cost.run("guo_hall", "640x480", 5), focus=("perception/vfp",)
-        )
+        out["vfp_640x480"] = profile(lambda: vfp_cost.run("640x480", 5), focus=("perception/vfp",))
     return out
 
 

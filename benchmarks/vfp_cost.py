@@ -99,7 +99,17 @@ PIPELINES = ("guo_hall", "background", "zhang_suen", "skimage")
 
 def measure(repeats: int) -> dict:
     """{size: {pipeline: {"ms": {stage: [median, p99]}, "error_px": [mean, max]}}} over the
-    8 frames of each size, `repeats` calls each; plus the OpenCV version and threads."""
+    8 frames of each size, `repeats` calls each, on one OpenCV thread (one core; the previous
+    setting is restored); plus the OpenCV version and threads."""
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        return _measure(repeats)
+    finally:
+        cv2.setNumThreads(threads)
+
+
+def _measure(repeats: int) -> dict:
     results = {"opencv": cv2.__version__, "threads": cv2.getNumThreads(), "repeats": repeats}
     for size in SIZES:
         results[size] = {}
@@ -124,7 +134,6 @@ def main():
     parser.add_argument("--repeats", type=int, default=30, help="calls per frame (8 frames)")
     parser.add_argument("--json", type=Path, help="write the results here")
     args = parser.parse_args()
-    cv2.setNumThreads(1)  # One core.
     results = measure(args.repeats)
     for size in SIZES:
         median_ms = results[size]["guo_hall"]["ms"]["total"][0]
