@@ -380,7 +380,10 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     colours, a slow change of light along it are the cable's) and its median width over the
     30 px before that stretch. The path is cut where an object begins, over 3 px in a row: a
     colour off the cable's median over those 30 px by over a limit (a third of the
-    cable-table contrast and 6 times the colour's median spread there) that the rest of the
+    cable-table contrast and 6 times the colour's median spread there), or off the mixes of
+    that colour with the table's and black by over a sixth of the contrast (and 6 times that
+    distance's median there; `_off_mixes`: a change of hue, which neither the cable's blurred
+    edges nor its shading make), that the rest of the
     cable does not show (none within a third of the limit over 2 widths of arc or more), or
     the width off by over a third (and 1 px, and 6 times its median spread there). The path's
     last pixel is spared: a mask's skeleton ends about half a width inside the mask, so the
@@ -398,7 +401,8 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     colours, widths = _cross_section(path, image, tables, 2.0 * half_width + 3.0, before)
     colours = _running_median(colours, window)
     cable = np.median(colours[before], axis=0)
-    contrast = float(np.linalg.norm(cable - np.median(tables[before], axis=0)))
+    table_bgr = np.median(tables[before], axis=0)
+    contrast = float(np.linalg.norm(cable - table_bgr))
     if contrast < 10.0:
         return path
     # A colour change counts when it exceeds a third of the contrast and 6 times the colour's
@@ -413,7 +417,12 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     # it); a glare or a stain a few pixels long does not make an object's colour the cable's.
     seen = cKDTree(reference).query_ball_point(colours, limit / 3.0, return_length=True)
     distance = np.linalg.norm(colours - cable, axis=1)
-    other = (distance > limit) & (seen < max(4.0 * half_width, 5.0))
+    # A change of hue counts from a sixth of the contrast (and 6 times its spread before): a mix of
+    # the cable's colour with the table's (its blurred edges) or with black (its shading) has
+    # none, a blue collar on a black cable does.
+    hue = _off_mixes(colours, cable, table_bgr)
+    hue_limit = max(contrast / 6.0, 6.0 * float(np.median(hue[before])))
+    other = ((distance > limit) | (hue > hue_limit)) & (seen < max(4.0 * half_width, 5.0))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # All-NaN windows stay NaN.
         widths = np.nanmedian(
@@ -433,6 +442,22 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     if not run.any():
         return path
     return path[: int(np.argmax(run)) + 1]
+
+
+def _off_mixes(colours, cable, table) -> np.ndarray:
+    """(M,) each of the `colours` (M, 3) BGR's distance from the mixes of the `cable`'s colour
+    with the `table`'s and with black: from the plane through the cable's colour along the two
+    directions, or from the line to the table's where the way to black is within 20 grey levels
+    of that line (a black or grey cable on a grey table)."""
+    off = colours - cable
+    to_table = (table - cable) / max(float(np.linalg.norm(table - cable)), 1e-9)
+    to_black = -cable - (-cable @ to_table) * to_table
+    directions = [to_table]
+    if np.linalg.norm(to_black) > 20.0:
+        directions.append(to_black / np.linalg.norm(to_black))
+    for direction in directions:
+        off = off - (off @ direction)[:, None] * direction
+    return np.linalg.norm(off, axis=1)
 
 
 def _cross_section(path, image, tables, reach: float, before) -> tuple[np.ndarray, np.ndarray]:

@@ -180,3 +180,24 @@ def test_a_two_tone_cable_rolling_at_its_end_is_not_cut_and_a_collar_on_it_is():
     image, table = two_tone_cable(collar=True)
     cut = vfp_path.cut_at_cable_end(path, image, table, 4.0, config.end_object_px)
     assert abs(cut[-1, 0] - 372.0) < 3.0
+
+
+def test_a_collar_of_another_hue_is_cut_off_though_closer_in_colour_than_the_table():
+    """A blue collar on a black cable, as wide as it, then a grey pin: the collar's colour is
+    off the cable's by less than a third of the cable's contrast with the table, but it is a
+    change of hue, not a mix of the cable's colour with the table's (its blurred edges) or
+    with black (its shading): the path is cut where the collar begins, not at the pin."""
+    config = VfpConfig()
+    cable, collar = np.array(CABLE_BGR, float), np.array((130, 40, 35), float)
+    # Drawn 4 times finer, then averaged down: edges blurred as a camera's are.
+    v, u = (np.mgrid[0 : 480 * 4, 0 : 640 * 4] + 0.5) / 4.0
+    fine = np.full((*u.shape, 3), TABLE, np.uint8)
+    fine[(np.abs(v - 240.0) <= WIDTH_PX / 2) & (u >= 100.0) & (u <= 386.0)] = CABLE_BGR
+    fine[(np.abs(v - 240.0) <= WIDTH_PX / 2) & (u > 386.0) & (u <= 398.0)] = collar
+    fine[(np.abs(v - 240.0) <= 1.25) & (u > 398.0) & (u <= 412.0)] = (150, 150, 150)
+    image = cv2.resize(fine, (640, 480), interpolation=cv2.INTER_AREA)
+    table = table_estimate(image, config.background_kernel_px)
+    assert np.linalg.norm(collar - cable) < np.linalg.norm(cable - TABLE) / 3.0
+    path = path_to(410.0)
+    cut = vfp_path.cut_at_cable_end(path, image, table, WIDTH_PX / 2, config.end_object_px)
+    assert abs(cut[-1, 0] - 386.0) < 3.0
