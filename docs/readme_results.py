@@ -201,8 +201,9 @@ def vfp_real(root: Path) -> list[str]:
     if convention:
         text.append(
             "With the dataset's annotation convention for a cut end (`--config "
-            "benchmarks/vfp_cables_dataset.yaml`: point N 1.5 widths inside the visible tip, "
-            f"not 0.5): clean {rates(convention['clean'])}; cluttered "
+            "benchmarks/vfp_cables_dataset.yaml`: point N "
+            f"{convention['config_changes']['far_end_inset_widths']} widths inside the visible "
+            f"tip, not 0.5): clean {rates(convention['clean'])}; cluttered "
             f"{rates(convention['cluttered'])}."
         )
     paper = _json(root, "benchmarks/vfp_real_simple_paper.json")

@@ -106,7 +106,7 @@ class VfpConfig:
     place_far_end: bool = True
     # 0.5: where the centreline (the outline's medial axis) ends, the centre of a round end's
     # cap, as a drawn or simulated cable's last point lies. Hand annotations of cut ends may
-    # stop further in (the cables dataset's: a median 1.8 widths inside the tip).
+    # stop further in (benchmarks/vfp_cables_dataset.yaml sets a dataset's convention).
     far_end_inset_widths: float = 0.5
     # How far back from the path's far end an object there is looked for, px (at least 8 half
     # widths + 10 px); a branch there is not a touching object.
