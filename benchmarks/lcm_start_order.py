@@ -29,7 +29,7 @@ from hardware.driver_start_up import (  # noqa: E402
 
 def guard_trip(out: Path) -> tuple[int, str]:
     """A command sent at the first status: the station's exit code and output."""
-    url = lcm_url(99)
+    url = lcm_url()
     with processes() as started:
         started.append(station_process(url, out / "guard_station.log"))
         listener = Listener(url, ["IIWA_STATUS_LEFT"])
