@@ -312,11 +312,13 @@ def cable_edges(path: np.ndarray, reach: float, gray: np.ndarray):
     tangent = np.gradient(path, axis=0)
     tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
     normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
-    samples = path[:, None, :] + offsets[None, :, None] * normal[:, None, :]
+    # The samples' u and v apart (numpy's inner loops over the offsets, not over 2 coordinates).
+    samples_u = path[:, :1] + offsets * normal[:, :1]
+    samples_v = path[:, 1:] + offsets * normal[:, 1:]
     profile = cv2.remap(
-        gray.astype(np.float32),
-        samples[..., 0].astype(np.float32),
-        samples[..., 1].astype(np.float32),
+        np.asarray(gray, np.float32),
+        samples_u.astype(np.float32),
+        samples_v.astype(np.float32),
         cv2.INTER_LINEAR,
         borderMode=cv2.BORDER_REPLICATE,
     )
