@@ -60,16 +60,19 @@ def thinned(mask: np.ndarray, thinning_type: int) -> tuple[np.ndarray, np.ndarra
     `cv2.ximgproc.thinning(np.pad(mask, 1) * 255, thinningType=thinning_type)` keeps, in
     row-major order (`np.nonzero`'s), in `mask`'s own coordinates."""
     tables = _TABLES[thinning_type]
-    padded = np.pad(mask.astype(np.uint8), 1)
+    padded = cv2.copyMakeBorder(mask.astype(np.uint8), 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
     width = padded.shape[1]
     image = padded.ravel()
     neighbours = np.array([dv * width + du for dv, du in _NEIGHBOURS])
     four = neighbours[::2]
     pixels = np.flatnonzero(image)
-    border = pixels[(image[pixels[:, None] + four] == 0).any(axis=1)]
+    # The set pixels with a background 4-neighbour: those an erosion by the cross removes (the
+    # padding keeps every set pixel's neighbours in the image).
+    inner = cv2.erode(padded, cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3)))
+    border = np.flatnonzero(padded > inner)
     listed = np.zeros(image.size, bool)
     listed[border] = True
-    slot = np.zeros(image.size, np.intp)  # Scratch: one of the repeats of a pixel is kept.
+    slot = np.empty(image.size, np.intp)  # Scratch: one of the repeats of a pixel is kept.
     idle = 0  # Sub-iterations in a row that removed nothing: at 2 the image is thinned.
     while idle < 2:
         for table in tables:
