@@ -223,15 +223,17 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     shift = config.background_kernel_px // 2
     # The table: the frame's prevailing background (not a large object beside the cable, an
     # arm, whose colour its tool shares).
-    prevailing = np.median(table[::8, ::8].reshape(-1, 3), axis=0).astype(np.float32)
+    grid = table[::8, ::8]
+    prevailing = np.median(grid.reshape(-1, 3), axis=0).astype(np.float32)
     # (dv, du) of one step in each direction, px.
     steps = shift * np.array([(dv, du) for du, dv in _DIRECTIONS])
     # Where any direction is asked, on every 8th pixel (the estimate is smooth at that
     # scale), grown by one step: only weak pixels there are examined. None: a plain table.
     grid_rows, grid_cols = np.mgrid[0:height:8, 0:width:8]
     rows, cols = grid_rows.ravel(), grid_cols.ravel()
-    seen = _estimate_at(table, rows[None, :] + steps[:, :1], cols[None, :] + steps[:, 1:])
-    direction, points = np.nonzero(_edge(_estimate_at(table, rows, cols)[:, None], seen))
+    seen = _grid_estimates(table, steps)
+    centred = np.moveaxis(grid.reshape(-1, 3), -1, 0).astype(np.float32)
+    direction, points = np.nonzero(_edge(centred[:, None], seen))
     seen = seen[:, direction, points]
     asked = _the_table(
         table, rows[points], cols[points], steps[direction], seen, prevailing, config
@@ -269,6 +271,24 @@ def _estimate_at(table: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.nd
     height, width = table.shape[:2]
     index = np.clip(rows, 0, height - 1) * width + np.clip(cols, 0, width - 1)
     colours = table.reshape(-1, 3).take(index, axis=0)
+    return np.moveaxis(colours, -1, 0).astype(np.float32)
+
+
+def _grid_estimates(table: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """(3, D, G) float32: `_estimate_at` of `table` one (dv, du) step (`steps`, (D, 2) px)
+    from each pixel of the grid of every 8th row and column (row-major), taken as the rows
+    and then the columns of the grid's shifted, clipped rows and columns (the clipping is
+    separable)."""
+    height, width = table.shape[:2]
+    rows, cols = np.arange(0, height, 8), np.arange(0, width, 8)
+    colours = np.stack(
+        [
+            table.take(np.clip(rows + dv, 0, height - 1), axis=0)
+            .take(np.clip(cols + du, 0, width - 1), axis=1)
+            .reshape(-1, 3)
+            for dv, du in steps
+        ]
+    )
     return np.moveaxis(colours, -1, 0).astype(np.float32)
 
 
