@@ -276,20 +276,16 @@ def _estimate_at(table: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.nd
 
 def _grid_estimates(table: np.ndarray, steps: np.ndarray) -> np.ndarray:
     """(3, D, G) float32: `_estimate_at` of `table` one (dv, du) step (`steps`, (D, 2) px)
-    from each pixel of the grid of every 8th row and column (row-major), taken as the rows
-    and then the columns of the grid's shifted, clipped rows and columns (the clipping is
-    separable)."""
+    from each pixel of the grid of every 8th row and column (row-major): OpenCV's nearest
+    neighbour remap at the clipped whole pixels (a numpy gather copies each 3-byte pixel on
+    its own)."""
     height, width = table.shape[:2]
     rows, cols = np.arange(0, height, 8), np.arange(0, width, 8)
-    colours = np.stack(
-        [
-            table.take(np.clip(rows + dv, 0, height - 1), axis=0)
-            .take(np.clip(cols + du, 0, width - 1), axis=1)
-            .reshape(-1, 3)
-            for dv, du in steps
-        ]
-    )
-    return np.moveaxis(colours, -1, 0).astype(np.float32)
+    pixels = np.empty((len(steps), len(rows), len(cols), 2), np.int16)  # (u, v) each.
+    pixels[..., 0] = np.clip(cols + steps[:, 1:], 0, width - 1)[:, None, :]
+    pixels[..., 1] = np.clip(rows + steps[:, :1], 0, height - 1)[:, :, None]
+    colours = cv2.remap(table, pixels.reshape(-1, len(cols), 2), None, cv2.INTER_NEAREST)
+    return np.moveaxis(colours.reshape(len(steps), -1, 3), -1, 0).astype(np.float32)
 
 
 _DIRECTIONS = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1))
