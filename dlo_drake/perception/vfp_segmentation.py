@@ -177,15 +177,17 @@ def _contrast(smooth: np.ndarray, table: np.ndarray) -> np.ndarray:
     difference = cv2.absdiff(smooth, table)
     squared = cv2.multiply(difference, difference, dtype=cv2.CV_32F)  # Exact: integers.
     squared = cv2.transform(squared, np.ones((1, 3), np.float32))
-    return cv2.sqrt(squared) / (_brightness(table).astype(np.float32) + 20.0)
+    return cv2.sqrt(squared) / cv2.add(_brightness(table), 20.0, dtype=cv2.CV_32F)
 
 
 def _brightness(table: np.ndarray) -> np.ndarray:
     """(H, W) uint8: the mean of `table`'s 3 channels, rounded to the nearest level (a sum of
     3 levels is never a half-integer 3 times over). From integer sums: the same as
-    `cv2.transform` with weights 1/3, which takes its slow general path for 3 -> 1 channels."""
+    `cv2.transform` with weights 1/3, which takes its slow general path for 3 -> 1 channels
+    (and numpy's additions into uint16 are twice as fast as OpenCV's of mixed depths)."""
     blue, green, red = cv2.split(table)
-    total = cv2.add(cv2.add(blue, green, dtype=cv2.CV_16U), red, dtype=cv2.CV_16U)
+    total = np.add(blue, green, dtype=np.uint16)
+    total += red
     return cv2.convertScaleAbs(total, alpha=1.0 / 3.0)
 
 
