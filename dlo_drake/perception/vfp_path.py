@@ -37,6 +37,12 @@ def thin(pieces, config: VfpConfig):
     """
     if not pieces:
         return np.zeros((0, 2), np.int64), 1.0
+    if len(pieces) == 1:
+        # One piece: its box is the union's, and the thinning's order is its row-major one.
+        (((rows, cols), piece),) = pieces
+        vs, us = thinned(piece, THINNING_TYPES[config.thinning])
+        pixels = np.column_stack([us + cols.start, vs + rows.start])
+        return pixels, max(0.5 * np.count_nonzero(piece) / max(len(pixels), 1), 1.0)
     top = min(rows.start for (rows, _), _ in pieces)
     left = min(cols.start for (_, cols), _ in pieces)
     bottom = max(rows.stop for (rows, _), _ in pieces)
