@@ -37,6 +37,12 @@ def thin(pieces, config: VfpConfig):
     """
     if not pieces:
         return np.zeros((0, 2), np.int64), 1.0
+    if len(pieces) == 1:
+        # One piece: its box is the union's, and the thinning's order is its row-major one.
+        (((rows, cols), piece),) = pieces
+        vs, us = thinned(piece, THINNING_TYPES[config.thinning])
+        pixels = np.column_stack([us + cols.start, vs + rows.start])
+        return pixels, max(0.5 * np.count_nonzero(piece) / max(len(pixels), 1), 1.0)
     top = min(rows.start for (rows, _), _ in pieces)
     left = min(cols.start for (_, cols), _ in pieces)
     bottom = max(rows.stop for (rows, _), _ in pieces)
@@ -312,11 +318,13 @@ def cable_edges(path: np.ndarray, reach: float, gray: np.ndarray):
     tangent = np.gradient(path, axis=0)
     tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
     normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
-    samples = path[:, None, :] + offsets[None, :, None] * normal[:, None, :]
+    # The samples' u and v apart (numpy's inner loops over the offsets, not over 2 coordinates).
+    samples_u = path[:, :1] + offsets * normal[:, :1]
+    samples_v = path[:, 1:] + offsets * normal[:, 1:]
     profile = cv2.remap(
-        gray.astype(np.float32),
-        samples[..., 0].astype(np.float32),
-        samples[..., 1].astype(np.float32),
+        np.asarray(gray, np.float32),
+        samples_u.astype(np.float32),
+        samples_v.astype(np.float32),
         cv2.INTER_LINEAR,
         borderMode=cv2.BORDER_REPLICATE,
     )

@@ -177,15 +177,17 @@ def _contrast(smooth: np.ndarray, table: np.ndarray) -> np.ndarray:
     difference = cv2.absdiff(smooth, table)
     squared = cv2.multiply(difference, difference, dtype=cv2.CV_32F)  # Exact: integers.
     squared = cv2.transform(squared, np.ones((1, 3), np.float32))
-    return cv2.sqrt(squared) / (_brightness(table).astype(np.float32) + 20.0)
+    return cv2.sqrt(squared) / cv2.add(_brightness(table), 20.0, dtype=cv2.CV_32F)
 
 
 def _brightness(table: np.ndarray) -> np.ndarray:
     """(H, W) uint8: the mean of `table`'s 3 channels, rounded to the nearest level (a sum of
     3 levels is never a half-integer 3 times over). From integer sums: the same as
-    `cv2.transform` with weights 1/3, which takes its slow general path for 3 -> 1 channels."""
+    `cv2.transform` with weights 1/3, which takes its slow general path for 3 -> 1 channels
+    (and numpy's additions into uint16 are twice as fast as OpenCV's of mixed depths)."""
     blue, green, red = cv2.split(table)
-    total = cv2.add(cv2.add(blue, green, dtype=cv2.CV_16U), red, dtype=cv2.CV_16U)
+    total = np.add(blue, green, dtype=np.uint16)
+    total += red
     return cv2.convertScaleAbs(total, alpha=1.0 / 3.0)
 
 
@@ -223,15 +225,17 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     shift = config.background_kernel_px // 2
     # The table: the frame's prevailing background (not a large object beside the cable, an
     # arm, whose colour its tool shares).
-    prevailing = np.median(table[::8, ::8].reshape(-1, 3), axis=0).astype(np.float32)
+    grid = table[::8, ::8]
+    prevailing = np.median(grid.reshape(-1, 3), axis=0).astype(np.float32)
     # (dv, du) of one step in each direction, px.
     steps = shift * np.array([(dv, du) for du, dv in _DIRECTIONS])
     # Where any direction is asked, on every 8th pixel (the estimate is smooth at that
     # scale), grown by one step: only weak pixels there are examined. None: a plain table.
     grid_rows, grid_cols = np.mgrid[0:height:8, 0:width:8]
     rows, cols = grid_rows.ravel(), grid_cols.ravel()
-    seen = _estimate_at(table, rows[None, :] + steps[:, :1], cols[None, :] + steps[:, 1:])
-    direction, points = np.nonzero(_edge(_estimate_at(table, rows, cols)[:, None], seen))
+    seen = _grid_estimates(table, steps)
+    centred = np.moveaxis(grid.reshape(-1, 3), -1, 0).astype(np.float32)
+    direction, points = np.nonzero(_edge(centred[:, None], seen))
     seen = seen[:, direction, points]
     asked = _the_table(
         table, rows[points], cols[points], steps[direction], seen, prevailing, config
@@ -270,6 +274,20 @@ def _estimate_at(table: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.nd
     index = np.clip(rows, 0, height - 1) * width + np.clip(cols, 0, width - 1)
     colours = table.reshape(-1, 3).take(index, axis=0)
     return np.moveaxis(colours, -1, 0).astype(np.float32)
+
+
+def _grid_estimates(table: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """(3, D, G) float32: `_estimate_at` of `table` one (dv, du) step (`steps`, (D, 2) px)
+    from each pixel of the grid of every 8th row and column (row-major): OpenCV's nearest
+    neighbour remap at the clipped whole pixels (a numpy gather copies each 3-byte pixel on
+    its own)."""
+    height, width = table.shape[:2]
+    rows, cols = np.arange(0, height, 8), np.arange(0, width, 8)
+    pixels = np.empty((len(steps), len(rows), len(cols), 2), np.int16)  # (u, v) each.
+    pixels[..., 0] = np.clip(cols + steps[:, 1:], 0, width - 1)[:, None, :]
+    pixels[..., 1] = np.clip(rows + steps[:, :1], 0, height - 1)[:, :, None]
+    colours = cv2.remap(table, pixels.reshape(-1, len(cols), 2), None, cv2.INTER_NEAREST)
+    return np.moveaxis(colours.reshape(len(steps), -1, 3), -1, 0).astype(np.float32)
 
 
 _DIRECTIONS = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1))
