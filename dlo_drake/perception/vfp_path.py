@@ -486,11 +486,18 @@ def _cross_section(path, image, tables, reach: float, before) -> tuple[np.ndarra
     tangent = np.gradient(path, axis=0)
     tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
     normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
-    samples = (path[:, None, :] + offsets[None, :, None] * normal[:, None, :]).astype(np.float32)
-    profile = cv2.remap(
-        image, samples[..., 0], samples[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
-    ).astype(float)
-    contrast = np.linalg.norm(profile - tables[:, None, :], axis=2)
+    # Per coordinate and per channel: numpy's broadcasting over a last axis of 2 or 3 costs more
+    # than the arithmetic.
+    u = (path[:, 0, None] + offsets[None, :] * normal[:, 0, None]).astype(np.float32)
+    v = (path[:, 1, None] + offsets[None, :] * normal[:, 1, None]).astype(np.float32)
+    channels = [
+        plane.astype(float)
+        for plane in cv2.split(
+            cv2.remap(image, u, v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        )
+    ]
+    differences = [plane - tables[:, c, None] for c, plane in enumerate(channels)]
+    contrast = np.sqrt(sum(d * d for d in differences))
     middle = len(offsets) // 2
     centre = contrast[:, middle - 1 : middle + 2].max(axis=1)
     level = max(0.5 * float(np.median(centre[before])), 1e-9)
@@ -503,7 +510,8 @@ def _cross_section(path, image, tables, reach: float, before) -> tuple[np.ndarra
     weight = np.where(inside, share, 0.0)
     total = weight.sum(axis=1)
     weight[total == 0.0, middle] = 1.0  # Off the cable: the path point's own colour.
-    colours = (weight[..., None] * profile).sum(axis=1) / weight.sum(axis=1)[:, None]
+    colours = np.column_stack([(weight * plane).sum(axis=1) for plane in channels])
+    colours /= weight.sum(axis=1)[:, None]
     widths = np.where(centre >= level, 0.5 * step * total, np.nan)
     return colours, widths
 
