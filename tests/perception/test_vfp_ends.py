@@ -4,6 +4,7 @@ image, not from a mask that a shadow widens."""
 
 import cv2
 import numpy as np
+import pytest
 
 from dlo_drake.perception import vfp_path
 from dlo_drake.perception.vfp_config import VfpConfig
@@ -201,3 +202,45 @@ def test_a_collar_of_another_hue_is_cut_off_though_closer_in_colour_than_the_tab
     path = path_to(410.0)
     cut = vfp_path.cut_at_cable_end(path, image, table, WIDTH_PX / 2, config.end_object_px)
     assert abs(cut[-1, 0] - 386.0) < 3.0
+
+
+def test_off_mixes_is_the_distance_from_the_cable_table_and_cable_black_plane():
+    """A blend of the cable's colour with the table's or with black is 0 off the mixes; a
+    colour off that plane is its distance from it; with a black cable the plane collapses to
+    the line to the table."""
+    cable, table = np.array([40.0, 60.0, 160.0]), np.array([200.0, 205.0, 210.0])
+    mixes = np.array(
+        [cable, 0.3 * cable + 0.7 * table, 0.5 * cable, 0.2 * (0.6 * cable + 0.4 * table)]
+    )
+    assert np.allclose(vfp_path._off_mixes(mixes, cable, table), 0.0, atol=1e-9)
+    normal = np.cross(table - cable, -cable)
+    normal /= np.linalg.norm(normal)
+    off = vfp_path._off_mixes((cable + 12.0 * normal)[None], cable, table)
+    assert off[0] == pytest.approx(12.0)
+    black = np.array([10.0, 10.0, 10.0])
+    sideways = np.cross(table - black, [1.0, 0.0, 0.0])
+    sideways /= np.linalg.norm(sideways)
+    line = vfp_path._off_mixes(np.array([0.5 * (black + table) + 9.0 * sideways]), black, table)
+    assert line[0] == pytest.approx(9.0)
+
+
+def test_the_cross_section_reads_a_plain_cable_s_width_and_colour():
+    """On the drawn cable the half width (the integral of the shares, capped at 1 above half
+    the contrast) is within half a pixel of half the width `cable_edges` reads at half
+    contrast, and the same all along; the colour (share-weighted, so mixed a little with the
+    anti-aliased edges) is a blend of the cable's and the table's, under a quarter of the way
+    to the table."""
+    image, table, dark = straight_cable()
+    path = path_to(380.0)
+    before = (path[:, 0] > 200.0) & (path[:, 0] < 300.0)
+    tables = vfp_path.colours_at(table, path)
+    colours, widths = vfp_path._cross_section(path, image, tables, 10.0, before)
+    left, right, *_ = vfp_path.cable_edges(path, 10.0, dark)
+    body = (path[:, 0] > 150.0) & (path[:, 0] < 350.0)
+    assert np.all(np.abs(widths[body] - 0.5 * np.median((right - left)[body])) < 0.5)
+    assert np.ptp(widths[body]) < 0.05
+    cable, table_bgr = np.array(CABLE_BGR, float), np.full(3, float(TABLE))
+    assert np.all(vfp_path._off_mixes(colours[body], cable, table_bgr) < 2.0)
+    assert np.all(
+        np.linalg.norm(colours[body] - cable, axis=1) < 0.25 * np.linalg.norm(table_bgr - cable)
+    )
