@@ -570,7 +570,8 @@ def _md_vfp(vfp) -> list[str]:
     if not vfp:
         return [*lines, "Not run.", ""]
     lines += [
-        f"`vfp_cost.py`: 8 synthetic frames per size (U, S, L, M; clean and noise sigma 5), "
+        f"`vfp_cost.py`: 8 synthetic frames per size (U, S, L, M; clean and noise sigma 5; "
+        "busy: with a light gradient, a shadow band, the table's dark edge and two blobs), "
         f"{vfp['repeats']} calls each; OpenCV {vfp['opencv']}, {vfp['threads']} threads. "
         "ms per frame, median / p99; point error against the rendered truth in px.",
         "",
@@ -579,7 +580,7 @@ def _md_vfp(vfp) -> list[str]:
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     stages = ("total", "marker", "segmentation", "thinning", "path", "sampling")
-    for size in ("640x480", "1280x720"):
+    for size in (size for size in ("640x480", "1280x720", "640x480_busy") if size in vfp):
         skimage = vfp[size]["skimage"]["ms"]["total"][0]
         for pipeline, row in vfp[size].items():
             cells = [f"{row['ms'][s][0]:.2f} / {row['ms'][s][1]:.2f}" for s in stages]

@@ -1,9 +1,12 @@
 """Cost and accuracy of the VFP per frame: OpenCV Guo-Hall thinning vs scikit-image skeletonize.
 
 Renders synthetic top-view frames (dlo_drake/testing.py: shapes U, S, L, M, clean and
-with noise sigma 5) at 640x480 and 1280x720, runs `dlo_drake.perception.vfp.detect` on each
-many times and prints the median and 99th percentile of the whole call and of each stage, and
-the point error against the rendered truth. Pipelines, side by side on the same frames:
+with noise sigma 5) at 640x480 and 1280x720, and at 640x480 "busy" ones (a light gradient, a
+shadow band, the table's dark edge along the bottom, a dark blob and a marker-coloured one off
+the cable: what a real table shows, which a plain table lets the segmentation skip), runs
+`dlo_drake.perception.vfp.detect` on each many times and prints the median and 99th
+percentile of the whole call and of each stage, and the point error against the rendered
+truth. Pipelines, side by side on the same frames:
 
 - guo_hall: the default (the table segmentation; cv2.ximgproc.thinning's THINNING_GUOHALL,
   pixel for pixel, each mask piece on its own: `vfp_thinning`);
@@ -31,6 +34,15 @@ from dlo_drake.testing import Camera, Scene, render
 SIZES = {
     "640x480": dict(camera=Camera((640, 480), 700.0), cable_width_px=7.0, marker_radius_px=12.0),
     "1280x720": dict(camera=Camera((1280, 720), 1100.0), cable_width_px=9.0, marker_radius_px=18.0),
+    "640x480_busy": dict(
+        camera=Camera((640, 480), 700.0),
+        cable_width_px=7.0,
+        marker_radius_px=12.0,
+        gradient=0.3,
+        shadow=0.3,
+        table_edge_px=12.0,
+        distractors=True,
+    ),
 }
 NUM_POINTS = 10
 

@@ -28,6 +28,8 @@ line K is `k u0 v0 ... u(k-1) v(k-1)`, cable K's centreline in px from one end t
   colour's difference from the table, `table_contrast`, falls to half its median over the
   10 px inside the end), in px and in cable widths (mask area / annotated length); median and
   10th / 90th percentiles over the cases' far ends (clean mode) whose tip is in the frame.
+- the time per stage: the median over the cases of each stage of `vfp.detect` (its
+  `timings`), on one OpenCV thread (one core).
 
     .venv/bin/python benchmarks/vfp_real.py DIR [--out OUT.json] [--sheet MISSES.png] [--mask]
         [--config VFP.yaml]
@@ -241,6 +243,7 @@ def main():  # noqa: C901  (the benchmark protocol, step by step)
     parser.add_argument("--mask", action="store_true", help="give the VFP the annotated masks")
     parser.add_argument("--config", type=Path, help="a VFP.yaml of VfpConfig fields")
     args = parser.parse_args()
+    cv2.setNumThreads(1)  # The time per stage on one core, as benchmarks/vfp_cost.py's.
     config = vfp.VfpConfig() if args.config is None else load_vfp_config(args.config)
     suffix = "_mask" if args.mask else ""
     out = args.out or Path(__file__).parent / f"vfp_real_{args.folder.name}{suffix}.json"
