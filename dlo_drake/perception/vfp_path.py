@@ -3,7 +3,6 @@ sub-pixel refinement and its two ends (see `dlo_drake.perception.vfp`, steps 3 t
 
 import itertools
 import math
-import warnings
 
 import cv2
 import numpy as np
@@ -420,23 +419,26 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     limit = max(contrast / 3.0, 6.0 * spread)
     # The cable's colours: along the path from a window past the marker to the zone.
     reference = colours[(arc >= window) & (arc < zone_start)]
+    # Only the zone's points can be cut at (the last is spared): the tests below only there.
+    zone = np.flatnonzero((arc >= zone_start) & (arc < fade_start))
+    if zone.size < 3:
+        return path
     # A colour is the cable's where the cable shows one within a third of the limit of it
     # over 2 widths of arc or more (a striped cable's colours, a slow change of light along
     # it); a glare or a stain a few pixels long does not make an object's colour the cable's.
-    seen = cKDTree(reference).query_ball_point(colours, limit / 3.0, return_length=True)
-    distance = np.linalg.norm(colours - cable, axis=1)
+    seen = cKDTree(reference).query_ball_point(colours[zone], limit / 3.0, return_length=True)
+    distance = np.linalg.norm(colours[zone] - cable, axis=1)
     # A change of hue counts from a sixth of the contrast (and 6 times its spread before): a mix of
     # the cable's colour with the table's (its blurred edges) or with black (its shading) has
     # none, a blue collar on a black cable does.
     hue = _off_mixes(colours, cable, table_bgr)
     hue_limit = max(contrast / 6.0, 6.0 * float(np.median(hue[before])))
-    other = ((distance > limit) | (hue > hue_limit)) & (seen < max(4.0 * half_width, 5.0))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # All-NaN windows stay NaN.
-        widths = np.nanmedian(
-            np.lib.stride_tricks.sliding_window_view(np.pad(widths, 2, mode="edge"), 5), axis=1
-        )
-    measured = before & np.isfinite(widths)
+    other = ((distance > limit) | (hue[zone] > hue_limit)) & (seen < max(4.0 * half_width, 5.0))
+    # The widths' running median over 5 points, from the 30 px before the zone on.
+    first = int(np.argmax(before))
+    windows = np.lib.stride_tricks.sliding_window_view(np.pad(widths, 2, mode="edge"), 5)
+    widths = _nanmedian_rows(windows[first:])
+    measured = before[first:] & np.isfinite(widths)
     if measured.sum() < 5:
         return path
     width = max(float(np.median(widths[measured])), 1.0)
@@ -444,12 +446,21 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     # spread there (its median distance from the cable's width).
     width_spread = float(np.median(np.abs(widths[measured] - width)))
     with np.errstate(invalid="ignore"):
-        wider = np.abs(widths - width) > max(width / 3.0, 1.0, 6.0 * width_spread)
-    bad = (other | wider) & (arc >= zone_start) & (arc < fade_start)
-    run = np.convolve(bad, np.ones(3, int), mode="valid") == 3
+        wider = np.abs(widths[zone - first] - width) > max(width / 3.0, 1.0, 6.0 * width_spread)
+    # The zone is one run of points: a run of 3 bad ones in it is one in the path.
+    run = np.convolve(other | wider, np.ones(3, int), mode="valid") == 3
     if not run.any():
         return path
-    return path[: int(np.argmax(run)) + 1]
+    return path[: int(zone[0] + np.argmax(run)) + 1]
+
+
+def _nanmedian_rows(rows: np.ndarray) -> np.ndarray:
+    """(M,) each row's median of its non-NaN values, NaN where all are (np.nanmedian's value,
+    the mean of the two middle ones for an even count, without its masked arrays' cost)."""
+    ordered = np.sort(rows, axis=1)  # NaNs last.
+    count = np.count_nonzero(~np.isnan(rows), axis=1)
+    index = np.arange(len(rows))
+    return (ordered[index, (count - 1) // 2] + ordered[index, count // 2]) / 2.0
 
 
 def _off_mixes(colours, cable, table) -> np.ndarray:
@@ -496,22 +507,26 @@ def _cross_section(path, image, tables, reach: float, before) -> tuple[np.ndarra
             cv2.remap(image, u, v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         )
     ]
-    differences = [plane - tables[:, c, None] for c, plane in enumerate(channels)]
-    contrast = np.sqrt(sum(d * d for d in differences))
+    contrast = np.zeros(u.shape)
+    for c, plane in enumerate(channels):
+        difference = plane - tables[:, c, None]
+        contrast += difference * difference
+    np.sqrt(contrast, out=contrast)
     middle = len(offsets) // 2
     centre = contrast[:, middle - 1 : middle + 2].max(axis=1)
     level = max(0.5 * float(np.median(centre[before])), 1e-9)
-    share = np.minimum(contrast / level, 1.0)
+    share = np.minimum(np.divide(contrast, level, out=contrast), 1.0, out=contrast)
     # The run of samples around the middle with a share of 0.35 or more, on each side.
     on = share >= 0.35
     inside = np.zeros_like(on)
-    inside[:, middle:] = np.cumprod(on[:, middle:], axis=1)
-    inside[:, : middle + 1] = np.cumprod(on[:, middle::-1], axis=1)[:, ::-1]
+    inside[:, middle:] = np.logical_and.accumulate(on[:, middle:], axis=1)
+    inside[:, : middle + 1] = np.logical_and.accumulate(on[:, middle::-1], axis=1)[:, ::-1]
     weight = np.where(inside, share, 0.0)
     total = weight.sum(axis=1)
-    weight[total == 0.0, middle] = 1.0  # Off the cable: the path point's own colour.
+    off = total == 0.0
+    weight[off, middle] = 1.0  # Off the cable: the path point's own colour.
     colours = np.column_stack([(weight * plane).sum(axis=1) for plane in channels])
-    colours /= weight.sum(axis=1)[:, None]
+    colours /= np.where(off, 1.0, total)[:, None]  # The weights' sums.
     widths = np.where(centre >= level, 0.5 * step * total, np.nan)
     return colours, widths
 

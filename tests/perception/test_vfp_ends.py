@@ -244,3 +244,14 @@ def test_the_cross_section_reads_a_plain_cable_s_width_and_colour():
     assert np.all(
         np.linalg.norm(colours[body] - cable, axis=1) < 0.25 * np.linalg.norm(table_bgr - cable)
     )
+
+
+def test_nanmedian_rows_is_numpys_nanmedian():
+    """The widths' running median: np.nanmedian's values exactly, for odd, even and no
+    non-NaN values in a row."""
+    rows = np.random.default_rng(1).uniform(0.0, 9.0, (400, 5))
+    rows[np.random.default_rng(2).random(rows.shape) < 0.3] = np.nan
+    rows[:3] = [[1.0, np.nan, 2.0, np.nan, 4.0], [np.nan, 3.0, 1.0, np.nan, np.nan], [np.nan] * 5]
+    with pytest.warns(RuntimeWarning):  # np.nanmedian's for the all-NaN row.
+        expected = np.nanmedian(rows, axis=1)
+    assert np.array_equal(vfp_path._nanmedian_rows(rows), expected, equal_nan=True)
