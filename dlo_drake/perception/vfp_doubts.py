@@ -18,6 +18,7 @@ from dlo_drake.perception.vfp_errors import (
     LeavesCableError,
     TouchingObjectError,
 )
+from dlo_drake.perception.vfp_sampling import arc_length
 from dlo_drake.perception.vfp_widths import mask_half_widths
 
 
@@ -35,7 +36,7 @@ def find_doubt(graph, order, on_bridge, pixels, dlo_mask, image, half_width, con
         config: the thresholds.
     """
     path = pixels[order]
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    arc = arc_length(path)
     # Branches and widening at the ends are the tools there (the marked one, a connector):
     # the path is cut before them (`vfp_path.cut_at_cable_end`).
     reach = max(8.0 * half_width + 10.0, config.end_object_px)
@@ -75,7 +76,7 @@ def end_jumps(order, on_bridge, pixels, dlo_mask, image, half_width, config: Vfp
     if config.max_bridge_colour_change <= 0 or not any(on_bridge):
         return first, stop
     path = pixels[order]
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    arc = arc_length(path)
     reach = max(8.0 * half_width + 10.0, config.end_object_px)
     widths = mask_half_widths(dlo_mask, path)
     for k in np.flatnonzero(on_bridge):

@@ -15,7 +15,7 @@ from dlo_drake.perception.vfp_config import THINNING_TYPES, VfpConfig
 from dlo_drake.perception.vfp_debug import canvas
 from dlo_drake.perception.vfp_doubts import end_jumps, find_doubt
 from dlo_drake.perception.vfp_errors import AmbiguousStartError, NoDloError
-from dlo_drake.perception.vfp_sampling import colours_at, in_mask
+from dlo_drake.perception.vfp_sampling import arc_length, colours_at, in_mask, unit_normals
 from dlo_drake.perception.vfp_segmentation import Marker
 from dlo_drake.perception.vfp_thinning import thinned
 
@@ -176,7 +176,7 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
     if any(on_bridge):
         # Drop the skeleton's end artefacts (hooks, forks) next to each bridged gap, so that the
         # path crosses the gap on a straight line between clean stretches of centreline.
-        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(raw, axis=0), axis=1))])
+        arc = arc_length(raw)
         keep = np.ones(len(raw), bool)
         trim = half_width + 2.0
         for k in np.flatnonzero(on_bridge):
@@ -314,12 +314,10 @@ def cable_edges(path: np.ndarray, reach: float, gray: np.ndarray):
     """
     step = 0.5
     offsets = np.arange(-reach, reach + 1e-9, step)
-    tangent = np.gradient(path, axis=0)
-    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
-    normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
+    normal_u, normal_v = unit_normals(path)
     # The samples' u and v apart (numpy's inner loops over the offsets, not over 2 coordinates).
-    samples_u = path[:, :1] + offsets * normal[:, :1]
-    samples_v = path[:, 1:] + offsets * normal[:, 1:]
+    samples_u = path[:, :1] + offsets * normal_u[:, None]
+    samples_v = path[:, 1:] + offsets * normal_v[:, None]
     profile = cv2.remap(
         np.asarray(gray, np.float32),
         samples_u.astype(np.float32),
@@ -351,12 +349,12 @@ def cable_edges(path: np.ndarray, reach: float, gray: np.ndarray):
 
     left_edge = crossing(left, np.minimum(left + 1, middle))
     right_edge = crossing(right, np.maximum(right - 1, middle))
-    return left_edge, right_edge, has_left, has_right, normal
+    return left_edge, right_edge, has_left, has_right, np.column_stack([normal_u, normal_v])
 
 
 def _resample(path: np.ndarray, step: float) -> np.ndarray:
     """The polyline `path` resampled at `step` px of arc length (ends kept)."""
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    arc = arc_length(path)
     if arc[-1] <= step:
         return path[[0, -1]] if len(path) > 1 else path
     s = np.append(np.arange(0.0, arc[-1], step), arc[-1])
@@ -397,7 +395,7 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     path's own end still lies on the cable, and an object there as short as a cable's width
     (a ferrule) is still seen.
     """
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    arc = arc_length(path)
     zone_start = arc[-1] - max(8.0 * half_width + 10.0, zone_px)
     fade_start = arc[-1] - 1.0
     before = (arc >= zone_start - 30.0) & (arc < zone_start)
@@ -494,13 +492,11 @@ def _cross_section(path, image, tables, reach: float, before) -> tuple[np.ndarra
     """
     step = 0.5
     offsets = np.arange(-reach, reach + 1e-9, step)
-    tangent = np.gradient(path, axis=0)
-    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
-    normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
+    normal_u, normal_v = unit_normals(path)
     # Per coordinate and per channel: numpy's broadcasting over a last axis of 2 or 3 costs more
     # than the arithmetic.
-    u = (path[:, 0, None] + offsets[None, :] * normal[:, 0, None]).astype(np.float32)
-    v = (path[:, 1, None] + offsets[None, :] * normal[:, 1, None]).astype(np.float32)
+    u = (path[:, 0, None] + offsets[None, :] * normal_u[:, None]).astype(np.float32)
+    v = (path[:, 1, None] + offsets[None, :] * normal_v[:, None]).astype(np.float32)
     channels = [
         plane.astype(float)
         for plane in cv2.split(
@@ -545,7 +541,7 @@ def straighten_end(path: np.ndarray, config: VfpConfig) -> np.ndarray:
     round end keeps an off-axis pixel), which the refinement across the cable cannot centre
     there; the far end is found along the cable's own line instead.
     """
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    arc = arc_length(path)
     skip = config.end_fit_skip_px
     cut = arc[-1] - skip
     window = (arc >= cut - config.end_fit_length_px) & (arc < cut)
@@ -576,7 +572,7 @@ def place_far_end(path, image, table, half_width: float, inset_widths: float = 0
     extended (a skeleton of the mask cannot end short of the cable but on an object as dark
     as it); without a clear crossing, or with too faint a cable, it is kept.
     """
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    arc = arc_length(path)
     reach = 3.0 * half_width + 3.0
     stretch = (arc >= arc[-1] - reach - 20.0) & (arc < arc[-1] - reach)
     if arc[-1] < 2.0 * reach + 20.0 or stretch.sum() < 10:
@@ -651,7 +647,7 @@ def _attach_start(
     through its boundary pixels' centres); if the continuation misses the marker, the path is
     kept.
     """
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    arc = arc_length(path)
     # A wide cable cut by the marker thins into a fork as long as its half width: skip it.
     skip = max(config.start_fit_skip_px, 2.0 * half_width)
     length = config.start_fit_length_px

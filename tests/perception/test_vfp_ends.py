@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from dlo_drake.perception import vfp_path
+from dlo_drake.perception import vfp_path, vfp_sampling
 from dlo_drake.perception.vfp_config import VfpConfig
 from dlo_drake.perception.vfp_segmentation import table_contrast, table_estimate
 
@@ -255,3 +255,16 @@ def test_nanmedian_rows_is_numpys_nanmedian():
     with pytest.warns(RuntimeWarning):  # np.nanmedian's for the all-NaN row.
         expected = np.nanmedian(rows, axis=1)
     assert np.array_equal(vfp_path._nanmedian_rows(rows), expected, equal_nan=True)
+
+
+def test_arc_length_and_unit_normals_are_numpys_values():
+    """The per-coordinate forms give np.linalg.norm's arc lengths and np.gradient's unit
+    normals exactly, on float and on integer (skeleton pixel) paths."""
+    rng = np.random.default_rng(3)
+    for path in (np.cumsum(rng.normal(0.0, 1.0, (300, 2)), axis=0), rng.integers(0, 99, (50, 2))):
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+        assert np.array_equal(vfp_sampling.arc_length(path), arc)
+        tangent = np.gradient(path.astype(float), axis=0)
+        tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
+        normal_u, normal_v = vfp_sampling.unit_normals(path)
+        assert np.array_equal(normal_u, -tangent[:, 1]) and np.array_equal(normal_v, tangent[:, 0])
