@@ -286,7 +286,7 @@ def _refine_centreline(path, half_width, gray, config: VfpConfig) -> np.ndarray:
     if both.sum() >= 5:
         # Where one edge is hidden (a spur, an object touching the cable) the other one and the
         # cable's median width place the centre.
-        width = float(np.median((right_edge - left_edge)[both]))
+        width = float(_median((right_edge - left_edge)[both]))
         only_left, only_right = has_left & ~has_right, has_right & ~has_left
         shift[only_left] = left_edge[only_left] + 0.5 * width
         shift[only_right] = right_edge[only_right] - 0.5 * width
@@ -405,15 +405,15 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     tables = colours_at(table, path)
     colours, widths = _cross_section(path, image, tables, 2.0 * half_width + 3.0, before)
     colours = _running_median(colours, window)
-    cable = np.median(colours[before], axis=0)
-    table_bgr = np.median(tables[before], axis=0)
+    cable = _median(colours[before])
+    table_bgr = _median(tables[before])
     contrast = float(np.linalg.norm(cable - table_bgr))
     if contrast < 10.0:
         return path
     # A colour change counts when it exceeds a third of the contrast and 6 times the colour's
     # own spread along the cable before (its median distance from the cable's colour: shading
     # and highlights on a cable about as light as the table).
-    spread = float(np.median(np.linalg.norm(colours[before] - cable, axis=1)))
+    spread = float(_median(np.linalg.norm(colours[before] - cable, axis=1)))
     limit = max(contrast / 3.0, 6.0 * spread)
     # The cable's colours: along the path from a window past the marker to the zone.
     reference = colours[(arc >= window) & (arc < zone_start)]
@@ -430,19 +430,20 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     # the cable's colour with the table's (its blurred edges) or with black (its shading) has
     # none, a blue collar on a black cable does.
     hue = _off_mixes(colours, cable, table_bgr)
-    hue_limit = max(contrast / 6.0, 6.0 * float(np.median(hue[before])))
+    hue_limit = max(contrast / 6.0, 6.0 * float(_median(hue[before])))
     other = ((distance > limit) | (hue[zone] > hue_limit)) & (seen < max(4.0 * half_width, 5.0))
-    # The widths' running median over 5 points, from the 30 px before the zone on.
+    # The widths' running median over 5 points (the ends repeated beyond them), from the 30 px
+    # before the zone on.
     first = int(np.argmax(before))
-    windows = np.lib.stride_tricks.sliding_window_view(np.pad(widths, 2, mode="edge"), 5)
-    widths = _nanmedian_rows(windows[first:])
+    windows = np.arange(first, len(widths))[:, None] + np.arange(-2, 3)
+    widths = _nanmedian_rows(widths[np.clip(windows, 0, len(widths) - 1)])
     measured = before[first:] & np.isfinite(widths)
     if measured.sum() < 5:
         return path
-    width = max(float(np.median(widths[measured])), 1.0)
+    width = max(float(_median(widths[measured])), 1.0)
     # As for the colour: a width change counts when it also exceeds 6 times the width's own
     # spread there (its median distance from the cable's width).
-    width_spread = float(np.median(np.abs(widths[measured] - width)))
+    width_spread = float(_median(np.abs(widths[measured] - width)))
     with np.errstate(invalid="ignore"):
         wider = np.abs(widths[zone - first] - width) > max(width / 3.0, 1.0, 6.0 * width_spread)
     # The zone is one run of points: a run of 3 bad ones in it is one in the path.
@@ -510,7 +511,7 @@ def _cross_section(path, image, tables, reach: float, before) -> tuple[np.ndarra
     np.sqrt(contrast, out=contrast)
     middle = len(offsets) // 2
     centre = contrast[:, middle - 1 : middle + 2].max(axis=1)
-    level = max(0.5 * float(np.median(centre[before])), 1e-9)
+    level = max(0.5 * float(_median(centre[before])), 1e-9)
     share = np.minimum(np.divide(contrast, level, out=contrast), 1.0, out=contrast)
     # The run of samples around the middle with a share of 0.35 or more, on each side.
     on = share >= 0.35
@@ -525,6 +526,16 @@ def _cross_section(path, image, tables, reach: float, before) -> tuple[np.ndarra
     colours /= np.where(off, 1.0, total)[:, None]  # The weights' sums.
     widths = np.where(centre >= level, 0.5 * step * total, np.nan)
     return colours, widths
+
+
+def _median(values: np.ndarray):
+    """np.median(values, axis=0): the same values (the middle one, or the mean of the two, of
+    each column; NaN where it has a NaN) by a sort, cheaper than numpy's partition and checks
+    for the few tens of values of a path's stretch."""
+    ordered = np.sort(values, axis=0)  # NaNs last.
+    middle = len(ordered) // 2
+    median = ordered[middle] if len(ordered) % 2 else (ordered[middle - 1] + ordered[middle]) / 2.0
+    return np.where(np.isnan(ordered[-1]), np.nan, median)
 
 
 def _running_median(values: np.ndarray, window: int) -> np.ndarray:
@@ -583,14 +594,14 @@ def place_far_end(path, image, table, half_width: float, inset_widths: float = 0
     if norm < 1.0:
         return path
     direction /= norm
-    table_bgr = np.median(colours_at(table, path[stretch]), axis=0)
-    to_cable = np.median(colours_at(image, path[stretch]), axis=0) - table_bgr
+    table_bgr = _median(colours_at(table, path[stretch]))
+    to_cable = _median(colours_at(image, path[stretch])) - table_bgr
     if to_cable @ to_cable < 20.0**2:
         return path
     steps = np.arange(-reach, reach, 0.25)
     line = path[-1] + steps[:, None] * direction
     share = (colours_at(image, line) - colours_at(table, line)) @ to_cable / (to_cable @ to_cable)
-    if np.median(share[steps < -reach + half_width]) < 0.5:
+    if _median(share[steps < -reach + half_width]) < 0.5:
         return path  # Not on the cable where the search starts.
     below = np.flatnonzero(share < 0.5)
     if below.size == 0 or below[0] == 0:
@@ -605,7 +616,7 @@ def place_far_end(path, image, table, half_width: float, inset_widths: float = 0
     both = has_left & has_right
     if both.sum() < 5:
         return path
-    end = visible_end - inset_widths * float(np.median((right - left)[both]))
+    end = visible_end - inset_widths * float(_median((right - left)[both]))
     if end >= 0.0:
         return path
     kept = path[arc < arc[-1] + end]
@@ -687,7 +698,7 @@ def _attach_start(
     if len(table):
         # Through the whole marker: a cable lying on it ends inside it.
         t_far = float(t[hit].max()) + 1.0
-        t_exit = cable_end(image, continuation, t_far, marker.bgr, np.median(table, axis=0))
+        t_exit = cable_end(image, continuation, t_far, marker.bgr, _median(table))
     if t_exit is None:
         t_exit = t_contour - 0.5
     if t_exit <= 0 or t_exit > skip + length + config.max_start_distance_px:
@@ -710,7 +721,7 @@ def cable_end(image, curve, t_max, marker_bgr, table_bgr) -> float | None:
     steps = np.arange(0.0, t_max, 0.25)
     colours = colours_at(image, curve(steps))
     table = np.asarray(table_bgr, float)
-    cable = np.median(colours[steps <= 4.0], axis=0)
+    cable = _median(colours[steps <= 4.0])
     to_cable, to_marker = cable - table, np.asarray(marker_bgr, float) - table
     # The marker must stand out from every mix of cable and table (20 grey levels off the line).
     off_line = to_marker - (to_marker @ to_cable) / max(to_cable @ to_cable, 1e-9) * to_cable

@@ -268,3 +268,14 @@ def test_arc_length_and_unit_normals_are_numpys_values():
         tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
         normal_u, normal_v = vfp_sampling.unit_normals(path)
         assert np.array_equal(normal_u, -tangent[:, 1]) and np.array_equal(normal_v, tangent[:, 0])
+
+
+def test_median_is_numpys_median():
+    """The path stages' median: np.median's values exactly, over 1-D and per column of 2-D
+    arrays of odd and even lengths, NaN where a column has one."""
+    rng = np.random.default_rng(4)
+    for shape in ((31,), (32,), (31, 3), (32, 3), (1, 3)):
+        values = rng.normal(100.0, 30.0, shape)
+        assert np.array_equal(vfp_path._median(values), np.median(values, axis=0))
+        values[0] = np.nan
+        assert np.array_equal(vfp_path._median(values), np.median(values, axis=0), equal_nan=True)
