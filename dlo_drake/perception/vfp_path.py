@@ -7,7 +7,7 @@ import math
 import cv2
 import numpy as np
 from scipy.ndimage import median_filter
-from scipy.sparse import coo_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
@@ -96,7 +96,7 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
         cols.append(neighbour[ok])
         weights.append(np.full(ok.sum(), math.hypot(dv, du)))
     rows, cols, weights = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
-    graph = coo_matrix((weights, (rows, cols)), shape=(count, count)).tocsr()
+    graph = _graph(rows, cols, weights, count)
     _, component = connected_components(graph, directed=False)
 
     # Skeleton ends: the neighbours form one contiguous run around the pixel (or none).
@@ -109,7 +109,7 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
         rows = np.concatenate([rows, b_rows])
         cols = np.concatenate([cols, b_cols])
         weights = np.concatenate([weights, b_weights])
-        graph = coo_matrix((weights, (rows, cols)), shape=(count, count)).tocsr()
+        graph = _graph(rows, cols, weights, count)
         _, component = connected_components(graph, directed=False)
     bridge_set = {frozenset((a, b)) for a, b, _ in bridges}
 
@@ -198,6 +198,18 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
         path = place_far_end(path, image, table, half_width, config.far_end_inset_widths)
     path = _attach_start(path, marker, image, half_width, config)
     return path, gaps
+
+
+def _graph(rows, cols, weights, count: int) -> csr_matrix:
+    """The skeleton graph over `count` nodes: edges rows[i] - cols[i] of length weights[i] px,
+    each given once, as coo_matrix(...).tocsr() makes it (each row's columns sorted, int32
+    indices) without the cost of its checks and conversions."""
+    order = np.argsort(rows * count + cols)
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=count))])
+    return csr_matrix(
+        (weights[order], cols[order].astype(np.int32), indptr.astype(np.int32)),
+        shape=(count, count),
+    )
 
 
 def _longest_path(graph, start: int) -> list[int]:

@@ -435,3 +435,22 @@ def test_a_hidden_stretch_longer_than_the_bridge_is_too_few_points():
     frame = render(Scene(family="U", gap_px=40.0))
     with pytest.raises(vfp.TooFewPointsError):
         vfp.detect(frame.image, NUM_POINTS, frame.nominal_spacing(NUM_POINTS))
+
+
+def test_the_skeleton_graph_is_coo_matrix_s():
+    """The skeleton graph: coo_matrix(...).tocsr()'s arrays exactly (the shortest paths and
+    their ties depend on each row's column order), with int32 columns (the skeleton's
+    neighbours) and int64 (bridges' ends appended)."""
+    from scipy.sparse import coo_matrix
+
+    rng = np.random.default_rng(5)
+    count = 300
+    pairs = np.unique(rng.integers(0, count, (900, 2)), axis=0)
+    pairs = pairs[rng.permutation(len(pairs))]
+    weights = rng.choice([1.0, np.sqrt(2.0), 7.3], len(pairs))
+    for cols in (pairs[:, 1].astype(np.int32), pairs[:, 1]):
+        graph = vfp_path._graph(pairs[:, 0], cols, weights, count)
+        expected = coo_matrix((weights, (pairs[:, 0], cols)), shape=(count, count)).tocsr()
+        for name in ("indptr", "indices", "data"):
+            got, want = getattr(graph, name), getattr(expected, name)
+            assert got.dtype == want.dtype and np.array_equal(got, want)
