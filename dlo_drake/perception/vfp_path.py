@@ -117,16 +117,15 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
     # the marker's boundary the largest, and its pixel nearest the marker. Distances only of
     # the pixels in the marker's box grown by the reach (the others are farther): inf there.
     reach = config.max_start_distance_px
-    tree = cKDTree(contour)
     inside = (pixels >= contour.min(axis=0) - reach) & (pixels <= contour.max(axis=0) + reach)
     around = np.flatnonzero(inside.all(axis=1))
     distance = np.full(count, np.inf)
-    distance[around], _ = tree.query(pixels[around].astype(float))
+    distance[around] = _nearest_distances(pixels[around], contour)
     near = np.flatnonzero(distance <= reach)
     if near.size == 0:
         raise NoDloError(
             f"no cable starts at the marker: the nearest centreline pixel is "
-            f"{tree.query(pixels.astype(float))[0].min():.1f} px from it, more than "
+            f"{_nearest_distances(pixels, contour).min():.1f} px from it, more than "
             f"max_start_distance_px = {reach}",
             canvas(
                 image,
@@ -224,6 +223,15 @@ def _longest_path(graph, start: int) -> list[int]:
         order.append(node)
     order.reverse()
     return order
+
+
+def _nearest_distances(points, contour) -> np.ndarray:
+    """(N,) each of the (N, 2) `points`' distance, px, to the nearest of the (C, 2) `contour`'s
+    points: all N x C pairs at once (cKDTree's distances: the square root of the least of the
+    same sums of squares; for the marker's few contour points a tree costs more to build)."""
+    du = points[:, 0, None] - contour[None, :, 0]
+    dv = points[:, 1, None] - contour[None, :, 1]
+    return np.sqrt((du * du + dv * dv).min(axis=1))
 
 
 def _start_piece(component, near, distance, reach: float) -> int | None:

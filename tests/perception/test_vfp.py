@@ -454,3 +454,16 @@ def test_the_skeleton_graph_is_coo_matrix_s():
         for name in ("indptr", "indices", "data"):
             got, want = getattr(graph, name), getattr(expected, name)
             assert got.dtype == want.dtype and np.array_equal(got, want)
+
+
+def test_nearest_distances_are_ckdtree_s():
+    """The start's distances to the marker contour: cKDTree's exactly, on pixel (integer)
+    points and contours as the VFP's and on fractional ones."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(6)
+    for scale in (1, 0.37):
+        points = rng.integers(0, 200, (500, 2)) * scale
+        contour = rng.integers(50, 150, (80, 2)) * scale
+        expected = cKDTree(contour).query(points)[0]
+        assert np.array_equal(vfp_path._nearest_distances(points, contour), expected)
