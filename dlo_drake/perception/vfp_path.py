@@ -81,16 +81,18 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
             canvas(image, marker_mask=marker_mask, dlo_mask=dlo_mask, message="no centreline"),
         )
     count = len(pixels)
-    # Pixel -> node index over the skeleton's bounding box, with a one-pixel border.
+    # Pixel -> node index over the skeleton's bounding box, with a one-pixel border, flattened:
+    # a neighbour is then a fixed offset away (cheaper gathers than by (v, u) pairs).
     us, vs = (pixels - (pixels.min(axis=0) - 1)).T
-    shape = (int(vs.max()) + 2, int(us.max()) + 2)
-    occupied = np.zeros(shape, bool)
-    occupied[vs, us] = True
-    index = np.full(shape, -1, np.int32)
-    index[vs, us] = np.arange(count)
+    width = int(us.max()) + 2
+    at = vs * width + us
+    occupied = np.zeros((int(vs.max()) + 2) * width, bool)
+    occupied[at] = True
+    index = np.full(occupied.shape, -1, np.int32)
+    index[at] = np.arange(count)
     rows, cols, weights = [], [], []
     for dv, du in _HALF_NEIGHBOURS:
-        neighbour = index[vs + dv, us + du]
+        neighbour = index[at + (dv * width + du)]
         ok = neighbour >= 0
         rows.append(np.flatnonzero(ok))
         cols.append(neighbour[ok])
@@ -100,8 +102,9 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
     _, component = connected_components(graph, directed=False)
 
     # Skeleton ends: the neighbours form one contiguous run around the pixel (or none).
-    ring = np.stack([occupied[vs + dv, us + du] for dv, du in _RING], axis=1)
-    runs = (ring & ~np.roll(ring, 1, axis=1)).sum(axis=1)
+    # Per direction (a roll over a last axis of 8 costs more): the starts of runs.
+    ring = [occupied[at + (dv * width + du)] for dv, du in _RING]
+    runs = sum((ring[k] & ~ring[k - 1]).astype(np.uint8) for k in range(len(_RING)))
     ends = np.flatnonzero(runs <= 1)
     bridges = _bridges(pixels, component, ends, config)
     if bridges:
