@@ -27,7 +27,7 @@ def find_doubt(graph, order, on_bridge, pixels, dlo_mask, image, half_width, con
 
     Args:
         graph: the skeleton graph (CSR, edge lengths in px, bridges included).
-        order: the path's node indices, from the marker.
+        order: the path's node indices (int array), from the marker.
         on_bridge: per consecutive pair of `order`, whether it is a bridged gap.
         pixels: (K, 2) int (u, v) of the skeleton nodes.
         dlo_mask: (H, W) uint8 cable mask.
@@ -119,7 +119,7 @@ def _longest_branch(graph, order, ends) -> float:
         graph, directed=False, indices=order, min_only=True, return_predecessors=True
     )
     in_tail = np.zeros(graph.shape[0], bool)
-    in_tail[np.asarray(order)[ends]] = True
+    in_tail[order[ends]] = True
     counted = np.isfinite(distance) & (sources >= 0)
     counted[counted] = ~in_tail[sources[counted]]
     return float(distance[counted].max()) if counted.any() else 0.0

@@ -155,7 +155,7 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
     start = int(near[np.argmin(distance[near])])
     order = _longest_path(graph, start)
     if bridge_set:
-        on_bridge = [frozenset(pair) in bridge_set for pair in itertools.pairwise(order)]
+        on_bridge = [frozenset(pair) in bridge_set for pair in itertools.pairwise(order.tolist())]
     else:
         on_bridge = [False] * (len(order) - 1)
     first, stop = end_jumps(order, on_bridge, pixels, dlo_mask, image, half_width, config)
@@ -214,8 +214,8 @@ def _graph(rows, cols, weights, count: int) -> csr_matrix:
     )
 
 
-def _longest_path(graph, start: int) -> list[int]:
-    """The node indices of the longest shortest path from `start` (Dijkstra)."""
+def _longest_path(graph, start: int) -> np.ndarray:
+    """The node indices (int) of the longest shortest path from `start` (Dijkstra)."""
     lengths, predecessors = dijkstra(graph, directed=False, indices=start, return_predecessors=True)
     lengths[~np.isfinite(lengths)] = -1.0
     node = int(np.argmax(lengths))
@@ -224,8 +224,7 @@ def _longest_path(graph, start: int) -> list[int]:
     while node != start:
         node = predecessor[node]
         order.append(node)
-    order.reverse()
-    return order
+    return np.array(order[::-1])  # An array: the callers index arrays with it.
 
 
 def _nearest_distances(points, contour) -> np.ndarray:
