@@ -389,10 +389,15 @@ def _smooth(path: np.ndarray, half_width: float) -> np.ndarray:
     if h <= 0 or len(path) < 3:
         return path
     count = len(path)
+    h = min(h, (count - 1) // 2)
     cumulative = np.vstack([np.zeros((1, 2)), np.cumsum(path, axis=0)])
-    i = np.arange(count)
-    half = np.minimum(np.minimum(i, count - 1 - i), h)
-    return (cumulative[i + half + 1] - cumulative[i - half]) / (2 * half + 1)[:, None]
+    # The full windows by slices, the h shrunk ones at each end apart (cheaper than gathers).
+    smooth = np.empty_like(path)
+    smooth[h : count - h] = (cumulative[2 * h + 1 :] - cumulative[: count - 2 * h]) / (2 * h + 1)
+    for k in range(h):
+        smooth[k] = (cumulative[2 * k + 1] - cumulative[0]) / (2 * k + 1)
+        smooth[count - 1 - k] = (cumulative[count] - cumulative[count - 2 * k - 1]) / (2 * k + 1)
+    return smooth
 
 
 def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):

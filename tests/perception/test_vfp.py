@@ -467,3 +467,17 @@ def test_nearest_distances_are_ckdtree_s():
         contour = rng.integers(50, 150, (80, 2)) * scale
         expected = cKDTree(contour).query(points)[0]
         assert np.array_equal(vfp_path._nearest_distances(points, contour), expected)
+
+
+@pytest.mark.parametrize("half_width", [1.0, 2.0, 4.0])
+def test_smoothing_is_the_shrinking_window_mean(half_width):
+    """The moving average: the same values as the per-point window of half width
+    min(i, M - 1 - i, h) (gathered from the cumulative sums), short paths included."""
+    rng = np.random.default_rng(7)
+    for count in (3, 4, 5, 8, 9, 300):
+        path = np.cumsum(rng.normal(0.0, 1.0, (count, 2)), axis=0)
+        cumulative = np.vstack([np.zeros((1, 2)), np.cumsum(path, axis=0)])
+        i = np.arange(count)
+        half = np.minimum(np.minimum(i, count - 1 - i), int(half_width))
+        expected = (cumulative[i + half + 1] - cumulative[i - half]) / (2 * half + 1)[:, None]
+        assert np.array_equal(vfp_path._smooth(path, half_width), expected)
