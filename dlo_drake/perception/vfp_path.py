@@ -337,9 +337,12 @@ def cable_edges(path: np.ndarray, reach: float, gray: np.ndarray):
     step = 0.5
     offsets = np.arange(-reach, reach + 1e-9, step)
     normal_u, normal_v = unit_normals(path)
-    # The samples' u and v apart (numpy's inner loops over the offsets, not over 2 coordinates).
-    samples_u = path[:, :1] + offsets * normal_u[:, None]
-    samples_v = path[:, 1:] + offsets * normal_v[:, None]
+    # The samples' u and v apart (numpy's inner loops over the offsets, not over 2 coordinates),
+    # in place (a fresh (M, K) float array costs more in its pages than the sum).
+    samples_u = offsets * normal_u[:, None]
+    samples_u += path[:, :1]
+    samples_v = offsets * normal_v[:, None]
+    samples_v += path[:, 1:]
     profile = cv2.remap(
         np.asarray(gray, np.float32),
         samples_u.astype(np.float32),
@@ -522,19 +525,23 @@ def _cross_section(path, image, tables, reach: float, before) -> tuple[np.ndarra
     offsets = np.arange(-reach, reach + 1e-9, step)
     normal_u, normal_v = unit_normals(path)
     # Per coordinate and per channel: numpy's broadcasting over a last axis of 2 or 3 costs more
-    # than the arithmetic.
-    u = (path[:, 0, None] + offsets[None, :] * normal_u[:, None]).astype(np.float32)
-    v = (path[:, 1, None] + offsets[None, :] * normal_v[:, None]).astype(np.float32)
-    channels = [
-        plane.astype(float)
-        for plane in cv2.split(
-            cv2.remap(image, u, v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        )
-    ]
+    # than the arithmetic. In place where it can be: each fresh (M, K) float array costs more
+    # in its memory's pages than the arithmetic too.
+    u = offsets * normal_u[:, None]
+    u += path[:, 0, None]
+    v = offsets * normal_v[:, None]
+    v += path[:, 1, None]
+    image_at = cv2.remap(
+        image, u.astype(np.float32), v.astype(np.float32), cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_REPLICATE,
+    )  # fmt: skip
+    channels = [plane.astype(float) for plane in cv2.split(image_at)]
+    scratch = u
     contrast = np.zeros(u.shape)
     for c, plane in enumerate(channels):
-        difference = plane - tables[:, c, None]
-        contrast += difference * difference
+        np.subtract(plane, tables[:, c, None], out=scratch)
+        scratch *= scratch
+        contrast += scratch
     np.sqrt(contrast, out=contrast)
     middle = len(offsets) // 2
     centre = contrast[:, middle - 1 : middle + 2].max(axis=1)
@@ -545,11 +552,13 @@ def _cross_section(path, image, tables, reach: float, before) -> tuple[np.ndarra
     inside = np.zeros_like(on)
     inside[:, middle:] = np.logical_and.accumulate(on[:, middle:], axis=1)
     inside[:, : middle + 1] = np.logical_and.accumulate(on[:, middle::-1], axis=1)[:, ::-1]
-    weight = np.where(inside, share, 0.0)
+    weight = np.multiply(share, inside, out=share)  # The share inside, 0 outside.
     total = weight.sum(axis=1)
     off = total == 0.0
     weight[off, middle] = 1.0  # Off the cable: the path point's own colour.
-    colours = np.column_stack([(weight * plane).sum(axis=1) for plane in channels])
+    colours = np.column_stack(
+        [np.multiply(weight, plane, out=scratch).sum(axis=1) for plane in channels]
+    )
     colours /= np.where(off, 1.0, total)[:, None]  # The weights' sums.
     widths = np.where(centre >= level, 0.5 * step * total, np.nan)
     return colours, widths
