@@ -532,11 +532,14 @@ def _cross_section(path, image, tables, reach: float, before) -> tuple[np.ndarra
     v = offsets * normal_v[:, None]
     v += path[:, 1, None]
     image_at = cv2.remap(
-        image, u.astype(np.float32), v.astype(np.float32), cv2.INTER_LINEAR,
+        image,
+        u.astype(np.float32),
+        v.astype(np.float32),
+        cv2.INTER_LINEAR,
         borderMode=cv2.BORDER_REPLICATE,
-    )  # fmt: skip
+    )
     channels = [plane.astype(float) for plane in cv2.split(image_at)]
-    scratch = u
+    scratch = u  # Free after the remap: the differences and the products reuse it.
     contrast = np.zeros(u.shape)
     for c, plane in enumerate(channels):
         np.subtract(plane, tables[:, c, None], out=scratch)
