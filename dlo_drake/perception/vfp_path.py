@@ -3,12 +3,11 @@ sub-pixel refinement and its two ends (see `dlo_drake.perception.vfp`, steps 3 t
 
 import itertools
 import math
-import warnings
 
 import cv2
 import numpy as np
 from scipy.ndimage import median_filter
-from scipy.sparse import coo_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
@@ -16,7 +15,7 @@ from dlo_drake.perception.vfp_config import THINNING_TYPES, VfpConfig
 from dlo_drake.perception.vfp_debug import canvas
 from dlo_drake.perception.vfp_doubts import end_jumps, find_doubt
 from dlo_drake.perception.vfp_errors import AmbiguousStartError, NoDloError
-from dlo_drake.perception.vfp_sampling import colours_at, in_mask
+from dlo_drake.perception.vfp_sampling import arc_length, colours_at, in_mask, unit_normals
 from dlo_drake.perception.vfp_segmentation import Marker
 from dlo_drake.perception.vfp_thinning import thinned
 
@@ -82,27 +81,30 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
             canvas(image, marker_mask=marker_mask, dlo_mask=dlo_mask, message="no centreline"),
         )
     count = len(pixels)
-    # Pixel -> node index over the skeleton's bounding box, with a one-pixel border.
+    # Pixel -> node index over the skeleton's bounding box, with a one-pixel border, flattened:
+    # a neighbour is then a fixed offset away (cheaper gathers than by (v, u) pairs).
     us, vs = (pixels - (pixels.min(axis=0) - 1)).T
-    shape = (int(vs.max()) + 2, int(us.max()) + 2)
-    occupied = np.zeros(shape, bool)
-    occupied[vs, us] = True
-    index = np.full(shape, -1, np.int32)
-    index[vs, us] = np.arange(count)
+    width = int(us.max()) + 2
+    at = vs * width + us
+    occupied = np.zeros((int(vs.max()) + 2) * width, bool)
+    occupied[at] = True
+    index = np.full(occupied.shape, -1, np.int32)
+    index[at] = np.arange(count)
     rows, cols, weights = [], [], []
     for dv, du in _HALF_NEIGHBOURS:
-        neighbour = index[vs + dv, us + du]
+        neighbour = index[at + (dv * width + du)]
         ok = neighbour >= 0
         rows.append(np.flatnonzero(ok))
         cols.append(neighbour[ok])
         weights.append(np.full(ok.sum(), math.hypot(dv, du)))
     rows, cols, weights = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
-    graph = coo_matrix((weights, (rows, cols)), shape=(count, count)).tocsr()
+    graph = _graph(rows, cols, weights, count)
     _, component = connected_components(graph, directed=False)
 
     # Skeleton ends: the neighbours form one contiguous run around the pixel (or none).
-    ring = np.stack([occupied[vs + dv, us + du] for dv, du in _RING], axis=1)
-    runs = (ring & ~np.roll(ring, 1, axis=1)).sum(axis=1)
+    # Per direction (a roll over a last axis of 8 costs more): the starts of runs.
+    ring = [occupied[at + (dv * width + du)] for dv, du in _RING]
+    runs = sum((ring[k] & ~ring[k - 1]).astype(np.uint8) for k in range(len(_RING)))
     ends = np.flatnonzero(runs <= 1)
     bridges = _bridges(pixels, component, ends, config)
     if bridges:
@@ -110,7 +112,7 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
         rows = np.concatenate([rows, b_rows])
         cols = np.concatenate([cols, b_cols])
         weights = np.concatenate([weights, b_weights])
-        graph = coo_matrix((weights, (rows, cols)), shape=(count, count)).tocsr()
+        graph = _graph(rows, cols, weights, count)
         _, component = connected_components(graph, directed=False)
     bridge_set = {frozenset((a, b)) for a, b, _ in bridges}
 
@@ -118,16 +120,15 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
     # the marker's boundary the largest, and its pixel nearest the marker. Distances only of
     # the pixels in the marker's box grown by the reach (the others are farther): inf there.
     reach = config.max_start_distance_px
-    tree = cKDTree(contour)
     inside = (pixels >= contour.min(axis=0) - reach) & (pixels <= contour.max(axis=0) + reach)
     around = np.flatnonzero(inside.all(axis=1))
     distance = np.full(count, np.inf)
-    distance[around], _ = tree.query(pixels[around].astype(float))
+    distance[around] = _nearest_distances(pixels[around], contour)
     near = np.flatnonzero(distance <= reach)
     if near.size == 0:
         raise NoDloError(
             f"no cable starts at the marker: the nearest centreline pixel is "
-            f"{tree.query(pixels.astype(float))[0].min():.1f} px from it, more than "
+            f"{_nearest_distances(pixels, contour).min():.1f} px from it, more than "
             f"max_start_distance_px = {reach}",
             canvas(
                 image,
@@ -154,7 +155,7 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
     start = int(near[np.argmin(distance[near])])
     order = _longest_path(graph, start)
     if bridge_set:
-        on_bridge = [frozenset(pair) in bridge_set for pair in itertools.pairwise(order)]
+        on_bridge = [frozenset(pair) in bridge_set for pair in itertools.pairwise(order.tolist())]
     else:
         on_bridge = [False] * (len(order) - 1)
     first, stop = end_jumps(order, on_bridge, pixels, dlo_mask, image, half_width, config)
@@ -177,7 +178,7 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
     if any(on_bridge):
         # Drop the skeleton's end artefacts (hooks, forks) next to each bridged gap, so that the
         # path crosses the gap on a straight line between clean stretches of centreline.
-        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(raw, axis=0), axis=1))])
+        arc = arc_length(raw)
         keep = np.ones(len(raw), bool)
         trim = half_width + 2.0
         for k in np.flatnonzero(on_bridge):
@@ -201,8 +202,20 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
     return path, gaps
 
 
-def _longest_path(graph, start: int) -> list[int]:
-    """The node indices of the longest shortest path from `start` (Dijkstra)."""
+def _graph(rows, cols, weights, count: int) -> csr_matrix:
+    """The skeleton graph over `count` nodes: edges rows[i] - cols[i] of length weights[i] px,
+    each given once, as coo_matrix(...).tocsr() makes it (each row's columns sorted, int32
+    indices) without the cost of its checks and conversions."""
+    order = np.argsort(rows * count + cols)
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=count))])
+    return csr_matrix(
+        (weights[order], cols[order].astype(np.int32), indptr.astype(np.int32)),
+        shape=(count, count),
+    )
+
+
+def _longest_path(graph, start: int) -> np.ndarray:
+    """The node indices (int) of the longest shortest path from `start` (Dijkstra)."""
     lengths, predecessors = dijkstra(graph, directed=False, indices=start, return_predecessors=True)
     lengths[~np.isfinite(lengths)] = -1.0
     node = int(np.argmax(lengths))
@@ -211,8 +224,16 @@ def _longest_path(graph, start: int) -> list[int]:
     while node != start:
         node = predecessor[node]
         order.append(node)
-    order.reverse()
-    return order
+    return np.array(order[::-1])  # An array: the callers index arrays with it.
+
+
+def _nearest_distances(points, contour) -> np.ndarray:
+    """(N,) each of the (N, 2) `points`' distance, px, to the nearest of the (C, 2) `contour`'s
+    points: all N x C pairs at once (cKDTree's distances: the square root of the least of the
+    same sums of squares; for the marker's few contour points a tree costs more to build)."""
+    du = points[:, 0, None] - contour[None, :, 0]
+    dv = points[:, 1, None] - contour[None, :, 1]
+    return np.sqrt((du * du + dv * dv).min(axis=1))
 
 
 def _start_piece(component, near, distance, reach: float) -> int | None:
@@ -287,7 +308,7 @@ def _refine_centreline(path, half_width, gray, config: VfpConfig) -> np.ndarray:
     if both.sum() >= 5:
         # Where one edge is hidden (a spur, an object touching the cable) the other one and the
         # cable's median width place the centre.
-        width = float(np.median((right_edge - left_edge)[both]))
+        width = float(_median((right_edge - left_edge)[both]))
         only_left, only_right = has_left & ~has_right, has_right & ~has_left
         shift[only_left] = left_edge[only_left] + 0.5 * width
         shift[only_right] = right_edge[only_right] - 0.5 * width
@@ -315,12 +336,13 @@ def cable_edges(path: np.ndarray, reach: float, gray: np.ndarray):
     """
     step = 0.5
     offsets = np.arange(-reach, reach + 1e-9, step)
-    tangent = np.gradient(path, axis=0)
-    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
-    normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
-    # The samples' u and v apart (numpy's inner loops over the offsets, not over 2 coordinates).
-    samples_u = path[:, :1] + offsets * normal[:, :1]
-    samples_v = path[:, 1:] + offsets * normal[:, 1:]
+    normal_u, normal_v = unit_normals(path)
+    # The samples' u and v apart (numpy's inner loops over the offsets, not over 2 coordinates),
+    # in place (a fresh (M, K) float array costs more in its pages than the sum).
+    samples_u = offsets * normal_u[:, None]
+    samples_u += path[:, :1]
+    samples_v = offsets * normal_v[:, None]
+    samples_v += path[:, 1:]
     profile = cv2.remap(
         np.asarray(gray, np.float32),
         samples_u.astype(np.float32),
@@ -352,12 +374,12 @@ def cable_edges(path: np.ndarray, reach: float, gray: np.ndarray):
 
     left_edge = crossing(left, np.minimum(left + 1, middle))
     right_edge = crossing(right, np.maximum(right - 1, middle))
-    return left_edge, right_edge, has_left, has_right, normal
+    return left_edge, right_edge, has_left, has_right, np.column_stack([normal_u, normal_v])
 
 
 def _resample(path: np.ndarray, step: float) -> np.ndarray:
     """The polyline `path` resampled at `step` px of arc length (ends kept)."""
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    arc = arc_length(path)
     if arc[-1] <= step:
         return path[[0, -1]] if len(path) > 1 else path
     s = np.append(np.arange(0.0, arc[-1], step), arc[-1])
@@ -370,10 +392,15 @@ def _smooth(path: np.ndarray, half_width: float) -> np.ndarray:
     if h <= 0 or len(path) < 3:
         return path
     count = len(path)
+    h = min(h, (count - 1) // 2)
     cumulative = np.vstack([np.zeros((1, 2)), np.cumsum(path, axis=0)])
-    i = np.arange(count)
-    half = np.minimum(np.minimum(i, count - 1 - i), h)
-    return (cumulative[i + half + 1] - cumulative[i - half]) / (2 * half + 1)[:, None]
+    # The full windows by slices, the h shrunk ones at each end apart (cheaper than gathers).
+    smooth = np.empty_like(path)
+    smooth[h : count - h] = (cumulative[2 * h + 1 :] - cumulative[: count - 2 * h]) / (2 * h + 1)
+    for k in range(h):
+        smooth[k] = (cumulative[2 * k + 1] - cumulative[0]) / (2 * k + 1)
+        smooth[count - 1 - k] = (cumulative[count] - cumulative[count - 2 * k - 1]) / (2 * k + 1)
+    return smooth
 
 
 def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
@@ -398,7 +425,7 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     path's own end still lies on the cable, and an object there as short as a cable's width
     (a ferrule) is still seen.
     """
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    arc = arc_length(path)
     zone_start = arc[-1] - max(8.0 * half_width + 10.0, zone_px)
     fade_start = arc[-1] - 1.0
     before = (arc >= zone_start - 30.0) & (arc < zone_start)
@@ -408,48 +435,61 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     tables = colours_at(table, path)
     colours, widths = _cross_section(path, image, tables, 2.0 * half_width + 3.0, before)
     colours = _running_median(colours, window)
-    cable = np.median(colours[before], axis=0)
-    table_bgr = np.median(tables[before], axis=0)
+    cable = _median(colours[before])
+    table_bgr = _median(tables[before])
     contrast = float(np.linalg.norm(cable - table_bgr))
     if contrast < 10.0:
         return path
     # A colour change counts when it exceeds a third of the contrast and 6 times the colour's
     # own spread along the cable before (its median distance from the cable's colour: shading
     # and highlights on a cable about as light as the table).
-    spread = float(np.median(np.linalg.norm(colours[before] - cable, axis=1)))
+    spread = float(_median(np.linalg.norm(colours[before] - cable, axis=1)))
     limit = max(contrast / 3.0, 6.0 * spread)
     # The cable's colours: along the path from a window past the marker to the zone.
     reference = colours[(arc >= window) & (arc < zone_start)]
+    # Only the zone's points can be cut at (the last is spared): the tests below only there.
+    zone = np.flatnonzero((arc >= zone_start) & (arc < fade_start))
+    if zone.size < 3:
+        return path
     # A colour is the cable's where the cable shows one within a third of the limit of it
     # over 2 widths of arc or more (a striped cable's colours, a slow change of light along
     # it); a glare or a stain a few pixels long does not make an object's colour the cable's.
-    seen = cKDTree(reference).query_ball_point(colours, limit / 3.0, return_length=True)
-    distance = np.linalg.norm(colours - cable, axis=1)
+    seen = cKDTree(reference).query_ball_point(colours[zone], limit / 3.0, return_length=True)
+    distance = np.linalg.norm(colours[zone] - cable, axis=1)
     # A change of hue counts from a sixth of the contrast (and 6 times its spread before): a mix of
     # the cable's colour with the table's (its blurred edges) or with black (its shading) has
     # none, a blue collar on a black cable does.
     hue = _off_mixes(colours, cable, table_bgr)
-    hue_limit = max(contrast / 6.0, 6.0 * float(np.median(hue[before])))
-    other = ((distance > limit) | (hue > hue_limit)) & (seen < max(4.0 * half_width, 5.0))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # All-NaN windows stay NaN.
-        widths = np.nanmedian(
-            np.lib.stride_tricks.sliding_window_view(np.pad(widths, 2, mode="edge"), 5), axis=1
-        )
-    measured = before & np.isfinite(widths)
+    hue_limit = max(contrast / 6.0, 6.0 * float(_median(hue[before])))
+    other = ((distance > limit) | (hue[zone] > hue_limit)) & (seen < max(4.0 * half_width, 5.0))
+    # The widths' running median over 5 points (the ends repeated beyond them), from the 30 px
+    # before the zone on.
+    first = int(np.argmax(before))
+    windows = np.arange(first, len(widths))[:, None] + np.arange(-2, 3)
+    widths = _nanmedian_rows(widths[np.clip(windows, 0, len(widths) - 1)])
+    measured = before[first:] & np.isfinite(widths)
     if measured.sum() < 5:
         return path
-    width = max(float(np.median(widths[measured])), 1.0)
+    width = max(float(_median(widths[measured])), 1.0)
     # As for the colour: a width change counts when it also exceeds 6 times the width's own
     # spread there (its median distance from the cable's width).
-    width_spread = float(np.median(np.abs(widths[measured] - width)))
+    width_spread = float(_median(np.abs(widths[measured] - width)))
     with np.errstate(invalid="ignore"):
-        wider = np.abs(widths - width) > max(width / 3.0, 1.0, 6.0 * width_spread)
-    bad = (other | wider) & (arc >= zone_start) & (arc < fade_start)
-    run = np.convolve(bad, np.ones(3, int), mode="valid") == 3
+        wider = np.abs(widths[zone - first] - width) > max(width / 3.0, 1.0, 6.0 * width_spread)
+    # The zone is one run of points: a run of 3 bad ones in it is one in the path.
+    run = np.convolve(other | wider, np.ones(3, int), mode="valid") == 3
     if not run.any():
         return path
-    return path[: int(np.argmax(run)) + 1]
+    return path[: int(zone[0] + np.argmax(run)) + 1]
+
+
+def _nanmedian_rows(rows: np.ndarray) -> np.ndarray:
+    """(M,) each row's median of its non-NaN values, NaN where all are (np.nanmedian's value,
+    the mean of the two middle ones for an even count, without its masked arrays' cost)."""
+    ordered = np.sort(rows, axis=1)  # NaNs last.
+    count = np.count_nonzero(~np.isnan(rows), axis=1)
+    index = np.arange(len(rows))
+    return (ordered[index, (count - 1) // 2] + ordered[index, count // 2]) / 2.0
 
 
 def _off_mixes(colours, cable, table) -> np.ndarray:
@@ -483,37 +523,58 @@ def _cross_section(path, image, tables, reach: float, before) -> tuple[np.ndarra
     """
     step = 0.5
     offsets = np.arange(-reach, reach + 1e-9, step)
-    tangent = np.gradient(path, axis=0)
-    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
-    normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
+    normal_u, normal_v = unit_normals(path)
     # Per coordinate and per channel: numpy's broadcasting over a last axis of 2 or 3 costs more
-    # than the arithmetic.
-    u = (path[:, 0, None] + offsets[None, :] * normal[:, 0, None]).astype(np.float32)
-    v = (path[:, 1, None] + offsets[None, :] * normal[:, 1, None]).astype(np.float32)
-    channels = [
-        plane.astype(float)
-        for plane in cv2.split(
-            cv2.remap(image, u, v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        )
-    ]
-    differences = [plane - tables[:, c, None] for c, plane in enumerate(channels)]
-    contrast = np.sqrt(sum(d * d for d in differences))
+    # than the arithmetic. In place where it can be: each fresh (M, K) float array costs more
+    # in its memory's pages than the arithmetic too.
+    u = offsets * normal_u[:, None]
+    u += path[:, 0, None]
+    v = offsets * normal_v[:, None]
+    v += path[:, 1, None]
+    image_at = cv2.remap(
+        image,
+        u.astype(np.float32),
+        v.astype(np.float32),
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_REPLICATE,
+    )
+    channels = [plane.astype(float) for plane in cv2.split(image_at)]
+    scratch = u  # Free after the remap: the differences and the products reuse it.
+    contrast = np.zeros(u.shape)
+    for c, plane in enumerate(channels):
+        np.subtract(plane, tables[:, c, None], out=scratch)
+        scratch *= scratch
+        contrast += scratch
+    np.sqrt(contrast, out=contrast)
     middle = len(offsets) // 2
     centre = contrast[:, middle - 1 : middle + 2].max(axis=1)
-    level = max(0.5 * float(np.median(centre[before])), 1e-9)
-    share = np.minimum(contrast / level, 1.0)
+    level = max(0.5 * float(_median(centre[before])), 1e-9)
+    share = np.minimum(np.divide(contrast, level, out=contrast), 1.0, out=contrast)
     # The run of samples around the middle with a share of 0.35 or more, on each side.
     on = share >= 0.35
     inside = np.zeros_like(on)
-    inside[:, middle:] = np.cumprod(on[:, middle:], axis=1)
-    inside[:, : middle + 1] = np.cumprod(on[:, middle::-1], axis=1)[:, ::-1]
-    weight = np.where(inside, share, 0.0)
+    inside[:, middle:] = np.logical_and.accumulate(on[:, middle:], axis=1)
+    inside[:, : middle + 1] = np.logical_and.accumulate(on[:, middle::-1], axis=1)[:, ::-1]
+    weight = np.multiply(share, inside, out=share)  # The share inside, 0 outside.
     total = weight.sum(axis=1)
-    weight[total == 0.0, middle] = 1.0  # Off the cable: the path point's own colour.
-    colours = np.column_stack([(weight * plane).sum(axis=1) for plane in channels])
-    colours /= weight.sum(axis=1)[:, None]
+    off = total == 0.0
+    weight[off, middle] = 1.0  # Off the cable: the path point's own colour.
+    colours = np.column_stack(
+        [np.multiply(weight, plane, out=scratch).sum(axis=1) for plane in channels]
+    )
+    colours /= np.where(off, 1.0, total)[:, None]  # The weights' sums.
     widths = np.where(centre >= level, 0.5 * step * total, np.nan)
     return colours, widths
+
+
+def _median(values: np.ndarray):
+    """np.median(values, axis=0): the same values (the middle one, or the mean of the two, of
+    each column; NaN where it has a NaN) by a sort, cheaper than numpy's partition and checks
+    for the few tens of values of a path's stretch."""
+    ordered = np.sort(values, axis=0)  # NaNs last.
+    middle = len(ordered) // 2
+    median = ordered[middle] if len(ordered) % 2 else (ordered[middle - 1] + ordered[middle]) / 2.0
+    return np.where(np.isnan(ordered[-1]), np.nan, median)
 
 
 def _running_median(values: np.ndarray, window: int) -> np.ndarray:
@@ -530,7 +591,7 @@ def straighten_end(path: np.ndarray, config: VfpConfig) -> np.ndarray:
     round end keeps an off-axis pixel), which the refinement across the cable cannot centre
     there; the far end is found along the cable's own line instead.
     """
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    arc = arc_length(path)
     skip = config.end_fit_skip_px
     cut = arc[-1] - skip
     window = (arc >= cut - config.end_fit_length_px) & (arc < cut)
@@ -561,7 +622,7 @@ def place_far_end(path, image, table, half_width: float, inset_widths: float = 0
     extended (a skeleton of the mask cannot end short of the cable but on an object as dark
     as it); without a clear crossing, or with too faint a cable, it is kept.
     """
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    arc = arc_length(path)
     reach = 3.0 * half_width + 3.0
     stretch = (arc >= arc[-1] - reach - 20.0) & (arc < arc[-1] - reach)
     if arc[-1] < 2.0 * reach + 20.0 or stretch.sum() < 10:
@@ -572,14 +633,14 @@ def place_far_end(path, image, table, half_width: float, inset_widths: float = 0
     if norm < 1.0:
         return path
     direction /= norm
-    table_bgr = np.median(colours_at(table, path[stretch]), axis=0)
-    to_cable = np.median(colours_at(image, path[stretch]), axis=0) - table_bgr
+    table_bgr = _median(colours_at(table, path[stretch]))
+    to_cable = _median(colours_at(image, path[stretch])) - table_bgr
     if to_cable @ to_cable < 20.0**2:
         return path
     steps = np.arange(-reach, reach, 0.25)
     line = path[-1] + steps[:, None] * direction
     share = (colours_at(image, line) - colours_at(table, line)) @ to_cable / (to_cable @ to_cable)
-    if np.median(share[steps < -reach + half_width]) < 0.5:
+    if _median(share[steps < -reach + half_width]) < 0.5:
         return path  # Not on the cable where the search starts.
     below = np.flatnonzero(share < 0.5)
     if below.size == 0 or below[0] == 0:
@@ -594,7 +655,7 @@ def place_far_end(path, image, table, half_width: float, inset_widths: float = 0
     both = has_left & has_right
     if both.sum() < 5:
         return path
-    end = visible_end - inset_widths * float(np.median((right - left)[both]))
+    end = visible_end - inset_widths * float(_median((right - left)[both]))
     if end >= 0.0:
         return path
     kept = path[arc < arc[-1] + end]
@@ -636,7 +697,7 @@ def _attach_start(
     through its boundary pixels' centres); if the continuation misses the marker, the path is
     kept.
     """
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    arc = arc_length(path)
     # A wide cable cut by the marker thins into a fork as long as its half width: skip it.
     skip = max(config.start_fit_skip_px, 2.0 * half_width)
     length = config.start_fit_length_px
@@ -676,7 +737,7 @@ def _attach_start(
     if len(table):
         # Through the whole marker: a cable lying on it ends inside it.
         t_far = float(t[hit].max()) + 1.0
-        t_exit = cable_end(image, continuation, t_far, marker.bgr, np.median(table, axis=0))
+        t_exit = cable_end(image, continuation, t_far, marker.bgr, _median(table))
     if t_exit is None:
         t_exit = t_contour - 0.5
     if t_exit <= 0 or t_exit > skip + length + config.max_start_distance_px:
@@ -699,7 +760,7 @@ def cable_end(image, curve, t_max, marker_bgr, table_bgr) -> float | None:
     steps = np.arange(0.0, t_max, 0.25)
     colours = colours_at(image, curve(steps))
     table = np.asarray(table_bgr, float)
-    cable = np.median(colours[steps <= 4.0], axis=0)
+    cable = _median(colours[steps <= 4.0])
     to_cable, to_marker = cable - table, np.asarray(marker_bgr, float) - table
     # The marker must stand out from every mix of cable and table (20 grey levels off the line).
     off_line = to_marker - (to_marker @ to_cable) / max(to_cable @ to_cable, 1e-9) * to_cable

@@ -435,3 +435,49 @@ def test_a_hidden_stretch_longer_than_the_bridge_is_too_few_points():
     frame = render(Scene(family="U", gap_px=40.0))
     with pytest.raises(vfp.TooFewPointsError):
         vfp.detect(frame.image, NUM_POINTS, frame.nominal_spacing(NUM_POINTS))
+
+
+def test_the_skeleton_graph_is_coo_matrix_s():
+    """The skeleton graph: coo_matrix(...).tocsr()'s arrays exactly (the shortest paths and
+    their ties depend on each row's column order), with int32 columns (the skeleton's
+    neighbours) and int64 (bridges' ends appended)."""
+    from scipy.sparse import coo_matrix
+
+    rng = np.random.default_rng(5)
+    count = 300
+    pairs = np.unique(rng.integers(0, count, (900, 2)), axis=0)
+    pairs = pairs[rng.permutation(len(pairs))]
+    weights = rng.choice([1.0, np.sqrt(2.0), 7.3], len(pairs))
+    for cols in (pairs[:, 1].astype(np.int32), pairs[:, 1]):
+        graph = vfp_path._graph(pairs[:, 0], cols, weights, count)
+        expected = coo_matrix((weights, (pairs[:, 0], cols)), shape=(count, count)).tocsr()
+        for name in ("indptr", "indices", "data"):
+            got, want = getattr(graph, name), getattr(expected, name)
+            assert got.dtype == want.dtype and np.array_equal(got, want)
+
+
+def test_nearest_distances_are_ckdtree_s():
+    """The start's distances to the marker contour: cKDTree's exactly, on pixel (integer)
+    points and contours as the VFP's and on fractional ones."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(6)
+    for scale in (1, 0.37):
+        points = rng.integers(0, 200, (500, 2)) * scale
+        contour = rng.integers(50, 150, (80, 2)) * scale
+        expected = cKDTree(contour).query(points)[0]
+        assert np.array_equal(vfp_path._nearest_distances(points, contour), expected)
+
+
+@pytest.mark.parametrize("half_width", [1.0, 2.0, 4.0])
+def test_smoothing_is_the_shrinking_window_mean(half_width):
+    """The moving average: the same values as the per-point window of half width
+    min(i, M - 1 - i, h) (gathered from the cumulative sums), short paths included."""
+    rng = np.random.default_rng(7)
+    for count in (3, 4, 5, 8, 9, 300):
+        path = np.cumsum(rng.normal(0.0, 1.0, (count, 2)), axis=0)
+        cumulative = np.vstack([np.zeros((1, 2)), np.cumsum(path, axis=0)])
+        i = np.arange(count)
+        half = np.minimum(np.minimum(i, count - 1 - i), int(half_width))
+        expected = (cumulative[i + half + 1] - cumulative[i - half]) / (2 * half + 1)[:, None]
+        assert np.array_equal(vfp_path._smooth(path, half_width), expected)

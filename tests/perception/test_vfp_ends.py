@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from dlo_drake.perception import vfp_path
+from dlo_drake.perception import vfp_path, vfp_sampling
 from dlo_drake.perception.vfp_config import VfpConfig
 from dlo_drake.perception.vfp_segmentation import table_contrast, table_estimate
 
@@ -244,3 +244,38 @@ def test_the_cross_section_reads_a_plain_cable_s_width_and_colour():
     assert np.all(
         np.linalg.norm(colours[body] - cable, axis=1) < 0.25 * np.linalg.norm(table_bgr - cable)
     )
+
+
+def test_nanmedian_rows_is_numpys_nanmedian():
+    """The widths' running median: np.nanmedian's values exactly, for odd, even and no
+    non-NaN values in a row."""
+    rows = np.random.default_rng(1).uniform(0.0, 9.0, (400, 5))
+    rows[np.random.default_rng(2).random(rows.shape) < 0.3] = np.nan
+    rows[:3] = [[1.0, np.nan, 2.0, np.nan, 4.0], [np.nan, 3.0, 1.0, np.nan, np.nan], [np.nan] * 5]
+    with pytest.warns(RuntimeWarning):  # np.nanmedian's for the all-NaN row.
+        expected = np.nanmedian(rows, axis=1)
+    assert np.array_equal(vfp_path._nanmedian_rows(rows), expected, equal_nan=True)
+
+
+def test_arc_length_and_unit_normals_are_numpys_values():
+    """The per-coordinate forms give np.linalg.norm's arc lengths and np.gradient's unit
+    normals exactly, on float and on integer (skeleton pixel) paths."""
+    rng = np.random.default_rng(3)
+    for path in (np.cumsum(rng.normal(0.0, 1.0, (300, 2)), axis=0), rng.integers(0, 99, (50, 2))):
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+        assert np.array_equal(vfp_sampling.arc_length(path), arc)
+        tangent = np.gradient(path.astype(float), axis=0)
+        tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-12)
+        normal_u, normal_v = vfp_sampling.unit_normals(path)
+        assert np.array_equal(normal_u, -tangent[:, 1]) and np.array_equal(normal_v, tangent[:, 0])
+
+
+def test_median_is_numpys_median():
+    """The path stages' median: np.median's values exactly, over 1-D and per column of 2-D
+    arrays of odd and even lengths, NaN where a column has one."""
+    rng = np.random.default_rng(4)
+    for shape in ((31,), (32,), (31, 3), (32, 3), (1, 3)):
+        values = rng.normal(100.0, 30.0, shape)
+        assert np.array_equal(vfp_path._median(values), np.median(values, axis=0))
+        values[0] = np.nan
+        assert np.array_equal(vfp_path._median(values), np.median(values, axis=0), equal_nan=True)
