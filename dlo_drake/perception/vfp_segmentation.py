@@ -221,6 +221,8 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     a mix across the edge) and has the frame's prevailing table colour (not a large object's,
     an arm whose tool shares it) are asked: on a plain table the centred estimate stands.
     """
+    if _plain(table):
+        return
     height, width = contrast.shape
     shift = config.background_kernel_px // 2
     # The table: the frame's prevailing background (not a large object beside the cable, an
@@ -265,6 +267,16 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     table_beside = np.square(contrast[rows, cols]) < config.table_contrast_low**2
     table_beside[pixels[asked]] = True
     weak[rows[table_beside], cols[table_beside]] = 0
+
+
+def _plain(table: np.ndarray) -> bool:
+    """Whether no two estimates of `table` can differ by `TABLE_EDGE_CONTRAST` (a plain table:
+    no direction is asked). Channel differences are at most the spread of all its levels and
+    the brightness at least their minimum, a bound of `_edge`'s measure (a margin of 1 % for
+    its float32 rounding); one pass over the table, against about 8 x 3 arithmetic passes over
+    the grid estimates that would find no edge."""
+    low, high, _, _ = cv2.minMaxLoc(table.reshape(table.shape[0], -1))
+    return 3 * (high - low) ** 2 < 0.99 * TABLE_EDGE_CONTRAST**2 * (low + 20) ** 2
 
 
 def _estimate_at(table: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
