@@ -47,10 +47,7 @@ class Marker:
 
 def find_marker(image: np.ndarray, config: VfpConfig):
     """(mask of every marker-coloured pixel, the marker blob) or NoMarkerError."""
-    hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
-    colour = np.zeros(image.shape[:2], np.uint8)
-    for h0, s0, v0, h1, s1, v1 in config.marker_hsv_ranges:
-        colour |= cv2.inRange(hsv, np.array([h0, s0, v0]), np.array([h1, s1, v1]))
+    colour = _in_ranges(cv2.cvtColor(image, cv2.COLOR_BGR2HSV), config.marker_hsv_ranges)
     if config.marker_open_px > 1:
         colour = cv2.morphologyEx(colour, cv2.MORPH_OPEN, disc(config.marker_open_px))
     # The marker-coloured blob of largest area (outer contours: a blob's holes count as its),
@@ -93,6 +90,26 @@ def find_marker(image: np.ndarray, config: VfpConfig):
     marker_bgr = np.median(colours[chroma >= np.percentile(chroma, 75)], axis=0)
     marker = Marker(blob, centroid, contour, marker_bgr)
     return colour, marker
+
+
+def _in_ranges(hsv: np.ndarray, ranges) -> np.ndarray:
+    """(H, W) uint8 0/255: where `hsv` lies in any of the (h0, s0, v0, h1, s1, v1) `ranges`,
+    bounds included. Per channel, the ranges sharing their saturation and value bounds (the
+    two of a red hue wrapping around 0) sharing those tests: OpenCV's 3-channel inRange costs
+    about as much as 5 single-channel ones."""
+    hue, saturation, value = cv2.split(hsv)
+    hues = {}
+    for h0, s0, v0, h1, s1, v1 in ranges:
+        hues.setdefault((s0, s1, v0, v1), []).append((h0, h1))
+    colour = np.zeros(hue.shape, np.uint8)
+    for (s0, s1, v0, v1), bounds in hues.items():
+        within = np.zeros_like(colour)
+        for h0, h1 in bounds:
+            within |= cv2.inRange(hue, h0, h1)
+        within &= cv2.inRange(saturation, s0, s1)
+        within &= cv2.inRange(value, v0, v1)
+        colour |= within
+    return colour
 
 
 def _filled(contour):
