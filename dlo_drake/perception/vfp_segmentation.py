@@ -214,12 +214,20 @@ def _table_difference(image: np.ndarray, table: np.ndarray, config: VfpConfig):
     contrast = _contrast(smooth, table)
     weak = cv2.compare(contrast, config.table_contrast_low, cv2.CMP_GE)
     _table_seen_around(contrast, weak, smooth, table, config)
-    count, labels = cv2.connectedComponents(weak, connectivity=8)
-    strong = np.zeros(count, np.uint8)
-    strong[labels[contrast >= config.table_contrast]] = 255
-    strong[0] = 0
-    # Every weak component strong (often: the cable and nothing else): the weak mask itself.
-    mask = weak if strong[1:].all() else strong[labels]
+    # The components in the weak pixels' box only (often a small part of the frame: the cable
+    # and nothing else); they are the same there, whatever their numbering.
+    x, y, w, h = cv2.boundingRect(weak)
+    box = (slice(y, y + h), slice(x, x + w))
+    mask = weak
+    if w > 0:
+        count, labels = cv2.connectedComponents(weak[box], connectivity=8)
+        strong = np.zeros(count, np.uint8)
+        strong[labels[contrast[box] >= config.table_contrast]] = 255
+        strong[0] = 0
+        # Every weak component strong (often): the weak mask itself.
+        if not strong[1:].all():
+            mask = np.zeros_like(weak)
+            mask[box] = strong[labels]
     dark = 255 - cv2.convertScaleAbs(contrast, alpha=255.0)
     return mask, dark
 
