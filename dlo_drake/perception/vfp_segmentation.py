@@ -48,11 +48,22 @@ class Marker:
 def find_marker(image: np.ndarray, config: VfpConfig):
     """(mask of every marker-coloured pixel, the marker blob) or NoMarkerError."""
     colour = _in_ranges(cv2.cvtColor(image, cv2.COLOR_BGR2HSV), config.marker_hsv_ranges)
-    if config.marker_open_px > 1:
-        colour = cv2.morphologyEx(colour, cv2.MORPH_OPEN, disc(config.marker_open_px))
+    # The opening and the contours in the marker colours' box grown by the opening's reach
+    # (and a pixel), often a small part of the frame: beyond the box the mask is empty, as it
+    # is beyond the frame for OpenCV's morphology (the opening stays in the box), so both are
+    # the same there.
+    x, y, w, h = cv2.boundingRect(colour)
+    reach = max(config.marker_open_px // 2, 1)
+    height, width = colour.shape
+    x0, y0 = max(x - reach, 0), max(y - reach, 0)
+    box = (slice(y0, min(y + h + reach, height)), slice(x0, min(x + w + reach, width)))
+    if config.marker_open_px > 1 and w > 0:
+        colour[box] = cv2.morphologyEx(colour[box], cv2.MORPH_OPEN, disc(config.marker_open_px))
     # The marker-coloured blob of largest area (outer contours: a blob's holes count as its),
     # and the runner-up, which must not be comparable.
-    contours, _ = cv2.findContours(colour, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    contours, _ = cv2.findContours(
+        colour[box], cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=(x0, y0)
+    )
     blobs = [_filled(c) for c in sorted(contours, key=cv2.contourArea, reverse=True)[:2]]
     blobs.sort(key=lambda blob: blob[3], reverse=True)
     largest = blobs[0][3] if blobs else 0
