@@ -276,3 +276,60 @@ def test_the_table_seen_from_beside_is_its_definition(strip_px, changes):
     vfp_segmentation._table_seen_around(contrast, weak, smooth, table, config)
     np.testing.assert_array_equal(weak > 0, seen_from_beside_reference(image, config))
     assert (np.count_nonzero(weak) < before) == (strip_px is not None)
+
+
+def test_a_plain_table_is_one_no_direction_would_ask():
+    """`_plain` skips the directions only where none is asked: of two levels (all channels at
+    one of them) it says plain exactly when `_edge` finds no edge between them."""
+    for low in range(0, 256, 5):
+        for spread in range(0, 40):
+            high = low + spread
+            if high > 255:
+                break
+            table = np.array([[[low] * 3, [high] * 3]], np.uint8)
+            darker = np.full((3, 1), low, np.float32)
+            lighter = np.full((3, 1), high, np.float32)
+            edge = vfp_segmentation._edge(lighter, darker)[0]
+            if vfp_segmentation._plain(table):
+                assert not edge, (low, high)
+            else:
+                # The 1 % margin: never far from an edge.
+                assert 3 * spread**2 >= 0.98 * 0.05**2 * (low + 20) ** 2, (low, high)
+
+
+def test_the_marker_colours_are_hsvs_ranges():
+    """`_in_ranges` (per channel, shared saturation and value tests) is OpenCV's inRange of each
+    range, or-ed, on every hue, saturation and value level."""
+    levels = np.arange(256, dtype=np.uint8)
+    hsv = np.stack(np.meshgrid(levels, levels, levels[::5], indexing="ij"), -1).reshape(256, -1, 3)
+    for ranges in (
+        [[0, 100, 80, 10, 255, 255], [170, 100, 80, 180, 255, 255]],
+        [[100, 120, 80, 130, 255, 255]],
+        [[0, 0, 0, 179, 255, 40], [20, 50, 50, 40, 200, 255], [90, 50, 50, 95, 200, 255]],
+    ):
+        expected = np.zeros(hsv.shape[:2], np.uint8)
+        for h0, s0, v0, h1, s1, v1 in ranges:
+            expected |= cv2.inRange(hsv, np.array([h0, s0, v0]), np.array([h1, s1, v1]))
+        np.testing.assert_array_equal(vfp_segmentation._in_ranges(hsv, ranges), expected)
+
+
+@pytest.mark.parametrize("open_px", [1, 3, 6])
+def test_the_marker_opening_in_its_box_is_the_frames(open_px):
+    """The marker colours' opening and contours, computed in their box, are those of the whole
+    frame: with speckle, a blob at the frame's corner and one beside the marker."""
+    image = np.full((120, 160, 3), 200, np.uint8)
+    cv2.circle(image, (80, 60), 12, (0, 0, 230), -1)
+    cv2.circle(image, (2, 117), 5, (0, 0, 230), -1)
+    cv2.circle(image, (97, 60), 2, (0, 0, 230), -1)
+    speckle = np.random.default_rng(0).random(image.shape[:2]) < 0.01
+    image[speckle] = (0, 0, 230)
+    config = vfp.VfpConfig(marker_open_px=open_px, marker_ambiguity_ratio=1.0)
+    colour, marker = vfp_segmentation.find_marker(image, config)
+    hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
+    expected = vfp_segmentation._in_ranges(hsv, config.marker_hsv_ranges)
+    if open_px > 1:
+        expected = cv2.morphologyEx(expected, cv2.MORPH_OPEN, vfp_segmentation.disc(open_px))
+    np.testing.assert_array_equal(colour, expected)
+    contours, _ = cv2.findContours(expected, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    largest = max(contours, key=cv2.contourArea).reshape(-1, 2)
+    np.testing.assert_array_equal(marker.contour, largest)
