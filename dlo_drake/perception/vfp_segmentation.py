@@ -423,8 +423,10 @@ def _components(mask: np.ndarray, marker_colour: np.ndarray, config: VfpConfig):
             excluded = cv2.dilate(excluded, disc(2 * margin + 1))
         mask[box] &= cv2.bitwise_not(excluded)
     # Components: boxes from the (cheap) outer contours, a component's pixel count being at most
-    # its box's area, so small boxes are skipped unread; labels from connectedComponents in each
-    # remaining box (a component lies in its box), or in the whole frame if that is smaller.
+    # its box's area, so small boxes are skipped unread; each remaining one flood-filled from
+    # its contour's first pixel in its box (a component lies in its box; about a third of
+    # labelling the box), or labels from connectedComponents in the whole frame if that is
+    # smaller than the boxes.
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     boxes = [(contour, cv2.boundingRect(contour)) for contour in contours]
     boxes = [(contour, box) for contour, box in boxes if box[2] * box[3] >= config.min_dlo_area_px]
@@ -437,8 +439,9 @@ def _components(mask: np.ndarray, marker_colour: np.ndarray, config: VfpConfig):
         u, v = contour[0, 0]
         box = (slice(y, y + h), slice(x, x + w))
         if whole is None:
-            labels = cv2.connectedComponents(mask[box], connectivity=8)[1]
-            piece = labels == labels[v - y, u - x]
+            filled = mask[box].copy()
+            cv2.floodFill(filled, None, (int(u - x), int(v - y)), 128, flags=8)
+            piece = filled == 128
         else:
             piece = whole[box] == whole[v, u]
         if np.count_nonzero(piece) >= config.min_dlo_area_px:
