@@ -98,7 +98,9 @@ def find_marker(image: np.ndarray, config: VfpConfig):
         inner = roi
     colours = image[y : y + roi.shape[0], x : x + roi.shape[1]][inner > 0].astype(float)
     chroma = np.linalg.norm(colours - colours.mean(axis=1, keepdims=True), axis=1)
-    marker_bgr = np.median(colours[chroma >= np.percentile(chroma, 75)], axis=0)
+    colourful = np.sort(colours[chroma >= _upper_quartile(chroma)], axis=0)
+    # The median per channel (np.median's, exactly: the middle levels are whole numbers).
+    marker_bgr = (colourful[(len(colourful) - 1) // 2] + colourful[len(colourful) // 2]) / 2
     marker = Marker(blob, centroid, contour, marker_bgr)
     return colour, marker
 
@@ -121,6 +123,21 @@ def _in_ranges(hsv: np.ndarray, ranges) -> np.ndarray:
         within &= cv2.inRange(value, v0, v1)
         colour |= within
     return colour
+
+
+def _upper_quartile(values: np.ndarray) -> float:
+    """np.percentile(values, 75), the same number by its own arithmetic (linear interpolation
+    between the two order statistics, from the upper one when past halfway) without its
+    general machinery, which costs several times the rest of the marker's colour."""
+    position = (len(values) - 1) * 0.75
+    below = int(position)
+    above = min(below + 1, len(values) - 1)
+    ordered = np.partition(values, [below, above])
+    low, high = float(ordered[below]), float(ordered[above])
+    fraction = position - below
+    if fraction >= 0.5:
+        return high - (high - low) * (1 - fraction)
+    return low + (high - low) * fraction
 
 
 def _filled(contour):

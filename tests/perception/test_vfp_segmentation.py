@@ -333,3 +333,20 @@ def test_the_marker_opening_in_its_box_is_the_frames(open_px):
     contours, _ = cv2.findContours(expected, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     largest = max(contours, key=cv2.contourArea).reshape(-1, 2)
     np.testing.assert_array_equal(marker.contour, largest)
+
+
+def test_the_upper_quartile_is_numpys():
+    """`_upper_quartile` is np.percentile(values, 75) to the bit: of any count, of whole-level
+    chromas and of values a few ulps apart (where its rounding decides a tie)."""
+    rng = np.random.default_rng(0)
+    for count in range(1, 80):
+        base = 10 * rng.random()
+        for values in (
+            100 * rng.random(count),
+            np.sqrt(rng.integers(0, 50, count) / 3.0),
+            base + np.spacing(base) * rng.integers(-3, 4, count),
+        ):
+            assert vfp_segmentation._upper_quartile(values) == np.percentile(values, 75)
+    # Past halfway, interpolating from the lower statistic would round differently here.
+    values = np.array([0.0, 11.586561247077032, 51.60685855478787])
+    assert vfp_segmentation._upper_quartile(values) == np.percentile(values, 75)
