@@ -114,14 +114,14 @@ def _in_ranges(hsv: np.ndarray, ranges) -> np.ndarray:
     hues = {}
     for h0, s0, v0, h1, s1, v1 in ranges:
         hues.setdefault((s0, s1, v0, v1), []).append((h0, h1))
-    colour = np.zeros(hue.shape, np.uint8)
+    colour = None
     for (s0, s1, v0, v1), bounds in hues.items():
-        within = np.zeros_like(colour)
-        for h0, h1 in bounds:
+        within = cv2.inRange(hue, *bounds[0])
+        for h0, h1 in bounds[1:]:
             within |= cv2.inRange(hue, h0, h1)
         within &= cv2.inRange(saturation, s0, s1)
         within &= cv2.inRange(value, v0, v1)
-        colour |= within
+        colour = within if colour is None else colour | within
     return colour
 
 
