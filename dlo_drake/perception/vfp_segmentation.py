@@ -47,15 +47,23 @@ class Marker:
 
 def find_marker(image: np.ndarray, config: VfpConfig):
     """(mask of every marker-coloured pixel, the marker blob) or NoMarkerError."""
-    hsv = cv2.cvtColor(image, cv2.COLOR_BGR2HSV)
-    colour = np.zeros(image.shape[:2], np.uint8)
-    for h0, s0, v0, h1, s1, v1 in config.marker_hsv_ranges:
-        colour |= cv2.inRange(hsv, np.array([h0, s0, v0]), np.array([h1, s1, v1]))
-    if config.marker_open_px > 1:
-        colour = cv2.morphologyEx(colour, cv2.MORPH_OPEN, disc(config.marker_open_px))
+    colour = _in_ranges(cv2.cvtColor(image, cv2.COLOR_BGR2HSV), config.marker_hsv_ranges)
+    # The opening and the contours in the marker colours' box grown by the opening's reach
+    # (and a pixel), often a small part of the frame: beyond the box the mask is empty, as it
+    # is beyond the frame for OpenCV's morphology (the opening stays in the box), so both are
+    # the same there.
+    x, y, w, h = cv2.boundingRect(colour)
+    reach = max(config.marker_open_px // 2, 1)
+    height, width = colour.shape
+    x0, y0 = max(x - reach, 0), max(y - reach, 0)
+    box = (slice(y0, min(y + h + reach, height)), slice(x0, min(x + w + reach, width)))
+    if config.marker_open_px > 1 and w > 0:
+        colour[box] = cv2.morphologyEx(colour[box], cv2.MORPH_OPEN, disc(config.marker_open_px))
     # The marker-coloured blob of largest area (outer contours: a blob's holes count as its),
     # and the runner-up, which must not be comparable.
-    contours, _ = cv2.findContours(colour, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    contours, _ = cv2.findContours(
+        colour[box], cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE, offset=(x0, y0)
+    )
     blobs = [_filled(c) for c in sorted(contours, key=cv2.contourArea, reverse=True)[:2]]
     blobs.sort(key=lambda blob: blob[3], reverse=True)
     largest = blobs[0][3] if blobs else 0
@@ -90,9 +98,46 @@ def find_marker(image: np.ndarray, config: VfpConfig):
         inner = roi
     colours = image[y : y + roi.shape[0], x : x + roi.shape[1]][inner > 0].astype(float)
     chroma = np.linalg.norm(colours - colours.mean(axis=1, keepdims=True), axis=1)
-    marker_bgr = np.median(colours[chroma >= np.percentile(chroma, 75)], axis=0)
+    colourful = np.sort(colours[chroma >= _upper_quartile(chroma)], axis=0)
+    # The median per channel (np.median's, exactly: the middle levels are whole numbers).
+    marker_bgr = (colourful[(len(colourful) - 1) // 2] + colourful[len(colourful) // 2]) / 2
     marker = Marker(blob, centroid, contour, marker_bgr)
     return colour, marker
+
+
+def _in_ranges(hsv: np.ndarray, ranges) -> np.ndarray:
+    """(H, W) uint8 0/255: where `hsv` lies in any of the (h0, s0, v0, h1, s1, v1) `ranges`,
+    bounds included. Per channel, the ranges sharing their saturation and value bounds (the
+    two of a red hue wrapping around 0) sharing those tests: OpenCV's 3-channel inRange costs
+    about as much as 5 single-channel ones."""
+    hue, saturation, value = cv2.split(hsv)
+    hues = {}
+    for h0, s0, v0, h1, s1, v1 in ranges:
+        hues.setdefault((s0, s1, v0, v1), []).append((h0, h1))
+    colour = None
+    for (s0, s1, v0, v1), bounds in hues.items():
+        within = cv2.inRange(hue, *bounds[0])
+        for h0, h1 in bounds[1:]:
+            within |= cv2.inRange(hue, h0, h1)
+        within &= cv2.inRange(saturation, s0, s1)
+        within &= cv2.inRange(value, v0, v1)
+        colour = within if colour is None else colour | within
+    return colour
+
+
+def _upper_quartile(values: np.ndarray) -> float:
+    """np.percentile(values, 75), the same number by its own arithmetic (linear interpolation
+    between the two order statistics, from the upper one when past halfway) without its
+    general machinery, which costs several times the rest of the marker's colour."""
+    position = (len(values) - 1) * 0.75
+    below = int(position)
+    above = min(below + 1, len(values) - 1)
+    ordered = np.partition(values, [below, above])
+    low, high = float(ordered[below]), float(ordered[above])
+    fraction = position - below
+    if fraction >= 0.5:
+        return high - (high - low) * (1 - fraction)
+    return low + (high - low) * fraction
 
 
 def _filled(contour):
@@ -197,12 +242,20 @@ def _table_difference(image: np.ndarray, table: np.ndarray, config: VfpConfig):
     contrast = _contrast(smooth, table)
     weak = cv2.compare(contrast, config.table_contrast_low, cv2.CMP_GE)
     _table_seen_around(contrast, weak, smooth, table, config)
-    count, labels = cv2.connectedComponents(weak, connectivity=8)
-    strong = np.zeros(count, np.uint8)
-    strong[labels[contrast >= config.table_contrast]] = 255
-    strong[0] = 0
-    # Every weak component strong (often: the cable and nothing else): the weak mask itself.
-    mask = weak if strong[1:].all() else strong[labels]
+    # The components in the weak pixels' box only (often a small part of the frame: the cable
+    # and nothing else); they are the same there, whatever their numbering.
+    x, y, w, h = cv2.boundingRect(weak)
+    box = (slice(y, y + h), slice(x, x + w))
+    mask = weak
+    if w > 0:
+        count, labels = cv2.connectedComponents(weak[box], connectivity=8)
+        strong = np.zeros(count, np.uint8)
+        strong[labels[contrast[box] >= config.table_contrast]] = 255
+        strong[0] = 0
+        # Every weak component strong (often): the weak mask itself.
+        if not strong[1:].all():
+            mask = np.zeros_like(weak)
+            mask[box] = strong[labels]
     dark = 255 - cv2.convertScaleAbs(contrast, alpha=255.0)
     return mask, dark
 
@@ -221,6 +274,8 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     a mix across the edge) and has the frame's prevailing table colour (not a large object's,
     an arm whose tool shares it) are asked: on a plain table the centred estimate stands.
     """
+    if _plain(table):
+        return
     height, width = contrast.shape
     shift = config.background_kernel_px // 2
     # The table: the frame's prevailing background (not a large object beside the cable, an
@@ -265,6 +320,16 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     table_beside = np.square(contrast[rows, cols]) < config.table_contrast_low**2
     table_beside[pixels[asked]] = True
     weak[rows[table_beside], cols[table_beside]] = 0
+
+
+def _plain(table: np.ndarray) -> bool:
+    """Whether no two estimates of `table` can differ by `TABLE_EDGE_CONTRAST` (a plain table:
+    no direction is asked). Channel differences are at most the spread of all its levels and
+    the brightness at least their minimum, a bound of `_edge`'s measure (a margin of 1 % for
+    its float32 rounding); one pass over the table, against about 8 x 3 arithmetic passes over
+    the grid estimates that would find no edge."""
+    low, high, _, _ = cv2.minMaxLoc(table.reshape(table.shape[0], -1))
+    return 3 * (high - low) ** 2 < 0.99 * TABLE_EDGE_CONTRAST**2 * (low + 20) ** 2
 
 
 def _estimate_at(table: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
@@ -375,8 +440,10 @@ def _components(mask: np.ndarray, marker_colour: np.ndarray, config: VfpConfig):
             excluded = cv2.dilate(excluded, disc(2 * margin + 1))
         mask[box] &= cv2.bitwise_not(excluded)
     # Components: boxes from the (cheap) outer contours, a component's pixel count being at most
-    # its box's area, so small boxes are skipped unread; labels from connectedComponents in each
-    # remaining box (a component lies in its box), or in the whole frame if that is smaller.
+    # its box's area, so small boxes are skipped unread; each remaining one flood-filled from
+    # its contour's first pixel in its box (a component lies in its box; about a third of
+    # labelling the box), or labels from connectedComponents in the whole frame if that is
+    # smaller than the boxes.
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     boxes = [(contour, cv2.boundingRect(contour)) for contour in contours]
     boxes = [(contour, box) for contour, box in boxes if box[2] * box[3] >= config.min_dlo_area_px]
@@ -389,8 +456,9 @@ def _components(mask: np.ndarray, marker_colour: np.ndarray, config: VfpConfig):
         u, v = contour[0, 0]
         box = (slice(y, y + h), slice(x, x + w))
         if whole is None:
-            labels = cv2.connectedComponents(mask[box], connectivity=8)[1]
-            piece = labels == labels[v - y, u - x]
+            filled = mask[box].copy()
+            cv2.floodFill(filled, None, (int(u - x), int(v - y)), 128, flags=8)
+            piece = filled == 128
         else:
             piece = whole[box] == whole[v, u]
         if np.count_nonzero(piece) >= config.min_dlo_area_px:
