@@ -2,6 +2,7 @@
 table (or by grey level), as masks and components for the centreline."""
 
 import dataclasses
+import math
 
 import cv2
 import numpy as np
@@ -304,11 +305,16 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     examined = cv2.findNonZero(cv2.bitwise_and(weak, weak, mask=near))
     if examined is None:
         return
-    cols, rows = examined.reshape(-1, 2).T
+    weak_cols, weak_rows = examined.reshape(-1, 2).T
+    table_beside = np.square(contrast[weak_rows, weak_cols]) < config.table_contrast_low**2
+    # Only a pixel near the prevailing colour can match a direction's estimate that has it
+    # (`_near_prevailing`): on a real table most weak pixels are cable, far from it.
+    colours = smooth[weak_rows, weak_cols].T.astype(np.float32)
+    candidates = np.flatnonzero(_near_prevailing(colours, prevailing, config.table_contrast_low))
+    rows, cols, colours = weak_rows[candidates], weak_cols[candidates], colours[:, candidates]
     # Squared contrasts: (|colour - seen| / (brightness + 20))^2 against the threshold's
     # square. A pixel is dropped when its own is under, or that against a direction's
     # estimate where that direction is asked (the matches are few: asked only at those).
-    colours = smooth[rows, cols].T.astype(np.float32)
     seen = _estimate_at(table, rows[None, :] + steps[:, :1], cols[None, :] + steps[:, 1:])
     matches = _squared_contrast(colours[:, None], seen) < config.table_contrast_low**2
     direction, pixels = np.nonzero(matches)
@@ -317,9 +323,25 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     asked &= _the_table(
         table, rows[pixels], cols[pixels], steps[direction], seen, prevailing, config
     )
-    table_beside = np.square(contrast[rows, cols]) < config.table_contrast_low**2
-    table_beside[pixels[asked]] = True
-    weak[rows[table_beside], cols[table_beside]] = 0
+    table_beside[candidates[pixels[asked]]] = True
+    weak[weak_rows[table_beside], weak_cols[table_beside]] = 0
+
+
+def _near_prevailing(colours: np.ndarray, prevailing: np.ndarray, low: float) -> np.ndarray:
+    """Whether each of the `colours` (float32 (3, K)) could match an estimate s that also
+    matches the `prevailing` colour p (both under `table_contrast`'s `low`, over s's
+    brightness b_s): then |c - p| < 2 low (b_s + 20) by the triangle inequality, and
+    b_s - b_p <= |s - p| / sqrt(3) < low (b_s + 20) / sqrt(3), so |c - p| < 2 low (b_p + 20) /
+    (1 - low / sqrt(3)). A necessary condition (a margin of 1 % for the float32 rounding of
+    the tests it stands for); all True when low >= sqrt(3) bounds nothing."""
+    if low >= 0.99 * math.sqrt(3.0):
+        return np.ones(colours.shape[1], bool)
+    reach = 1.01 * 2.0 * low * (float(prevailing.mean()) + 20.0) / (1.0 - low / math.sqrt(3.0))
+    difference = colours - prevailing[:, None]
+    squared = difference[0] * difference[0]
+    squared += difference[1] * difference[1]
+    squared += difference[2] * difference[2]
+    return squared < reach * reach
 
 
 def _plain(table: np.ndarray) -> bool:

@@ -297,6 +297,34 @@ def test_a_plain_table_is_one_no_direction_would_ask():
                 assert 3 * spread**2 >= 0.98 * 0.05**2 * (low + 20) ** 2, (low, high)
 
 
+@pytest.mark.parametrize("low", [0.05, 0.15, 0.3])
+def test_only_a_colour_near_the_prevailing_table_can_match_an_estimate_that_has_it(low):
+    """`_near_prevailing` is a necessary condition, and a tight one: the farthest colour c
+    that matches an estimate s matching the prevailing p (both by `_squared_contrast`, over
+    s's brightness) lies along grey from p, s lighter than p and c lighter than s (a lighter
+    s allows more); it is near, and within 2 % of the bound's reach."""
+    for level in range(40, 181, 20):
+        prevailing = np.full(3, level, np.float32)
+
+        def greys(values):
+            return np.tile(np.asarray(values, np.float32), (3, 1))
+
+        def matching(colours, estimates):
+            return vfp_segmentation._squared_contrast(greys(colours), greys(estimates)) < low**2
+
+        steps = np.arange(0.0, 120.0, 0.01, dtype=np.float32)  # Finer than the levels.
+        estimate = (level + steps)[matching(level, level + steps)].max()
+        colour = (estimate + steps)[matching(estimate + steps, estimate)].max()
+        near = vfp_segmentation._near_prevailing(
+            np.array([[colour], [colour], [colour]], np.float32), prevailing, low
+        )
+        assert near[0], (level, estimate, colour)
+        reach = 2 * low * (level + 20) / (1 - low / np.sqrt(3))
+        assert np.sqrt(3) * (colour - level) >= 0.98 * reach, (level, colour)
+    black = np.zeros((3, 1), np.float32)
+    assert not vfp_segmentation._near_prevailing(black, np.full(3, 210, np.float32), low)[0]
+
+
 def test_the_marker_colours_are_hsvs_ranges():
     """`_in_ranges` (per channel, shared saturation and value tests) is OpenCV's inRange of each
     range, or-ed, on every hue, saturation and value level."""
