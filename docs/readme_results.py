@@ -196,6 +196,8 @@ def vfp_real(root: Path) -> list[str]:
         f"{offset['median_px']:.1f} px, {offset['median_widths']:.2f} cable widths, short of",
         f"the visible tip), {kinds['short']} stop short, {kinds['interior']} have interior",
         "points off.",
+        f"A frame takes {simple['ms_per_stage_median']['total']:.1f} ms there (the median",
+        "over the cases, one core; the rendered frames' cost: `benchmarks/vfp_cost.py`).",
     ]
     convention = _json(root, "benchmarks/vfp_real_simple_dataset_ends.json")
     if convention:
