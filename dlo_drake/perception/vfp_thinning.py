@@ -8,6 +8,10 @@ neighbourhoods; and it removes only pixels with a background 4-neighbour (assert
 tables), so only those are examined: the mask's border, grown by the 4-neighbours of what
 each sub-iteration removes. On a cable a few pixels wide this is a few thousand pixels per
 sub-iteration instead of the whole bounding box.
+
+A pixel's neighbourhood code is read from a second image kept up to date as pixels go: each
+pixel's row of three (left, right and itself as bits 0, 1 and 2), so that the code is three
+reads (the rows above, below and of the pixel) instead of eight.
 """
 
 import cv2
@@ -46,11 +50,17 @@ def _removal_table(thinning_type: int, sub_iteration: int) -> np.ndarray:
     return removed
 
 
-_GATHER = np.uint64(sum(1 << (56 - 7 * k) for k in range(8)))
-_TOP_BYTE = np.uint64(56)
+# A neighbourhood's code as `thinned` reads it from its row bits: bit k of `up + 8 * down + 64 *
+# centre` is neighbour _ROWS_CODE[k] (the centre row's own pixel, bit 2, is set and overflows
+# out of the uint8 byte when multiplied by 64); _ROWS_ORDER maps such codes to OpenCV's.
+_ROWS_CODE = ((-1, -1), (-1, 1), (-1, 0), (1, -1), (1, 1), (1, 0), (0, -1), (0, 1))
+_ROWS_ORDER = sum(
+    ((np.arange(256) >> _ROWS_CODE.index(neighbour)) & 1) << k
+    for k, neighbour in enumerate(_NEIGHBOURS)
+)
 
 _TABLES = {
-    thinning_type: (_removal_table(thinning_type, 0), _removal_table(thinning_type, 1))
+    thinning_type: tuple(_removal_table(thinning_type, sub)[_ROWS_ORDER] for sub in (0, 1))
     for thinning_type in (cv2.ximgproc.THINNING_GUOHALL, cv2.ximgproc.THINNING_ZHANGSUEN)
 }
 
@@ -62,37 +72,43 @@ def thinned(mask: np.ndarray, thinning_type: int) -> tuple[np.ndarray, np.ndarra
     tables = _TABLES[thinning_type]
     padded = cv2.copyMakeBorder(mask.astype(np.uint8), 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
     width = padded.shape[1]
-    image = padded.ravel()
-    neighbours = np.array([dv * width + du for dv, du in _NEIGHBOURS])
-    four = neighbours[::2]
-    pixels = np.flatnonzero(image)
+    image = padded.ravel()  # 1 on the mask, 2 on the pixels listed on the border.
+    four = np.array([-width, 1, width, -1])
     # The set pixels with a background 4-neighbour: those an erosion by the cross removes (the
     # padding keeps every set pixel's neighbours in the image).
     inner = cv2.erode(padded, cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3)))
     border = np.flatnonzero(padded > inner)
-    listed = np.zeros(image.size, bool)
-    listed[border] = True
+    # Each pixel's row: left + 2 * right + 4 * itself (products, not shifts: numpy's uint8
+    # shifts are several times slower).
+    row_bits = np.zeros(image.size, np.uint8)
+    row_bits[1:-1] = image[:-2] + image[2:] * 2 + image[1:-1] * 4
+    image[border] = 2
     slot = np.empty(image.size, np.intp)  # Scratch: one of the repeats of a pixel is kept.
     idle = 0  # Sub-iterations in a row that removed nothing: at 2 the image is thinned.
     while idle < 2:
         for table in tables:
-            # Each border pixel's 8 neighbours as the bytes of a little-endian uint64; the
-            # multiplication moves byte k's bit to bit 56 + k (no two products overlap).
-            around = image.take(border[:, None] + neighbours).view("<u8")[:, 0]
-            removed = table[(around * _GATHER) >> _TOP_BYTE]
+            code = (
+                row_bits.take(border - width)
+                + row_bits.take(border + width) * 8
+                + row_bits.take(border) * 64
+            )
+            removed = table.take(code)
             gone = border[removed]
             if gone.size == 0:
                 idle += 1
                 continue
             idle = 0
             image[gone] = 0
+            row_bits[gone - 1] -= 2
+            row_bits[gone] -= 4
+            row_bits[gone + 1] -= 1
             # Their set 4-neighbours not yet on it join the border, each once.
-            near = (gone[:, None] + four).ravel()
-            near = near[(image[near] == 1) & ~listed[near]]
-            listed[near] = True
+            near = (gone + four[:, None]).ravel()
+            near = near[image[near] == 1]
+            image[near] = 2
             slot[near] = np.arange(len(near))
             near = near[slot[near] == np.arange(len(near))]
             border = np.concatenate([border[~removed], near])
-    kept = pixels[image[pixels] == 1]
-    rows, cols = np.divmod(kept, width)
+    # On a bool image: numpy's nonzero is several times slower on uint8.
+    rows, cols = np.divmod(np.flatnonzero(image.astype(bool)), width)
     return rows - 1, cols - 1
