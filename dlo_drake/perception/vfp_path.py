@@ -46,22 +46,23 @@ def thin(pieces, config: VfpConfig):
     left = min(cols.start for (_, cols), _ in pieces)
     bottom = max(rows.stop for (rows, _), _ in pieces)
     right = max(cols.stop for (_, cols), _ in pieces)
-    boxes = [
-        (slice(rows.start - top, rows.stop - top), slice(cols.start - left, cols.stop - left))
-        for (rows, cols), _ in pieces
-    ]
     union = np.zeros((bottom - top, right - left), bool)
-    for box, (_, piece) in zip(boxes, pieces, strict=True):
-        union[box] |= piece
-    skeleton = np.zeros_like(union)
-    skeleton[thinned(union, THINNING_TYPES[config.thinning])] = True
-    pixels, area = [], 0
-    for box, ((rows, cols), piece) in zip(boxes, pieces, strict=True):
-        vs, us = np.nonzero(skeleton[box] & piece)
-        pixels.append(np.column_stack([us + cols.start, vs + rows.start]))
-        area += int(np.count_nonzero(piece))
+    for (rows, cols), piece in pieces:
+        union[rows.start - top : rows.stop - top, cols.start - left : cols.stop - left] |= piece
+    vs, us = thinned(union, THINNING_TYPES[config.thinning])
+    vs += top
+    us += left
+    # Each piece's skeleton pixels, picked from the (few) skeleton pixels rather than its box's.
+    pixels = []
+    for (rows, cols), piece in pieces:
+        inside = np.flatnonzero(
+            (vs >= rows.start) & (vs < rows.stop) & (us >= cols.start) & (us < cols.stop)
+        )
+        inside = inside[piece[vs[inside] - rows.start, us[inside] - cols.start]]
+        pixels.append(np.column_stack([us[inside], vs[inside]]))
     pixels = np.concatenate(pixels)
-    return pixels, max(0.5 * area / max(len(pixels), 1), 1.0)
+    # The union's area is the pieces' total: they are disjoint.
+    return pixels, max(0.5 * np.count_nonzero(union) / max(len(pixels), 1), 1.0)
 
 
 def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, config: VfpConfig):
