@@ -26,7 +26,8 @@ def find_doubt(graph, order, on_bridge, pixels, dlo_mask, image, half_width, con
     """(error class, reason) of the first doubt about the path, or None.
 
     Args:
-        graph: the skeleton graph (CSR, edge lengths in px, bridges included).
+        graph: the skeleton graph (CSR, edge lengths in px, bridges included, each edge both
+            ways: `vfp_path._graph`).
         order: the path's node indices (int array), from the marker.
         on_bridge: per consecutive pair of `order`, whether it is a bridged gap.
         pixels: (K, 2) int (u, v) of the skeleton nodes.
@@ -115,9 +116,7 @@ def _bridge_mismatch(k, path, arc, widths, image, config: VfpConfig) -> str | No
 def _longest_branch(graph, order, ends) -> float:
     """The longest distance, px, from the path to a skeleton node connected to it, of the
     nodes nearest to a path node outside the `ends` (a mask over `order`)."""
-    distance, _, sources = dijkstra(
-        graph, directed=False, indices=order, min_only=True, return_predecessors=True
-    )
+    distance, _, sources = dijkstra(graph, indices=order, min_only=True, return_predecessors=True)
     in_tail = np.zeros(graph.shape[0], bool)
     in_tail[order[ends]] = True
     counted = np.isfinite(distance) & (sources >= 0)

@@ -100,6 +100,7 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
         weights.append(np.full(ok.sum(), math.hypot(dv, du)))
     rows, cols, weights = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
     graph = _graph(rows, cols, weights, count)
+    # Undirected: the pieces labelled in the order of their first nodes, as on the edges given once.
     _, component = connected_components(graph, directed=False)
 
     # Skeleton ends: the neighbours form one contiguous run around the pixel (or none).
@@ -204,20 +205,31 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
 
 
 def _graph(rows, cols, weights, count: int) -> csr_matrix:
-    """The skeleton graph over `count` nodes: edges rows[i] - cols[i] of length weights[i] px,
-    each given once, as coo_matrix(...).tocsr() makes it (each row's columns sorted, int32
-    indices) without the cost of its checks and conversions."""
-    order = np.argsort(rows * count + cols)
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=count))])
+    """The skeleton graph over `count` nodes, edges rows[i] - cols[i] of length weights[i] px
+    (each given once), stored both ways for scipy's directed routines, which then find what
+    its undirected ones find without the transpose they build at each call (~40 us).
+
+    Each row holds the edges given from its node, then those given to it, each sorted by the
+    other node: the order in which the undirected routines scan coo_matrix(...).tocsr()'s
+    rows and its transpose's, on which Dijkstra's ties depend.
+    """
+    tails, heads = np.concatenate([rows, cols]), np.concatenate([cols, rows])
+    given_to = np.repeat([0, 1], len(rows))
+    order = np.argsort((2 * tails + given_to) * count + heads)
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(tails, minlength=count))])
     return csr_matrix(
-        (weights[order], cols[order].astype(np.int32), indptr.astype(np.int32)),
+        (
+            np.concatenate([weights, weights])[order],
+            heads[order].astype(np.int32),
+            indptr.astype(np.int32),
+        ),
         shape=(count, count),
     )
 
 
 def _longest_path(graph, start: int) -> np.ndarray:
     """The node indices (int) of the longest shortest path from `start` (Dijkstra)."""
-    lengths, predecessors = dijkstra(graph, directed=False, indices=start, return_predecessors=True)
+    lengths, predecessors = dijkstra(graph, indices=start, return_predecessors=True)
     lengths[~np.isfinite(lengths)] = -1.0
     node = int(np.argmax(lengths))
     predecessor = predecessors.tolist()  # Python ints: a fast walk back along the path.

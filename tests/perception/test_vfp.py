@@ -437,23 +437,39 @@ def test_a_hidden_stretch_longer_than_the_bridge_is_too_few_points():
         vfp.detect(frame.image, NUM_POINTS, frame.nominal_spacing(NUM_POINTS))
 
 
-def test_the_skeleton_graph_is_coo_matrix_s():
-    """The skeleton graph: coo_matrix(...).tocsr()'s arrays exactly (the shortest paths and
-    their ties depend on each row's column order), with int32 columns (the skeleton's
-    neighbours) and int64 (bridges' ends appended)."""
+def test_the_skeleton_graph_both_ways_finds_what_the_undirected_routines_find():
+    """The skeleton graph stored both ways: scipy's directed Dijkstra on it gives the
+    distances, predecessors and sources (ties included) of its undirected one on
+    coo_matrix(...).tocsr() of the edges given once, and the same connected components,
+    with int32 columns (the skeleton's neighbours) and int64 (bridges' ends appended)."""
     from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components, dijkstra
 
     rng = np.random.default_rng(5)
     count = 300
-    pairs = np.unique(rng.integers(0, count, (900, 2)), axis=0)
-    pairs = pairs[rng.permutation(len(pairs))]
-    weights = rng.choice([1.0, np.sqrt(2.0), 7.3], len(pairs))
-    for cols in (pairs[:, 1].astype(np.int32), pairs[:, 1]):
-        graph = vfp_path._graph(pairs[:, 0], cols, weights, count)
-        expected = coo_matrix((weights, (pairs[:, 0], cols)), shape=(count, count)).tocsr()
-        for name in ("indptr", "indices", "data"):
-            got, want = getattr(graph, name), getattr(expected, name)
-            assert got.dtype == want.dtype and np.array_equal(got, want)
+    for _ in range(5):
+        pairs = np.unique(rng.integers(0, count, (rng.integers(150, 600), 2)), axis=0)
+        pairs = pairs[pairs[:, 0] != pairs[:, 1]]  # No loops: a skeleton has none.
+        pairs = pairs[rng.permutation(len(pairs))]
+        # Lengths of a pixel grid's: many equal path lengths, so many ties.
+        weights = rng.choice([1.0, np.sqrt(2.0), 2.0], len(pairs))
+        for cols in (pairs[:, 1].astype(np.int32), pairs[:, 1]):
+            graph = vfp_path._graph(pairs[:, 0], cols, weights, count)
+            given = coo_matrix((weights, (pairs[:, 0], cols)), shape=(count, count)).tocsr()
+            assert np.array_equal(
+                connected_components(graph, directed=False)[1],
+                connected_components(given, directed=False)[1],
+            )
+            for start in range(0, count, 23):
+                got = dijkstra(graph, indices=start, return_predecessors=True)
+                want = dijkstra(given, directed=False, indices=start, return_predecessors=True)
+                assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))
+            sources = rng.choice(count, 40, replace=False)
+            got = dijkstra(graph, indices=sources, min_only=True, return_predecessors=True)
+            want = dijkstra(
+                given, directed=False, indices=sources, min_only=True, return_predecessors=True
+            )
+            assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))
 
 
 def test_nearest_distances_are_ckdtree_s():
