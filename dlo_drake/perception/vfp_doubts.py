@@ -125,13 +125,8 @@ def _longest_branch(graph, order, ends) -> float:
 
 
 def _longest_run(flags: np.ndarray, arc: np.ndarray) -> float:
-    """The longest arc length, px, over which `flags` holds without a break."""
-    best, start = 0.0, None
-    for k, flag in enumerate(flags):
-        if flag and start is None:
-            start = k
-        if start is not None and (not flag or k == len(flags) - 1):
-            end = k if flag else k - 1
-            best = max(best, float(arc[end] - arc[start]))
-            start = None
-    return best
+    """The longest arc length, px, over which `flags` holds without a break (the runs' first
+    and last points from the flags' steps: a Python loop over the path costs more)."""
+    steps = np.diff(np.concatenate([[False], flags, [False]]).astype(np.int8))
+    first, last = np.flatnonzero(steps == 1), np.flatnonzero(steps == -1) - 1
+    return float((arc[last] - arc[first]).max()) if first.size else 0.0

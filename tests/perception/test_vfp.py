@@ -497,3 +497,26 @@ def test_smoothing_is_the_shrinking_window_mean(half_width):
         half = np.minimum(np.minimum(i, count - 1 - i), int(half_width))
         expected = (cumulative[i + half + 1] - cumulative[i - half]) / (2 * half + 1)[:, None]
         assert np.array_equal(vfp_path._smooth(path, half_width), expected)
+
+
+def test_longest_run_is_the_loop_s():
+    """The widening's longest run: a walk over the flags' values exactly, runs at the ends
+    and single points included."""
+    from dlo_drake.perception import vfp_doubts
+
+    def walked(flags, arc):
+        best, start = 0.0, None
+        for k, flag in enumerate(flags):
+            if flag and start is None:
+                start = k
+            if start is not None and (not flag or k == len(flags) - 1):
+                best = max(best, float(arc[(k if flag else k - 1)] - arc[start]))
+                start = None
+        return best
+
+    rng = np.random.default_rng(8)
+    for count, share in ((300, 0.5), (300, 0.9), (50, 0.05), (1, 1.0), (4, 0.0)):
+        arc = np.cumsum(rng.uniform(0.5, 1.5, count))
+        for _ in range(20):
+            flags = rng.random(count) < share
+            assert vfp_doubts._longest_run(flags, arc) == walked(flags, arc)
