@@ -228,7 +228,8 @@ def _graph(rows, cols, weights, count: int) -> csr_matrix:
 
 
 def _longest_path(graph, start: int) -> np.ndarray:
-    """The node indices (int) of the longest shortest path from `start` (Dijkstra)."""
+    """The node indices (int) of the longest shortest path from `start` (Dijkstra, directed:
+    `graph` holds each edge both ways, `_graph`)."""
     lengths, predecessors = dijkstra(graph, indices=start, return_predecessors=True)
     lengths[~np.isfinite(lengths)] = -1.0
     node = int(np.argmax(lengths))
