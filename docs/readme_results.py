@@ -168,6 +168,32 @@ def vfp_accuracy(root: Path) -> list[str]:
     ]
 
 
+def vfp_cost(root: Path) -> list[str]:
+    figures = _json(root, "benchmarks/vfp_cost.json")
+    if not figures:
+        return []
+
+    def per_frame(size: str) -> str:
+        ours = figures[size]["guo_hall"]["ms"]["total"][0]
+        skimage = figures[size]["skimage"]["ms"]["total"][0]
+        return (
+            f"{ours:.2f} ms ({1e3 / ours:.0f} frames/s; scikit-image's thinning {skimage:.2f} ms)"
+        )
+
+    text = [
+        "- `.venv/bin/python benchmarks/vfp_cost.py --json benchmarks/vfp_cost.json`: the VFP "
+        f"per frame on one core, the median on rendered frames: 640x480 {per_frame('640x480')}, "
+        f"1280x720 {per_frame('1280x720')}",
+    ]
+    if "640x480_busy" in figures:
+        text.append(
+            f"and 640x480 with a gradient, a shadow, the table's edge and two blobs "
+            f"{per_frame('640x480_busy')}"
+        )
+    text.append("(target 100 frames/s at 640x480).")
+    return text
+
+
 def vfp_real(root: Path) -> list[str]:
     simple = _json(root, "benchmarks/vfp_real_simple.json")
     if not simple:
@@ -473,6 +499,7 @@ BULLETS = [
     multibody,
     camera_loop,
     vfp_accuracy,
+    vfp_cost,
     vfp_real,
     iiwa_camera,
     iiwa_sim,
