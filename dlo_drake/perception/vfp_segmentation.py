@@ -289,7 +289,7 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     # scale), grown by one step: only weak pixels there are examined. None: a plain table.
     grid_rows, grid_cols = np.mgrid[0:height:8, 0:width:8]
     rows, cols = grid_rows.ravel(), grid_cols.ravel()
-    seen = _grid_estimates(table, steps)
+    seen = _estimate_at(table, rows[None, :] + steps[:, :1], cols[None, :] + steps[:, 1:])
     centred = np.moveaxis(grid.reshape(-1, 3), -1, 0).astype(np.float32)
     direction, points = np.nonzero(_edge(centred[:, None], seen))
     seen = seen[:, direction, points]
@@ -302,21 +302,32 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     anywhere[points[asked]] = 1
     anywhere = cv2.dilate(anywhere.reshape(grid_rows.shape), np.ones((3, 3)))
     near = cv2.resize(anywhere, (width, height), interpolation=cv2.INTER_NEAREST)
-    examined = cv2.findNonZero(cv2.bitwise_and(weak, weak, mask=near))
+    low = config.table_contrast_low
+    examined = cv2.bitwise_and(weak, weak, mask=near)
+    # Only a pixel near the prevailing colour can match a direction's estimate that has it
+    # (`_near_prevailing`): on a real table most weak pixels are cable, far from it. Its
+    # channels' box (one pass over the frame) before the pixels are gathered, then the ball;
+    # the weak pixels under the threshold themselves (by the rounding of their squares
+    # only) are examined too.
+    box = _near_prevailing_box(smooth, prevailing, low)
+    if box is not None:
+        under = _under_itself(contrast, low)
+        if under is not None:
+            box |= under
+        examined &= box
+    examined = cv2.findNonZero(examined)
     if examined is None:
         return
     weak_cols, weak_rows = examined.reshape(-1, 2).T
-    table_beside = np.square(contrast[weak_rows, weak_cols]) < config.table_contrast_low**2
-    # Only a pixel near the prevailing colour can match a direction's estimate that has it
-    # (`_near_prevailing`): on a real table most weak pixels are cable, far from it.
+    table_beside = np.square(contrast[weak_rows, weak_cols]) < low**2
     colours = smooth[weak_rows, weak_cols].T.astype(np.float32)
-    candidates = np.flatnonzero(_near_prevailing(colours, prevailing, config.table_contrast_low))
+    candidates = np.flatnonzero(_near_prevailing(colours, prevailing, low))
     rows, cols, colours = weak_rows[candidates], weak_cols[candidates], colours[:, candidates]
     # Squared contrasts: (|colour - seen| / (brightness + 20))^2 against the threshold's
     # square. A pixel is dropped when its own is under, or that against a direction's
     # estimate where that direction is asked (the matches are few: asked only at those).
     seen = _estimate_at(table, rows[None, :] + steps[:, :1], cols[None, :] + steps[:, 1:])
-    matches = _squared_contrast(colours[:, None], seen) < config.table_contrast_low**2
+    matches = _squared_contrast(colours[:, None], seen) < low**2
     direction, pixels = np.nonzero(matches)
     seen = seen[:, direction, pixels]
     asked = _edge(_estimate_at(table, rows[pixels], cols[pixels]), seen)
@@ -330,18 +341,54 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
 def _near_prevailing(colours: np.ndarray, prevailing: np.ndarray, low: float) -> np.ndarray:
     """Whether each of the `colours` (float32 (3, K)) could match an estimate s that also
     matches the `prevailing` colour p (both under `table_contrast`'s `low`, over s's
-    brightness b_s): then |c - p| < 2 low (b_s + 20) by the triangle inequality, and
-    b_s - b_p <= |s - p| / sqrt(3) < low (b_s + 20) / sqrt(3), so |c - p| < 2 low (b_p + 20) /
-    (1 - low / sqrt(3)). A necessary condition (a margin of 1 % for the float32 rounding of
-    the tests it stands for); all True when low >= sqrt(3) bounds nothing."""
-    if low >= 0.99 * math.sqrt(3.0):
+    brightness b_s): within `_prevailing_reach` of p. All True when that bounds nothing."""
+    reach = _prevailing_reach(prevailing, low)
+    if reach is None:
         return np.ones(colours.shape[1], bool)
-    reach = 1.01 * 2.0 * low * (float(prevailing.mean()) + 20.0) / (1.0 - low / math.sqrt(3.0))
     difference = colours - prevailing[:, None]
     squared = difference[0] * difference[0]
     squared += difference[1] * difference[1]
     squared += difference[2] * difference[2]
     return squared < reach * reach
+
+
+def _prevailing_reach(prevailing: np.ndarray, low: float):
+    """How far from the `prevailing` colour p a colour c matching an estimate s that matches
+    p can lie (both under `table_contrast`'s `low`, over s's brightness b_s), levels:
+    |c - p| < 2 low (b_s + 20) by the triangle inequality, and b_s - b_p <= |s - p| / sqrt(3)
+    < low (b_s + 20) / sqrt(3), so |c - p| < 2 low (b_p + 20) / (1 - low / sqrt(3)). A margin
+    of 1 % for the float32 rounding of the tests it stands for; None when low >= sqrt(3)
+    bounds nothing."""
+    if low >= 0.99 * math.sqrt(3.0):
+        return None
+    return 1.01 * 2.0 * low * (float(prevailing.mean()) + 20.0) / (1.0 - low / math.sqrt(3.0))
+
+
+def _near_prevailing_box(image: np.ndarray, prevailing: np.ndarray, low: float):
+    """(H, W) uint8 0/255: where each channel of `image` (uint8) lies within
+    `_prevailing_reach` of the `prevailing` colour's (rounded outwards, and a level more), a
+    box around `_near_prevailing`'s ball; None when the reach bounds nothing."""
+    reach = _prevailing_reach(prevailing, low)
+    if reach is None:
+        return None
+    lower = tuple(math.floor(level - reach) - 1.0 for level in prevailing.tolist())
+    upper = tuple(math.ceil(level + reach) + 1.0 for level in prevailing.tolist())
+    return cv2.inRange(image, lower, upper)
+
+
+def _under_itself(contrast: np.ndarray, low: float):
+    """(H, W) uint8 0/255 or None (none can be): where `contrast` (float32), at least `low`
+    in float32 (a weak pixel, `cv2.compare`'s test), has a float32 square under low**2's
+    (only by rounding), that is at most the largest such float32 `top`."""
+    threshold = np.float32(low**2)
+    top = np.float32(math.sqrt(threshold))
+    while np.square(top) >= threshold:
+        top = np.nextafter(top, np.float32(0.0))
+    while np.square(np.nextafter(top, np.float32(2.0))) < threshold:
+        top = np.nextafter(top, np.float32(2.0))
+    if top < np.float32(low):
+        return None
+    return cv2.compare(contrast, float(top), cv2.CMP_LE)
 
 
 def _plain(table: np.ndarray) -> bool:
@@ -356,25 +403,28 @@ def _plain(table: np.ndarray) -> bool:
 
 def _estimate_at(table: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
     """(3, ...) float32, channels first: the estimate `table` ((H, W, 3) uint8) at the pixels
-    (`rows`, `cols`), broadcast together; off the frame that of its nearest border pixel."""
-    height, width = table.shape[:2]
-    index = np.clip(rows, 0, height - 1) * width + np.clip(cols, 0, width - 1)
-    colours = table.reshape(-1, 3).take(index, axis=0)
+    (`rows`, `cols`), broadcast together; off the frame that of its nearest border pixel.
+    OpenCV's nearest neighbour remap at those whole pixels, the border replicated (a numpy
+    gather copies each 3-byte pixel on its own, at about four times the cost)."""
+    rows, cols = np.broadcast_arrays(rows, cols)
+    # The pixels in rows of _REMAP_WIDTH (OpenCV's remap takes fewer than 2^15 columns), at
+    # least one (nor an empty map).
+    count = max(-(-rows.size // _REMAP_WIDTH), 1) * _REMAP_WIDTH
+    pixels = np.zeros((count, 2), np.int16)  # (u, v) each.
+    pixels[: rows.size, 0] = cols.ravel()
+    pixels[: rows.size, 1] = rows.ravel()
+    colours = cv2.remap(
+        table,
+        pixels.reshape(-1, _REMAP_WIDTH, 2),
+        None,
+        cv2.INTER_NEAREST,
+        borderMode=cv2.BORDER_REPLICATE,
+    )
+    colours = colours.reshape(-1, 3)[: rows.size].reshape(*rows.shape, 3)
     return np.moveaxis(colours, -1, 0).astype(np.float32)
 
 
-def _grid_estimates(table: np.ndarray, steps: np.ndarray) -> np.ndarray:
-    """(3, D, G) float32: `_estimate_at` of `table` one (dv, du) step (`steps`, (D, 2) px)
-    from each pixel of the grid of every 8th row and column (row-major): OpenCV's nearest
-    neighbour remap at the clipped whole pixels (a numpy gather copies each 3-byte pixel on
-    its own)."""
-    height, width = table.shape[:2]
-    rows, cols = np.arange(0, height, 8), np.arange(0, width, 8)
-    pixels = np.empty((len(steps), len(rows), len(cols), 2), np.int16)  # (u, v) each.
-    pixels[..., 0] = np.clip(cols + steps[:, 1:], 0, width - 1)[:, None, :]
-    pixels[..., 1] = np.clip(rows + steps[:, :1], 0, height - 1)[:, :, None]
-    colours = cv2.remap(table, pixels.reshape(-1, len(cols), 2), None, cv2.INTER_NEAREST)
-    return np.moveaxis(colours.reshape(len(steps), -1, 3), -1, 0).astype(np.float32)
+_REMAP_WIDTH = 4096
 
 
 _DIRECTIONS = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1))
