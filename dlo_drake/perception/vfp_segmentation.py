@@ -196,11 +196,24 @@ def table_estimate(image: np.ndarray, kernel_px: int) -> np.ndarray:
     own edges (its border, a large object) and removes anything thinner than half the window.
     """
     height, width = image.shape[:2]
-    small = cv2.resize(
-        image, (max(1, width // 4), max(1, height // 4)), interpolation=cv2.INTER_AREA
-    )
-    table = cv2.medianBlur(small, max(3, (kernel_px // 4) | 1))
+    table = cv2.medianBlur(_quarter(image), max(3, (kernel_px // 4) | 1))
     return cv2.resize(table, (width, height), interpolation=cv2.INTER_LINEAR)
+
+
+def _quarter(image: np.ndarray) -> np.ndarray:
+    """`image` 4x smaller by OpenCV's INTER_AREA, the same levels. When 4 divides both sides,
+    each 4x4 block's mean, rounded to the nearest level (ties to even): its sum, exactly, from
+    two 2x INTER_AREA steps (vectorised; OpenCV's 4x is a scalar loop) on the levels times 16
+    in uint16 (each step's mean of four multiples of 4 is exact), then divided by 16 with the
+    same rounding."""
+    height, width = image.shape[:2]
+    size = (max(1, width // 4), max(1, height // 4))
+    if height % 4 or width % 4:
+        return cv2.resize(image, size, interpolation=cv2.INTER_AREA)
+    sums = np.left_shift(image, 4, dtype=np.uint16)
+    sums = cv2.resize(sums, (width // 2, height // 2), interpolation=cv2.INTER_AREA)
+    sums = cv2.resize(sums, size, interpolation=cv2.INTER_AREA)
+    return cv2.convertScaleAbs(sums, alpha=1.0 / 16.0)
 
 
 def table_contrast(image: np.ndarray, table: np.ndarray, config: VfpConfig) -> np.ndarray:

@@ -385,6 +385,22 @@ def test_an_estimate_at_pixels_is_the_tables_there_clipped_to_the_frame():
     np.testing.assert_array_equal(broadcast, np.moveaxis(table[:3, :4], -1, 0))
 
 
+def test_a_quarter_image_is_opencvs_inter_area():
+    """`_quarter` is OpenCV's 4x INTER_AREA to the level, ties included (every sum of a block
+    modulo 16 occurs), on sides 4 divides and on others."""
+    rng = np.random.default_rng(5)
+    images = [rng.integers(0, 256, (480, 640, 3), dtype=np.uint8) for _ in range(2)]
+    images.append(rng.integers(0, 256, (123, 457, 3), dtype=np.uint8))
+    images.append(rng.integers(0, 256, (6, 8, 3), dtype=np.uint8))
+    images.append(render(Scene(family="U", noise_sigma=5.0)).image)
+    for image in images:
+        height, width = image.shape[:2]
+        expected = cv2.resize(image, (width // 4, height // 4), interpolation=cv2.INTER_AREA)
+        np.testing.assert_array_equal(vfp_segmentation._quarter(image), expected)
+    blocks = images[0][:, :, 0].reshape(120, 4, 160, 4).sum(axis=(1, 3), dtype=int)
+    assert set(np.unique(blocks % 16)) == set(range(16))
+
+
 def test_the_marker_colours_are_hsvs_ranges():
     """`_in_ranges` (per channel, shared saturation and value tests) is OpenCV's inRange of each
     range, or-ed, on every hue, saturation and value level."""
