@@ -20,6 +20,14 @@ def check_not_blank(image: np.ndarray, config: VfpConfig) -> None:
     """BlankFrameError if every channel of `image` is nearly constant."""
     if config.min_frame_std <= 0:
         return
+    # Every 8th row first: a channel's variance is at least that of a part of its pixels
+    # times the part's share (the law of total variance), so a frame spread enough there
+    # (a margin of 1 % for the rounding) is not blank, at an eighth of the cost.
+    rows = image[::8]
+    _, std = cv2.meanStdDev(rows)
+    share = rows.shape[0] / image.shape[0]
+    if share * float(std.max()) ** 2 >= 1.01 * config.min_frame_std**2:
+        return
     mean, std = cv2.meanStdDev(image)
     if float(std.max()) < config.min_frame_std:
         grey = float(mean.mean())

@@ -401,6 +401,30 @@ def test_a_quarter_image_is_opencvs_inter_area():
     assert set(np.unique(blocks % 16)) == set(range(16))
 
 
+def test_a_blank_frame_is_one_whose_channels_all_spread_less_than_the_minimum():
+    """`check_not_blank` (every 8th row first) raises exactly when every channel's standard
+    deviation over the whole frame is under `min_frame_std`: by noise about it, by a detail
+    in the rows it skips, and on a rendered frame."""
+    config = vfp.VfpConfig()
+    rng = np.random.default_rng(7)
+    images = [render(Scene(family="U")).image]
+    for sigma in np.linspace(1.0, 3.0, 21):
+        images.append(np.clip(120 + rng.normal(0.0, sigma, (61, 80, 3)), 0, 255).astype(np.uint8))
+    for height in (61, 64):
+        detail = np.full((height, 80, 3), 90, np.uint8)
+        detail[3:7, 10:70, 1] = 200  # Rows every 8th one misses.
+        images += [detail, detail[:, :8]]
+    for image in images:
+        blank = float(cv2.meanStdDev(image)[1].max()) < config.min_frame_std
+        try:
+            vfp_segmentation.check_not_blank(image, config)
+            raised = False
+        except vfp.BlankFrameError:
+            raised = True
+        assert raised == blank
+    assert any(float(cv2.meanStdDev(image)[1].max()) < 2.0 for image in images[1:22])
+
+
 def test_the_marker_colours_are_hsvs_ranges():
     """`_in_ranges` (per channel, shared saturation and value tests) is OpenCV's inRange of each
     range, or-ed, on every hue, saturation and value level."""
