@@ -180,12 +180,44 @@ def segment_dlo(image: np.ndarray, marker_colour: np.ndarray, config: VfpConfig)
     if config.edge_band_px > 0:
         edges = cv2.Canny(dark, config.canny_low, config.canny_high)
         mask &= cv2.dilate(edges, disc(2 * config.edge_band_px + 1))
-    if config.open_px > 1:
-        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, disc(config.open_px))
-    if config.close_px > 1:
-        mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, disc(config.close_px))
-    kept, pieces = _components(mask, marker_colour, config)
+    mask, box = _opened_closed(mask, config)
+    kept, pieces = _components(mask, marker_colour, config, box)
     return kept, pieces, dark, table
+
+
+def _opened_closed(mask: np.ndarray, config: VfpConfig):
+    """(`mask` opened by an `open_px` disc then closed by a `close_px` one, the box (slices)
+    holding it with a pixel to spare, or None when empty).
+
+    Both in the mask's box grown by the opening's reach and twice the closing's (its erosion
+    then sees the zeros beyond its dilation), often a small part of the frame: beyond the box
+    the mask is empty, as it is beyond the frame for OpenCV's morphology, and stays so."""
+    opening, closing = config.open_px > 1, config.close_px > 1
+    reach = max(config.open_px // 2 if opening else 0, 2 * (config.close_px // 2) if closing else 0)
+    box = _grown_box(mask, reach + 1)
+    if box is None or not (opening or closing):
+        return mask, box
+    part = mask[box]
+    if opening:
+        part = cv2.morphologyEx(part, cv2.MORPH_OPEN, disc(config.open_px))
+    if closing:
+        part = cv2.morphologyEx(part, cv2.MORPH_CLOSE, disc(config.close_px))
+    mask = np.zeros_like(mask)
+    mask[box] = part
+    return mask, box
+
+
+def _grown_box(mask: np.ndarray, reach: int):
+    """(row slice, column slice) of the bounding box of `mask`'s non-zero pixels grown by
+    `reach` px, within the frame; None for an empty mask."""
+    x, y, w, h = cv2.boundingRect(mask)
+    if w == 0:
+        return None
+    height, width = mask.shape
+    return (
+        slice(max(y - reach, 0), min(y + h + reach, height)),
+        slice(max(x - reach, 0), min(x + w + reach, width)),
+    )
 
 
 def given_mask_pieces(mask: np.ndarray, marker_colour: np.ndarray, config: VfpConfig):
@@ -515,9 +547,10 @@ def _grey_threshold(image: np.ndarray, config: VfpConfig):
     return mask, gray
 
 
-def _components(mask: np.ndarray, marker_colour: np.ndarray, config: VfpConfig):
+def _components(mask: np.ndarray, marker_colour: np.ndarray, config: VfpConfig, region=None):
     """(kept mask, pieces): `mask` without the marker colours (and `marker_margin_px` around
-    them), its components of at least `min_dlo_area_px`."""
+    them), its components of at least `min_dlo_area_px`; `region` (slices), when given, holds
+    all of `mask` with a pixel to spare (the contours are searched there)."""
     mask = mask.copy()
     # The marker colours grown by the margin, in their box grown by it (zero elsewhere).
     x, y, w, h = cv2.boundingRect(marker_colour)
@@ -537,7 +570,13 @@ def _components(mask: np.ndarray, marker_colour: np.ndarray, config: VfpConfig):
     # its contour's first pixel in its box (a component lies in its box; about a third of
     # labelling the box), or labels from connectedComponents in the whole frame if that is
     # smaller than the boxes.
-    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    rows, cols = region if region is not None else (slice(None), slice(None))
+    contours, _ = cv2.findContours(
+        mask[rows, cols],
+        cv2.RETR_EXTERNAL,
+        cv2.CHAIN_APPROX_SIMPLE,
+        offset=(cols.start or 0, rows.start or 0),
+    )
     boxes = [(contour, cv2.boundingRect(contour)) for contour in contours]
     boxes = [(contour, box) for contour, box in boxes if box[2] * box[3] >= config.min_dlo_area_px]
     whole = None

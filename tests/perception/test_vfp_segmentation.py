@@ -425,6 +425,33 @@ def test_a_blank_frame_is_one_whose_channels_all_spread_less_than_the_minimum():
     assert any(float(cv2.meanStdDev(image)[1].max()) < 2.0 for image in images[1:22])
 
 
+@pytest.mark.parametrize(("open_px", "close_px"), [(3, 5), (5, 7), (1, 5), (3, 1), (1, 1), (4, 6)])
+def test_the_cable_masks_opening_and_closing_in_its_box_are_the_frames(open_px, close_px):
+    """`_opened_closed` (in the mask's box grown by the reaches) is OpenCV's opening then
+    closing of the whole frame, for masks in the middle, at the frame's border and empty; its
+    box holds the result with a pixel to spare (or reaches the frame's border)."""
+    config = vfp.VfpConfig(open_px=open_px, close_px=close_px)
+    rng = np.random.default_rng(11)
+    for rows, cols in [(slice(100, 160), slice(200, 330)), (slice(0, 40), slice(590, 640))]:
+        mask = np.zeros((240, 640), np.uint8)
+        mask[rows, cols] = (
+            rng.random((rows.stop - rows.start, cols.stop - cols.start)) < 0.6
+        ) * 255
+        expected = mask
+        if open_px > 1:
+            expected = cv2.morphologyEx(expected, cv2.MORPH_OPEN, vfp_segmentation.disc(open_px))
+        if close_px > 1:
+            expected = cv2.morphologyEx(expected, cv2.MORPH_CLOSE, vfp_segmentation.disc(close_px))
+        result, (box_rows, box_cols) = vfp_segmentation._opened_closed(mask, config)
+        np.testing.assert_array_equal(result, expected)
+        inside = np.zeros_like(result)
+        inside[box_rows.start + 1 : box_rows.stop - 1, box_cols.start + 1 : box_cols.stop - 1] = 1
+        inside[:, :1] = inside[:, -1:] = inside[:1] = inside[-1:] = 1
+        assert not (result & ~(inside * 255)).any()
+    empty = np.zeros((48, 64), np.uint8)
+    assert vfp_segmentation._opened_closed(empty, config)[1] is None
+
+
 def test_the_marker_colours_are_hsvs_ranges():
     """`_in_ranges` (per channel, shared saturation and value tests) is OpenCV's inRange of each
     range, or-ed, on every hue, saturation and value level."""
