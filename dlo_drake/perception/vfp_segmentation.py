@@ -342,12 +342,14 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     # scale), grown by one step: only weak pixels there are examined. None: a plain table.
     grid_rows, grid_cols = np.mgrid[0:height:8, 0:width:8]
     rows, cols = grid_rows.ravel(), grid_cols.ravel()
-    seen = _estimate_at(table, rows[None, :] + steps[:, :1], cols[None, :] + steps[:, 1:])
+    # The estimates gathered a pixel a 4-byte element, the border replicated two steps off.
+    padded = _padded(table, 2 * shift)
+    seen = _estimate_at(padded, rows, cols, steps)
     centred = np.moveaxis(grid.reshape(-1, 3), -1, 0).astype(np.float32)
     direction, points = np.nonzero(_edge(centred[:, None], seen))
     seen = seen[:, direction, points]
     asked = _the_table(
-        table, rows[points], cols[points], steps[direction], seen, prevailing, config
+        padded, rows[points], cols[points], steps[direction], seen, prevailing, config
     )
     if not asked.any():
         return
@@ -373,19 +375,19 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
         return
     weak_cols, weak_rows = examined.reshape(-1, 2).T
     table_beside = np.square(contrast[weak_rows, weak_cols]) < low**2
-    colours = smooth[weak_rows, weak_cols].T.astype(np.float32)
+    colours = _estimate_at(_padded(smooth, 0), weak_rows, weak_cols)
     candidates = np.flatnonzero(_near_prevailing(colours, prevailing, low))
     rows, cols, colours = weak_rows[candidates], weak_cols[candidates], colours[:, candidates]
     # Squared contrasts: (|colour - seen| / (brightness + 20))^2 against the threshold's
     # square. A pixel is dropped when its own is under, or that against a direction's
     # estimate where that direction is asked (the matches are few: asked only at those).
-    seen = _estimate_at(table, rows[None, :] + steps[:, :1], cols[None, :] + steps[:, 1:])
+    seen = _estimate_at(padded, rows, cols, steps)
     matches = _squared_contrast(colours[:, None], seen) < low**2
     direction, pixels = np.nonzero(matches)
     seen = seen[:, direction, pixels]
-    asked = _edge(_estimate_at(table, rows[pixels], cols[pixels]), seen)
+    asked = _edge(_estimate_at(padded, rows[pixels], cols[pixels]), seen)
     asked &= _the_table(
-        table, rows[pixels], cols[pixels], steps[direction], seen, prevailing, config
+        padded, rows[pixels], cols[pixels], steps[direction], seen, prevailing, config
     )
     table_beside[candidates[pixels[asked]]] = True
     weak[weak_rows[table_beside], weak_cols[table_beside]] = 0
@@ -454,30 +456,30 @@ def _plain(table: np.ndarray) -> bool:
     return 3 * (high - low) ** 2 < 0.99 * TABLE_EDGE_CONTRAST**2 * (low + 20) ** 2
 
 
-def _estimate_at(table: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    """(3, ...) float32, channels first: the estimate `table` ((H, W, 3) uint8) at the pixels
-    (`rows`, `cols`), broadcast together; off the frame that of its nearest border pixel.
-    OpenCV's nearest neighbour remap at those whole pixels, the border replicated (a numpy
-    gather copies each 3-byte pixel on its own, at about four times the cost)."""
-    rows, cols = np.broadcast_arrays(rows, cols)
-    # The pixels in rows of _REMAP_WIDTH (OpenCV's remap takes fewer than 2^15 columns), at
-    # least one (nor an empty map).
-    count = max(-(-rows.size // _REMAP_WIDTH), 1) * _REMAP_WIDTH
-    pixels = np.zeros((count, 2), np.int16)  # (u, v) each.
-    pixels[: rows.size, 0] = cols.ravel()
-    pixels[: rows.size, 1] = rows.ravel()
-    colours = cv2.remap(
-        table,
-        pixels.reshape(-1, _REMAP_WIDTH, 2),
-        None,
-        cv2.INTER_NEAREST,
-        borderMode=cv2.BORDER_REPLICATE,
-    )
-    colours = colours.reshape(-1, 3)[: rows.size].reshape(*rows.shape, 3)
-    return np.moveaxis(colours, -1, 0).astype(np.float32)
+def _padded(image: np.ndarray, pad: int):
+    """(`image` ((H, W, 3) uint8) with its border replicated `pad` px around, one uint32 a
+    BGRA pixel, flat; its padded width; `pad`): what `_estimate_at` gathers from."""
+    if pad > 0:
+        image = cv2.copyMakeBorder(image, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
+    return cv2.cvtColor(image, cv2.COLOR_BGR2BGRA).view(np.uint32).reshape(-1), image.shape[1], pad
 
 
-_REMAP_WIDTH = 4096
+def _estimate_at(padded, rows: np.ndarray, cols: np.ndarray, steps=None) -> np.ndarray:
+    """(3, ...) float32, channels first: the colours of the `_padded` image at the pixels
+    (`rows`, `cols`), broadcast together, or (3, D, ...) one (dv, du) step of each of `steps`
+    ((D, 2) px) from them; off the frame (by at most the padding) that of its nearest border
+    pixel. One 4-byte gather a pixel, split into channels by OpenCV (numpy gathers and
+    converts 3-byte pixels one by one, at several times the cost)."""
+    flat, width, pad = padded
+    index = (rows + pad) * width + (cols + pad)
+    if steps is not None:
+        index = index[None] + (steps[:, 0] * width + steps[:, 1]).reshape(-1, *[1] * index.ndim)
+    colours = np.empty((3, index.size), np.float32)
+    if index.size:
+        planes = cv2.split(flat.take(index).view(np.uint8).reshape(-1, 1, 4))
+        for channel in range(3):
+            colours[channel] = planes[channel].reshape(-1)
+    return colours.reshape(3, *index.shape)
 
 
 _DIRECTIONS = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1))
@@ -501,11 +503,11 @@ def _edge(centred, seen) -> np.ndarray:
     return _squared_contrast(centred, seen) >= TABLE_EDGE_CONTRAST**2
 
 
-def _the_table(table, rows, cols, step, seen, prevailing, config: VfpConfig) -> np.ndarray:
-    """Whether each estimate `seen` (float32 (3, K)), that of `table` one (dv, du) `step`
-    ((K, 2) px) from each pixel (`rows`, `cols`), is the table: the same one more step
-    further on (not a mix across an edge) and of the prevailing table's colour."""
-    further = _estimate_at(table, rows + 2 * step[:, 0], cols + 2 * step[:, 1])
+def _the_table(padded, rows, cols, step, seen, prevailing, config: VfpConfig) -> np.ndarray:
+    """Whether each estimate `seen` (float32 (3, K)), that of the table (`_padded`) one
+    (dv, du) `step` ((K, 2) px) from each pixel (`rows`, `cols`), is the table: the same one
+    more step further on (not a mix across an edge) and of the prevailing table's colour."""
+    further = _estimate_at(padded, rows + 2 * step[:, 0], cols + 2 * step[:, 1])
     plateau = _squared_contrast(further, seen) < TABLE_EDGE_CONTRAST**2
     return plateau & (_squared_contrast(prevailing[:, None], seen) < config.table_contrast_low**2)
 

@@ -370,19 +370,34 @@ def test_the_weak_pixels_under_the_threshold_themselves_are_those_rounding_puts_
 
 
 def test_an_estimate_at_pixels_is_the_tables_there_clipped_to_the_frame():
-    """`_estimate_at` (OpenCV's remap, in rows of its width) is the table's colour at the
-    pixels clipped to the frame, channels first, whatever their shape and count."""
+    """`_estimate_at` (4-byte gathers from the `_padded` table) is the table's colour at the
+    pixels clipped to the frame, channels first, whatever their shape and count, and one
+    step of each direction from them."""
     rng = np.random.default_rng(3)
     table = rng.integers(0, 256, (48, 64, 3), dtype=np.uint8)
+    padded = vfp_segmentation._padded(table, 40)
+
+    def expected(rows, cols):
+        return np.moveaxis(table[np.clip(rows, 0, 47), np.clip(cols, 0, 63)], -1, 0)
+
     for shape in [(7,), (8, 5000), (3, 2, 4), (0,)]:
-        rows = rng.integers(-60, 110, shape)
-        cols = rng.integers(-60, 130, shape)
-        expected = table[np.clip(rows, 0, 47), np.clip(cols, 0, 63)]
-        np.testing.assert_array_equal(
-            vfp_segmentation._estimate_at(table, rows, cols), np.moveaxis(expected, -1, 0)
-        )
-    broadcast = vfp_segmentation._estimate_at(table, np.arange(3)[:, None], np.arange(4))
+        rows = rng.integers(-40, 88, shape)
+        cols = rng.integers(-40, 104, shape)
+        at = vfp_segmentation._estimate_at(padded, rows, cols)
+        assert at.dtype == np.float32
+        np.testing.assert_array_equal(at, expected(rows, cols))
+    broadcast = vfp_segmentation._estimate_at(padded, np.arange(3)[:, None], np.arange(4))
     np.testing.assert_array_equal(broadcast, np.moveaxis(table[:3, :4], -1, 0))
+    steps = 20 * np.array([(dv, du) for du, dv in vfp_segmentation._DIRECTIONS])
+    rows, cols = rng.integers(0, 48, 300), rng.integers(0, 64, 300)
+    stepped = vfp_segmentation._estimate_at(padded, rows, cols, steps)
+    np.testing.assert_array_equal(
+        stepped, expected(rows[None] + steps[:, :1], cols[None] + steps[:, 1:])
+    )
+    unpadded = vfp_segmentation._padded(table, 0)
+    np.testing.assert_array_equal(
+        vfp_segmentation._estimate_at(unpadded, rows, cols), expected(rows, cols)
+    )
 
 
 def test_a_quarter_image_is_opencvs_inter_area():
