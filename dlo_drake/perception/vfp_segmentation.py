@@ -20,6 +20,14 @@ def check_not_blank(image: np.ndarray, config: VfpConfig) -> None:
     """BlankFrameError if every channel of `image` is nearly constant."""
     if config.min_frame_std <= 0:
         return
+    # Every 8th row first: a channel's variance is at least that of a part of its pixels
+    # times the part's share (the law of total variance), so a frame spread enough there
+    # (a margin of 1 % for the rounding) is not blank, at an eighth of the cost.
+    rows = image[::8]
+    _, std = cv2.meanStdDev(rows)
+    share = rows.shape[0] / image.shape[0]
+    if share * float(std.max()) ** 2 >= 1.01 * config.min_frame_std**2:
+        return
     mean, std = cv2.meanStdDev(image)
     if float(std.max()) < config.min_frame_std:
         grey = float(mean.mean())
@@ -172,12 +180,44 @@ def segment_dlo(image: np.ndarray, marker_colour: np.ndarray, config: VfpConfig)
     if config.edge_band_px > 0:
         edges = cv2.Canny(dark, config.canny_low, config.canny_high)
         mask &= cv2.dilate(edges, disc(2 * config.edge_band_px + 1))
-    if config.open_px > 1:
-        mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, disc(config.open_px))
-    if config.close_px > 1:
-        mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, disc(config.close_px))
-    kept, pieces = _components(mask, marker_colour, config)
+    mask, box = _opened_closed(mask, config)
+    kept, pieces = _components(mask, marker_colour, config, box)
     return kept, pieces, dark, table
+
+
+def _opened_closed(mask: np.ndarray, config: VfpConfig):
+    """(`mask` opened by an `open_px` disc then closed by a `close_px` one, the box (slices)
+    holding it with a pixel to spare, or None when empty).
+
+    Both in the mask's box grown by the opening's reach and twice the closing's (its erosion
+    then sees the zeros beyond its dilation), often a small part of the frame: beyond the box
+    the mask is empty, as it is beyond the frame for OpenCV's morphology, and stays so."""
+    opening, closing = config.open_px > 1, config.close_px > 1
+    reach = max(config.open_px // 2 if opening else 0, 2 * (config.close_px // 2) if closing else 0)
+    box = _grown_box(mask, reach + 1)
+    if box is None or not (opening or closing):
+        return mask, box
+    part = mask[box]
+    if opening:
+        part = cv2.morphologyEx(part, cv2.MORPH_OPEN, disc(config.open_px))
+    if closing:
+        part = cv2.morphologyEx(part, cv2.MORPH_CLOSE, disc(config.close_px))
+    mask = np.zeros_like(mask)
+    mask[box] = part
+    return mask, box
+
+
+def _grown_box(mask: np.ndarray, reach: int):
+    """(row slice, column slice) of the bounding box of `mask`'s non-zero pixels grown by
+    `reach` px, within the frame; None for an empty mask."""
+    x, y, w, h = cv2.boundingRect(mask)
+    if w == 0:
+        return None
+    height, width = mask.shape
+    return (
+        slice(max(y - reach, 0), min(y + h + reach, height)),
+        slice(max(x - reach, 0), min(x + w + reach, width)),
+    )
 
 
 def given_mask_pieces(mask: np.ndarray, marker_colour: np.ndarray, config: VfpConfig):
@@ -196,11 +236,24 @@ def table_estimate(image: np.ndarray, kernel_px: int) -> np.ndarray:
     own edges (its border, a large object) and removes anything thinner than half the window.
     """
     height, width = image.shape[:2]
-    small = cv2.resize(
-        image, (max(1, width // 4), max(1, height // 4)), interpolation=cv2.INTER_AREA
-    )
-    table = cv2.medianBlur(small, max(3, (kernel_px // 4) | 1))
+    table = cv2.medianBlur(_quarter(image), max(3, (kernel_px // 4) | 1))
     return cv2.resize(table, (width, height), interpolation=cv2.INTER_LINEAR)
+
+
+def _quarter(image: np.ndarray) -> np.ndarray:
+    """`image` 4x smaller by OpenCV's INTER_AREA, the same levels. When 4 divides both sides,
+    each 4x4 block's mean, rounded to the nearest level (ties to even): its sum, exactly, from
+    two 2x INTER_AREA steps (vectorised; OpenCV's 4x is a scalar loop) on the levels times 16
+    in uint16 (each step's mean of four multiples of 4 is exact), then divided by 16 with the
+    same rounding."""
+    height, width = image.shape[:2]
+    size = (max(1, width // 4), max(1, height // 4))
+    if height % 4 or width % 4:
+        return cv2.resize(image, size, interpolation=cv2.INTER_AREA)
+    sums = np.left_shift(image, 4, dtype=np.uint16)
+    sums = cv2.resize(sums, (width // 2, height // 2), interpolation=cv2.INTER_AREA)
+    sums = cv2.resize(sums, size, interpolation=cv2.INTER_AREA)
+    return cv2.convertScaleAbs(sums, alpha=1.0 / 16.0)
 
 
 def table_contrast(image: np.ndarray, table: np.ndarray, config: VfpConfig) -> np.ndarray:
@@ -289,12 +342,14 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     # scale), grown by one step: only weak pixels there are examined. None: a plain table.
     grid_rows, grid_cols = np.mgrid[0:height:8, 0:width:8]
     rows, cols = grid_rows.ravel(), grid_cols.ravel()
-    seen = _grid_estimates(table, steps)
+    # The estimates gathered a pixel a 4-byte element, the border replicated two steps off.
+    padded = _padded(table, 2 * shift)
+    seen = _estimate_at(padded, rows, cols, steps)
     centred = np.moveaxis(grid.reshape(-1, 3), -1, 0).astype(np.float32)
     direction, points = np.nonzero(_edge(centred[:, None], seen))
     seen = seen[:, direction, points]
     asked = _the_table(
-        table, rows[points], cols[points], steps[direction], seen, prevailing, config
+        padded, rows[points], cols[points], steps[direction], seen, prevailing, config
     )
     if not asked.any():
         return
@@ -302,26 +357,37 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     anywhere[points[asked]] = 1
     anywhere = cv2.dilate(anywhere.reshape(grid_rows.shape), np.ones((3, 3)))
     near = cv2.resize(anywhere, (width, height), interpolation=cv2.INTER_NEAREST)
-    examined = cv2.findNonZero(cv2.bitwise_and(weak, weak, mask=near))
+    low = config.table_contrast_low
+    examined = cv2.bitwise_and(weak, weak, mask=near)
+    # Only a pixel near the prevailing colour can match a direction's estimate that has it
+    # (`_near_prevailing`): on a real table most weak pixels are cable, far from it. Its
+    # channels' box (one pass over the frame) before the pixels are gathered, then the ball;
+    # the weak pixels under the threshold themselves (by the rounding of their squares
+    # only) are examined too.
+    box = _near_prevailing_box(smooth, prevailing, low)
+    if box is not None:
+        under = _under_itself(contrast, low)
+        if under is not None:
+            box |= under
+        examined &= box
+    examined = cv2.findNonZero(examined)
     if examined is None:
         return
     weak_cols, weak_rows = examined.reshape(-1, 2).T
-    table_beside = np.square(contrast[weak_rows, weak_cols]) < config.table_contrast_low**2
-    # Only a pixel near the prevailing colour can match a direction's estimate that has it
-    # (`_near_prevailing`): on a real table most weak pixels are cable, far from it.
-    colours = smooth[weak_rows, weak_cols].T.astype(np.float32)
-    candidates = np.flatnonzero(_near_prevailing(colours, prevailing, config.table_contrast_low))
+    table_beside = np.square(contrast[weak_rows, weak_cols]) < low**2
+    colours = _estimate_at(_padded(smooth, 0), weak_rows, weak_cols)
+    candidates = np.flatnonzero(_near_prevailing(colours, prevailing, low))
     rows, cols, colours = weak_rows[candidates], weak_cols[candidates], colours[:, candidates]
     # Squared contrasts: (|colour - seen| / (brightness + 20))^2 against the threshold's
     # square. A pixel is dropped when its own is under, or that against a direction's
     # estimate where that direction is asked (the matches are few: asked only at those).
-    seen = _estimate_at(table, rows[None, :] + steps[:, :1], cols[None, :] + steps[:, 1:])
-    matches = _squared_contrast(colours[:, None], seen) < config.table_contrast_low**2
+    seen = _estimate_at(padded, rows, cols, steps)
+    matches = _squared_contrast(colours[:, None], seen) < low**2
     direction, pixels = np.nonzero(matches)
     seen = seen[:, direction, pixels]
-    asked = _edge(_estimate_at(table, rows[pixels], cols[pixels]), seen)
+    asked = _edge(_estimate_at(padded, rows[pixels], cols[pixels]), seen)
     asked &= _the_table(
-        table, rows[pixels], cols[pixels], steps[direction], seen, prevailing, config
+        padded, rows[pixels], cols[pixels], steps[direction], seen, prevailing, config
     )
     table_beside[candidates[pixels[asked]]] = True
     weak[weak_rows[table_beside], weak_cols[table_beside]] = 0
@@ -330,18 +396,54 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
 def _near_prevailing(colours: np.ndarray, prevailing: np.ndarray, low: float) -> np.ndarray:
     """Whether each of the `colours` (float32 (3, K)) could match an estimate s that also
     matches the `prevailing` colour p (both under `table_contrast`'s `low`, over s's
-    brightness b_s): then |c - p| < 2 low (b_s + 20) by the triangle inequality, and
-    b_s - b_p <= |s - p| / sqrt(3) < low (b_s + 20) / sqrt(3), so |c - p| < 2 low (b_p + 20) /
-    (1 - low / sqrt(3)). A necessary condition (a margin of 1 % for the float32 rounding of
-    the tests it stands for); all True when low >= sqrt(3) bounds nothing."""
-    if low >= 0.99 * math.sqrt(3.0):
+    brightness b_s): within `_prevailing_reach` of p. All True when that bounds nothing."""
+    reach = _prevailing_reach(prevailing, low)
+    if reach is None:
         return np.ones(colours.shape[1], bool)
-    reach = 1.01 * 2.0 * low * (float(prevailing.mean()) + 20.0) / (1.0 - low / math.sqrt(3.0))
     difference = colours - prevailing[:, None]
     squared = difference[0] * difference[0]
     squared += difference[1] * difference[1]
     squared += difference[2] * difference[2]
     return squared < reach * reach
+
+
+def _prevailing_reach(prevailing: np.ndarray, low: float):
+    """How far from the `prevailing` colour p a colour c matching an estimate s that matches
+    p can lie (both under `table_contrast`'s `low`, over s's brightness b_s), levels:
+    |c - p| < 2 low (b_s + 20) by the triangle inequality, and b_s - b_p <= |s - p| / sqrt(3)
+    < low (b_s + 20) / sqrt(3), so |c - p| < 2 low (b_p + 20) / (1 - low / sqrt(3)). A margin
+    of 1 % for the float32 rounding of the tests it stands for; None when low >= sqrt(3)
+    bounds nothing."""
+    if low >= 0.99 * math.sqrt(3.0):
+        return None
+    return 1.01 * 2.0 * low * (float(prevailing.mean()) + 20.0) / (1.0 - low / math.sqrt(3.0))
+
+
+def _near_prevailing_box(image: np.ndarray, prevailing: np.ndarray, low: float):
+    """(H, W) uint8 0/255: where each channel of `image` (uint8) lies within
+    `_prevailing_reach` of the `prevailing` colour's (rounded outwards, and a level more), a
+    box around `_near_prevailing`'s ball; None when the reach bounds nothing."""
+    reach = _prevailing_reach(prevailing, low)
+    if reach is None:
+        return None
+    lower = tuple(math.floor(level - reach) - 1.0 for level in prevailing.tolist())
+    upper = tuple(math.ceil(level + reach) + 1.0 for level in prevailing.tolist())
+    return cv2.inRange(image, lower, upper)
+
+
+def _under_itself(contrast: np.ndarray, low: float):
+    """(H, W) uint8 0/255 or None (none can be): where `contrast` (float32), at least `low`
+    in float32 (a weak pixel, `cv2.compare`'s test), has a float32 square under low**2's
+    (only by rounding), that is at most the largest such float32 `top`."""
+    threshold = np.float32(low**2)
+    top = np.float32(math.sqrt(threshold))
+    while np.square(top) >= threshold:
+        top = np.nextafter(top, np.float32(0.0))
+    while np.square(np.nextafter(top, np.float32(2.0))) < threshold:
+        top = np.nextafter(top, np.float32(2.0))
+    if top < np.float32(low):
+        return None
+    return cv2.compare(contrast, float(top), cv2.CMP_LE)
 
 
 def _plain(table: np.ndarray) -> bool:
@@ -354,27 +456,30 @@ def _plain(table: np.ndarray) -> bool:
     return 3 * (high - low) ** 2 < 0.99 * TABLE_EDGE_CONTRAST**2 * (low + 20) ** 2
 
 
-def _estimate_at(table: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    """(3, ...) float32, channels first: the estimate `table` ((H, W, 3) uint8) at the pixels
-    (`rows`, `cols`), broadcast together; off the frame that of its nearest border pixel."""
-    height, width = table.shape[:2]
-    index = np.clip(rows, 0, height - 1) * width + np.clip(cols, 0, width - 1)
-    colours = table.reshape(-1, 3).take(index, axis=0)
-    return np.moveaxis(colours, -1, 0).astype(np.float32)
+def _padded(image: np.ndarray, pad: int):
+    """(`image` ((H, W, 3) uint8) with its border replicated `pad` px around, one uint32 a
+    BGRA pixel, flat; its padded width; `pad`): what `_estimate_at` gathers from."""
+    if pad > 0:
+        image = cv2.copyMakeBorder(image, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
+    return cv2.cvtColor(image, cv2.COLOR_BGR2BGRA).view(np.uint32).reshape(-1), image.shape[1], pad
 
 
-def _grid_estimates(table: np.ndarray, steps: np.ndarray) -> np.ndarray:
-    """(3, D, G) float32: `_estimate_at` of `table` one (dv, du) step (`steps`, (D, 2) px)
-    from each pixel of the grid of every 8th row and column (row-major): OpenCV's nearest
-    neighbour remap at the clipped whole pixels (a numpy gather copies each 3-byte pixel on
-    its own)."""
-    height, width = table.shape[:2]
-    rows, cols = np.arange(0, height, 8), np.arange(0, width, 8)
-    pixels = np.empty((len(steps), len(rows), len(cols), 2), np.int16)  # (u, v) each.
-    pixels[..., 0] = np.clip(cols + steps[:, 1:], 0, width - 1)[:, None, :]
-    pixels[..., 1] = np.clip(rows + steps[:, :1], 0, height - 1)[:, :, None]
-    colours = cv2.remap(table, pixels.reshape(-1, len(cols), 2), None, cv2.INTER_NEAREST)
-    return np.moveaxis(colours.reshape(len(steps), -1, 3), -1, 0).astype(np.float32)
+def _estimate_at(padded, rows: np.ndarray, cols: np.ndarray, steps=None) -> np.ndarray:
+    """(3, ...) float32, channels first: the colours of the `_padded` image at the pixels
+    (`rows`, `cols`), broadcast together, or (3, D, ...) one (dv, du) step of each of `steps`
+    ((D, 2) px) from them; off the frame (by at most the padding) that of its nearest border
+    pixel. One 4-byte gather a pixel, split into channels by OpenCV (numpy gathers and
+    converts 3-byte pixels one by one, at several times the cost)."""
+    flat, width, pad = padded
+    index = (rows + pad) * width + (cols + pad)
+    if steps is not None:
+        index = index[None] + (steps[:, 0] * width + steps[:, 1]).reshape(-1, *[1] * index.ndim)
+    colours = np.empty((3, index.size), np.float32)
+    if index.size:
+        planes = cv2.split(flat.take(index).view(np.uint8).reshape(-1, 1, 4))
+        for channel in range(3):
+            colours[channel] = planes[channel].reshape(-1)
+    return colours.reshape(3, *index.shape)
 
 
 _DIRECTIONS = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1))
@@ -398,11 +503,11 @@ def _edge(centred, seen) -> np.ndarray:
     return _squared_contrast(centred, seen) >= TABLE_EDGE_CONTRAST**2
 
 
-def _the_table(table, rows, cols, step, seen, prevailing, config: VfpConfig) -> np.ndarray:
-    """Whether each estimate `seen` (float32 (3, K)), that of `table` one (dv, du) `step`
-    ((K, 2) px) from each pixel (`rows`, `cols`), is the table: the same one more step
-    further on (not a mix across an edge) and of the prevailing table's colour."""
-    further = _estimate_at(table, rows + 2 * step[:, 0], cols + 2 * step[:, 1])
+def _the_table(padded, rows, cols, step, seen, prevailing, config: VfpConfig) -> np.ndarray:
+    """Whether each estimate `seen` (float32 (3, K)), that of the table (`_padded`) one
+    (dv, du) `step` ((K, 2) px) from each pixel (`rows`, `cols`), is the table: the same one
+    more step further on (not a mix across an edge) and of the prevailing table's colour."""
+    further = _estimate_at(padded, rows + 2 * step[:, 0], cols + 2 * step[:, 1])
     plateau = _squared_contrast(further, seen) < TABLE_EDGE_CONTRAST**2
     return plateau & (_squared_contrast(prevailing[:, None], seen) < config.table_contrast_low**2)
 
@@ -444,9 +549,10 @@ def _grey_threshold(image: np.ndarray, config: VfpConfig):
     return mask, gray
 
 
-def _components(mask: np.ndarray, marker_colour: np.ndarray, config: VfpConfig):
+def _components(mask: np.ndarray, marker_colour: np.ndarray, config: VfpConfig, region=None):
     """(kept mask, pieces): `mask` without the marker colours (and `marker_margin_px` around
-    them), its components of at least `min_dlo_area_px`."""
+    them), its components of at least `min_dlo_area_px`; `region` (slices), when given, holds
+    all of `mask` with a pixel to spare (the contours are searched there)."""
     mask = mask.copy()
     # The marker colours grown by the margin, in their box grown by it (zero elsewhere).
     x, y, w, h = cv2.boundingRect(marker_colour)
@@ -466,7 +572,13 @@ def _components(mask: np.ndarray, marker_colour: np.ndarray, config: VfpConfig):
     # its contour's first pixel in its box (a component lies in its box; about a third of
     # labelling the box), or labels from connectedComponents in the whole frame if that is
     # smaller than the boxes.
-    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    rows, cols = region if region is not None else (slice(None), slice(None))
+    contours, _ = cv2.findContours(
+        mask[rows, cols],
+        cv2.RETR_EXTERNAL,
+        cv2.CHAIN_APPROX_SIMPLE,
+        offset=(cols.start or 0, rows.start or 0),
+    )
     boxes = [(contour, cv2.boundingRect(contour)) for contour in contours]
     boxes = [(contour, box) for contour, box in boxes if box[2] * box[3] >= config.min_dlo_area_px]
     whole = None

@@ -325,6 +325,148 @@ def test_only_a_colour_near_the_prevailing_table_can_match_an_estimate_that_has_
     assert not vfp_segmentation._near_prevailing(black, np.full(3, 210, np.float32), low)[0]
 
 
+@pytest.mark.parametrize("low", [0.05, 0.15, 0.3])
+def test_the_near_prevailing_box_holds_its_ball(low):
+    """`_near_prevailing_box` (per channel, before the pixels are gathered) keeps every colour
+    `_near_prevailing` keeps: the ball's box, for whole and half-level prevailing colours."""
+    levels = np.arange(256, dtype=np.uint8)
+    for prevailing in ([210.0, 214.0, 209.5], [60.5, 80.0, 75.0], [3.0, 250.0, 128.0]):
+        prevailing = np.array(prevailing, np.float32)
+        # Each channel swept alone, the others at the prevailing level (rounded either way).
+        for channel in range(3):
+            for offset in (np.floor, np.ceil):
+                colours = np.tile(offset(prevailing).astype(np.uint8), (256, 1))
+                colours[:, channel] = levels
+                image = colours.reshape(1, 256, 3)
+                box = vfp_segmentation._near_prevailing_box(image, prevailing, low)[0] > 0
+                ball = vfp_segmentation._near_prevailing(
+                    colours.T.astype(np.float32), prevailing, low
+                )
+                assert ball.any() and not (ball & ~box).any(), (prevailing, channel)
+                assert not box.all()
+    assert vfp_segmentation._near_prevailing_box(image, prevailing, 1.8) is None
+
+
+@pytest.mark.parametrize("low", [0.15, 0.25, 0.12, 0.00105, 0.3])
+def test_the_weak_pixels_under_the_threshold_themselves_are_those_rounding_puts_there(low):
+    """`_under_itself` marks exactly the weak contrasts (at least `low` in float32, as
+    `cv2.compare` tests) whose float32 square is under low**2's: none for most `low`s (0.15,
+    0.25, 0.3), the float32 rounding's few for others (0.00105)."""
+    start = np.float32(low)
+    contrasts = [start]
+    for _ in range(40):
+        contrasts.append(np.nextafter(contrasts[-1], np.float32(2.0)))
+    for _ in range(5):
+        contrasts.insert(0, np.nextafter(contrasts[0], np.float32(0.0)))
+    contrast = np.array(contrasts, np.float32).reshape(1, -1)
+    weak = cv2.compare(contrast, low, cv2.CMP_GE) > 0
+    expected = weak & (np.square(contrast) < low**2)
+    under = vfp_segmentation._under_itself(contrast, low)
+    if under is None:
+        assert not expected.any()
+    else:
+        np.testing.assert_array_equal(weak & (under > 0), expected)
+        assert expected.any()
+
+
+def test_an_estimate_at_pixels_is_the_tables_there_clipped_to_the_frame():
+    """`_estimate_at` (4-byte gathers from the `_padded` table) is the table's colour at the
+    pixels clipped to the frame, channels first, whatever their shape and count, and one
+    step of each direction from them."""
+    rng = np.random.default_rng(3)
+    table = rng.integers(0, 256, (48, 64, 3), dtype=np.uint8)
+    padded = vfp_segmentation._padded(table, 40)
+
+    def expected(rows, cols):
+        return np.moveaxis(table[np.clip(rows, 0, 47), np.clip(cols, 0, 63)], -1, 0)
+
+    for shape in [(7,), (8, 5000), (3, 2, 4), (0,)]:
+        rows = rng.integers(-40, 88, shape)
+        cols = rng.integers(-40, 104, shape)
+        at = vfp_segmentation._estimate_at(padded, rows, cols)
+        assert at.dtype == np.float32
+        np.testing.assert_array_equal(at, expected(rows, cols))
+    broadcast = vfp_segmentation._estimate_at(padded, np.arange(3)[:, None], np.arange(4))
+    np.testing.assert_array_equal(broadcast, np.moveaxis(table[:3, :4], -1, 0))
+    steps = 20 * np.array([(dv, du) for du, dv in vfp_segmentation._DIRECTIONS])
+    rows, cols = rng.integers(0, 48, 300), rng.integers(0, 64, 300)
+    stepped = vfp_segmentation._estimate_at(padded, rows, cols, steps)
+    np.testing.assert_array_equal(
+        stepped, expected(rows[None] + steps[:, :1], cols[None] + steps[:, 1:])
+    )
+    unpadded = vfp_segmentation._padded(table, 0)
+    np.testing.assert_array_equal(
+        vfp_segmentation._estimate_at(unpadded, rows, cols), expected(rows, cols)
+    )
+
+
+def test_a_quarter_image_is_opencvs_inter_area():
+    """`_quarter` is OpenCV's 4x INTER_AREA to the level, ties included (every sum of a block
+    modulo 16 occurs), on sides 4 divides and on others."""
+    rng = np.random.default_rng(5)
+    images = [rng.integers(0, 256, (480, 640, 3), dtype=np.uint8) for _ in range(2)]
+    images.append(rng.integers(0, 256, (123, 457, 3), dtype=np.uint8))
+    images.append(rng.integers(0, 256, (6, 8, 3), dtype=np.uint8))
+    images.append(render(Scene(family="U", noise_sigma=5.0)).image)
+    for image in images:
+        height, width = image.shape[:2]
+        expected = cv2.resize(image, (width // 4, height // 4), interpolation=cv2.INTER_AREA)
+        np.testing.assert_array_equal(vfp_segmentation._quarter(image), expected)
+    blocks = images[0][:, :, 0].reshape(120, 4, 160, 4).sum(axis=(1, 3), dtype=int)
+    assert set(np.unique(blocks % 16)) == set(range(16))
+
+
+def test_a_blank_frame_is_one_whose_channels_all_spread_less_than_the_minimum():
+    """`check_not_blank` (every 8th row first) raises exactly when every channel's standard
+    deviation over the whole frame is under `min_frame_std`: by noise about it, by a detail
+    in the rows it skips, and on a rendered frame."""
+    config = vfp.VfpConfig()
+    rng = np.random.default_rng(7)
+    images = [render(Scene(family="U")).image]
+    for sigma in np.linspace(1.0, 3.0, 21):
+        images.append(np.clip(120 + rng.normal(0.0, sigma, (61, 80, 3)), 0, 255).astype(np.uint8))
+    for height in (61, 64):
+        detail = np.full((height, 80, 3), 90, np.uint8)
+        detail[3:7, 10:70, 1] = 200  # Rows every 8th one misses.
+        images += [detail, detail[:, :8]]
+    for image in images:
+        blank = float(cv2.meanStdDev(image)[1].max()) < config.min_frame_std
+        try:
+            vfp_segmentation.check_not_blank(image, config)
+            raised = False
+        except vfp.BlankFrameError:
+            raised = True
+        assert raised == blank
+    assert any(float(cv2.meanStdDev(image)[1].max()) < 2.0 for image in images[1:22])
+
+
+@pytest.mark.parametrize(("open_px", "close_px"), [(3, 5), (5, 7), (1, 5), (3, 1), (1, 1), (4, 6)])
+def test_the_cable_masks_opening_and_closing_in_its_box_are_the_frames(open_px, close_px):
+    """`_opened_closed` (in the mask's box grown by the reaches) is OpenCV's opening then
+    closing of the whole frame, for masks in the middle, at the frame's border and empty; its
+    box holds the result with a pixel to spare (or reaches the frame's border)."""
+    config = vfp.VfpConfig(open_px=open_px, close_px=close_px)
+    rng = np.random.default_rng(11)
+    for rows, cols in [(slice(100, 160), slice(200, 330)), (slice(0, 40), slice(590, 640))]:
+        mask = np.zeros((240, 640), np.uint8)
+        mask[rows, cols] = (
+            rng.random((rows.stop - rows.start, cols.stop - cols.start)) < 0.6
+        ) * 255
+        expected = mask
+        if open_px > 1:
+            expected = cv2.morphologyEx(expected, cv2.MORPH_OPEN, vfp_segmentation.disc(open_px))
+        if close_px > 1:
+            expected = cv2.morphologyEx(expected, cv2.MORPH_CLOSE, vfp_segmentation.disc(close_px))
+        result, (box_rows, box_cols) = vfp_segmentation._opened_closed(mask, config)
+        np.testing.assert_array_equal(result, expected)
+        inside = np.zeros_like(result)
+        inside[box_rows.start + 1 : box_rows.stop - 1, box_cols.start + 1 : box_cols.stop - 1] = 1
+        inside[:, :1] = inside[:, -1:] = inside[:1] = inside[-1:] = 1
+        assert not (result & ~(inside * 255)).any()
+    empty = np.zeros((48, 64), np.uint8)
+    assert vfp_segmentation._opened_closed(empty, config)[1] is None
+
+
 def test_the_marker_colours_are_hsvs_ranges():
     """`_in_ranges` (per channel, shared saturation and value tests) is OpenCV's inRange of each
     range, or-ed, on every hue, saturation and value level."""
