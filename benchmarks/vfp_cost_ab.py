@@ -1,0 +1,102 @@
+"""The VFP's cost per frame against a git revision's, the two interleaved call by call.
+
+A shared machine's speed moves by 40 % and more within minutes, so two runs of vfp_cost.py
+minutes apart do not compare. This copies REV's package (`git archive`) as `dlo_drake_rev`,
+runs its `vfp.detect` and the working tree's alternately on vfp_cost.py's frames (one OpenCV
+thread), and prints, per frame set, the median ms of each, their ratio and whether the two give
+the same points.
+
+    .venv/bin/python benchmarks/vfp_cost_ab.py REV [--rounds 20] [--json OUT]
+"""
+
+import argparse
+import importlib
+import io
+import json
+import re
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import vfp_cost
+
+from dlo_drake.perception import vfp
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def revision_vfp(revision: str, folder: Path):
+    """`dlo_drake.perception.vfp` of `revision`, imported as `dlo_drake_rev` from `folder`."""
+    archive = subprocess.run(
+        ["git", "-C", str(ROOT), "archive", revision, "dlo_drake"],
+        capture_output=True,
+        check=True,
+    ).stdout
+    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+        tar.extractall(folder, filter="data")
+    package = folder / "dlo_drake_rev"
+    (folder / "dlo_drake").rename(package)
+    for source in package.rglob("*.py"):
+        source.write_text(re.sub(r"\bdlo_drake\b", "dlo_drake_rev", source.read_text()))
+    sys.path.insert(0, str(folder))
+    return importlib.import_module("dlo_drake_rev.perception.vfp")
+
+
+def compare(old, rounds: int) -> dict:
+    """{frame set: {rev_ms, ms, ratio, same_points}} over vfp_cost.py's frames."""
+    results = {}
+    for size in vfp_cost.SIZES:
+        frames = vfp_cost.frames(size)
+        same = all(
+            np.array_equal(
+                old.detect(f.image, vfp_cost.NUM_POINTS, s).points_px,
+                vfp.detect(f.image, vfp_cost.NUM_POINTS, s).points_px,
+            )
+            for f, s in frames
+        )
+        times = {"rev": [], "tree": []}
+        for _ in range(rounds):
+            for frame, spacing in frames:
+                for name, module in (("rev", old), ("tree", vfp)):
+                    clock = time.perf_counter()
+                    module.detect(frame.image, vfp_cost.NUM_POINTS, spacing)
+                    times[name].append(time.perf_counter() - clock)
+        rev_ms, ms = (float(np.median(times[name]) * 1e3) for name in ("rev", "tree"))
+        results[size] = {"rev_ms": rev_ms, "ms": ms, "ratio": ms / rev_ms, "same_points": same}
+        print(
+            f"{size:<13} {rev_ms:7.2f} ms at the revision, {ms:7.2f} ms here: {ms / rev_ms:.3f}x"
+            f" ({len(times['tree'])} calls each; {'the same' if same else 'other'} points)",
+            flush=True,
+        )
+    return results
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("revision", help="a git revision of this repository, e.g. HEAD~3")
+    parser.add_argument("--rounds", type=int, default=20, help="calls per frame and side")
+    parser.add_argument("--json", type=Path, help="write the results here")
+    args = parser.parse_args()
+    cv2.setNumThreads(1)
+    with tempfile.TemporaryDirectory() as folder:
+        try:
+            old = revision_vfp(args.revision, Path(folder))
+        except subprocess.CalledProcessError as error:
+            reason = error.stderr.decode().strip()
+            sys.exit(f"vfp_cost_ab.py: git archive {args.revision}: {reason}")
+        commit = subprocess.run(
+            ["git", "-C", str(ROOT), "rev-parse", "--short", args.revision],
+            capture_output=True, text=True, check=True,
+        ).stdout.strip()  # fmt: skip
+        results = {"revision": commit, "rounds": args.rounds, **compare(old, args.rounds)}
+    if args.json is not None:
+        args.json.write_text(json.dumps(results, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
