@@ -4,9 +4,10 @@ A shared machine's speed moves by 40 % and more within minutes, so two runs of v
 minutes apart do not compare. This copies REV's package (`git archive`) as `dlo_drake_rev`,
 runs its `vfp.detect` and the working tree's alternately on vfp_cost.py's frames (one OpenCV
 thread), and prints, per frame set, the median ms of each, their ratio and whether the two give
-the same points.
+the same points. With `--photos DIR` also on a folder of annotated photos (vfp_real.py's
+format): each photo's first case, its marker painted as vfp_real.py paints it, spacing free.
 
-    .venv/bin/python benchmarks/vfp_cost_ab.py REV [--rounds 20] [--json OUT]
+    .venv/bin/python benchmarks/vfp_cost_ab.py REV [--rounds 20] [--photos DIR] [--json OUT]
 """
 
 import argparse
@@ -24,6 +25,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import vfp_cost
+import vfp_real
 
 from dlo_drake.perception import vfp
 
@@ -47,24 +49,53 @@ def revision_vfp(revision: str, folder: Path):
     return importlib.import_module("dlo_drake_rev.perception.vfp")
 
 
-def compare(old, rounds: int) -> dict:
-    """{frame set: {rev_ms, ms, ratio, same_points}} over vfp_cost.py's frames."""
+def photo_calls(folder: Path) -> list[tuple]:
+    """[(image, spacing None, config)]: each annotated photo's first case, end 0, its marker
+    painted as vfp_real.py paints it."""
+    calls = []
+    for image_path in sorted(folder.glob("*.jpg")):
+        photo = cv2.imread(str(image_path))
+        cables = vfp_real.load_cables(image_path)
+        chosen = vfp_real.cases(cables)
+        if not chosen:
+            continue
+        polyline, mask = cables[chosen[0]]
+        tangent = (polyline[0] - polyline[1]) / np.linalg.norm(polyline[0] - polyline[1])
+        centre = polyline[0] + vfp_real.MARKER_BEYOND_PX * tangent
+        _, bgr = vfp_real.marker_colour(photo, mask)
+        cv2.circle(
+            photo, tuple(int(round(c * 16)) for c in centre), vfp_real.MARKER_RADIUS_PX * 16, bgr,
+            -1, cv2.LINE_AA, shift=4,
+        )  # fmt: skip
+        calls.append((photo, None, vfp.VfpConfig(marker_hsv_ranges=vfp_real.marker_ranges(bgr))))
+    return calls
+
+
+def points(module, image, spacing, config):
+    """The points of `module.detect`, or the name of the VfpError it raises."""
+    try:
+        return module.detect(image, vfp_cost.NUM_POINTS, spacing, config).points_px
+    except module.VfpError as error:
+        return type(error).__name__
+
+
+def compare(old, rounds: int, photos: Path | None) -> dict:
+    """{frame set: {rev_ms, ms, ratio, same_points}} over vfp_cost.py's frames (and photos)."""
+    sets = {size: [(f.image, s, None) for f, s in vfp_cost.frames(size)] for size in vfp_cost.SIZES}
+    if photos is not None:
+        sets[f"photos {photos.name}"] = photo_calls(photos)
     results = {}
-    for size in vfp_cost.SIZES:
-        frames = vfp_cost.frames(size)
-        same = all(
-            np.array_equal(
-                old.detect(f.image, vfp_cost.NUM_POINTS, s).points_px,
-                vfp.detect(f.image, vfp_cost.NUM_POINTS, s).points_px,
-            )
-            for f, s in frames
-        )
+    for size, calls in sets.items():
+        same = True
+        for image, spacing, config in calls:
+            a, b = points(old, image, spacing, config), points(vfp, image, spacing, config)
+            same &= type(a) is type(b) and bool(np.array_equal(a, b))
         times = {"rev": [], "tree": []}
         for _ in range(rounds):
-            for frame, spacing in frames:
+            for image, spacing, config in calls:
                 for name, module in (("rev", old), ("tree", vfp)):
                     clock = time.perf_counter()
-                    module.detect(frame.image, vfp_cost.NUM_POINTS, spacing)
+                    points(module, image, spacing, config)
                     times[name].append(time.perf_counter() - clock)
         rev_ms, ms = (float(np.median(times[name]) * 1e3) for name in ("rev", "tree"))
         results[size] = {"rev_ms": rev_ms, "ms": ms, "ratio": ms / rev_ms, "same_points": same}
@@ -80,6 +111,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("revision", help="a git revision of this repository, e.g. HEAD~3")
     parser.add_argument("--rounds", type=int, default=20, help="calls per frame and side")
+    parser.add_argument("--photos", type=Path, help="also a folder of annotated photos")
     parser.add_argument("--json", type=Path, help="write the results here")
     args = parser.parse_args()
     cv2.setNumThreads(1)
@@ -93,7 +125,8 @@ def main():
             ["git", "-C", str(ROOT), "rev-parse", "--short", args.revision],
             capture_output=True, text=True, check=True,
         ).stdout.strip()  # fmt: skip
-        results = {"revision": commit, "rounds": args.rounds, **compare(old, args.rounds)}
+        measured = compare(old, args.rounds, args.photos)
+        results = {"revision": commit, "rounds": args.rounds, **measured}
     if args.json is not None:
         args.json.write_text(json.dumps(results, indent=2) + "\n")
 
