@@ -26,6 +26,7 @@ from pydrake.systems.sensors import ImageRgba8U
 from scipy.spatial import cKDTree
 
 from dlo_drake.perception.calibration import PlaneCalibration
+from dlo_drake.perception.vfp_sampling import arc_length
 
 # The rendered marker's colour (dlo_drake.perception.camera's red disk under the scene light).
 DISTRACTOR_RGB = (230, 13, 13)
@@ -139,20 +140,16 @@ def add_noise(image: np.ndarray, sigma: float, rng: np.random.Generator) -> np.n
     return np.clip(np.round(noisy), 0, 255).astype(np.uint8)
 
 
-def _arc(points: np.ndarray) -> np.ndarray:
-    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
-
-
 def _along(points: np.ndarray, s: np.ndarray) -> np.ndarray:
     """The polyline `points` at arc lengths `s`."""
-    arc = _arc(points)
+    arc = arc_length(points)
     return np.column_stack([np.interp(s, arc, points[:, 0]), np.interp(s, arc, points[:, 1])])
 
 
 def occlusion_band(cable_px: np.ndarray, fraction: float, width_px: float) -> np.ndarray:
     """The (K, 2) polygon, px, of a band `width_px` wide along the cable's middle `fraction` of
     its length, with ends square to the cable (so exactly that length is hidden)."""
-    arc = _arc(cable_px)
+    arc = arc_length(cable_px)
     s = np.linspace(0.5 - fraction / 2, 0.5 + fraction / 2, max(int(fraction * arc[-1]), 2))
     centre = _along(cable_px, s * arc[-1])
     tangent = np.gradient(centre, axis=0)
@@ -185,7 +182,7 @@ def second_marker_centre(
         np.arange(margin, width - margin, 4.0), np.arange(margin, height - margin, 4.0)
     )
     spots = np.column_stack([us.ravel(), vs.ravel()])
-    length = _arc(cable_px)[-1]
+    length = arc_length(cable_px)[-1]
     dense = _along(cable_px, np.append(np.arange(0.0, length, 2.0), length))
     clearance, _ = cKDTree(dense).query(spots)
     spots = spots[clearance >= 4 * radius_px + 10]

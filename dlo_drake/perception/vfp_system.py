@@ -10,6 +10,7 @@ from pydrake.systems.sensors import ImageRgba8U
 from dlo_drake.errors import LinkError
 from dlo_drake.perception.calibration import PlaneCalibration
 from dlo_drake.perception.vfp import VfpConfig, VfpError, detect
+from dlo_drake.perception.vfp_sampling import arc_length
 from dlo_drake.shapes import ShapeError, sample_at_chord
 
 
@@ -44,7 +45,7 @@ def points_from_centreline(
         ShapeError: the centreline is too short for N points.
     """
     if start_offset < 0:
-        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path_m, axis=0), axis=1))])
+        arc = arc_length(path_m)
         ahead = path_m[min(int(np.searchsorted(arc, 0.01)), len(path_m) - 1)] - path_m[0]
         length = np.linalg.norm(ahead)
         if length == 0:
