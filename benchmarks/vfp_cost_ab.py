@@ -114,6 +114,8 @@ def main():
     parser.add_argument("--photos", type=Path, help="also a folder of annotated photos")
     parser.add_argument("--json", type=Path, help="write the results here")
     args = parser.parse_args()
+    if args.photos is not None and not any(args.photos.glob("*.jpg")):
+        sys.exit(f"vfp_cost_ab.py: --photos {args.photos}: expected a folder of annotated *.jpg")
     cv2.setNumThreads(1)
     with tempfile.TemporaryDirectory() as folder:
         try:
