@@ -25,7 +25,8 @@ The algorithm of Almaghout & Klimchik (2022b), as summarised in the paper's sect
    its visible end, where the centreline (the medial axis of the cable's outline) ends; the
    widths are read across the cable in the image, so a shadow or halo that widens or
    lengthens the mask does not move the end. Where the path comes within the cable's half
-   width (+ 2 px) of the frame's border it is cut: the cable runs out of view there.
+   width (+ 2 px) of the frame's border it is cut: the cable runs out of view there, and its
+   end, not seen, is not pulled back.
 5. Start point (point 1): the tool covers the cable near its clamp, so c_1 itself is not
    visible. Point 1 is where the visible centreline, continued along its tangent, meets the
    marker's boundary: the point where the cable leaves the tool. The clamp point c_1 lies
@@ -267,7 +268,7 @@ def detect(
     path, gaps = vfp_path.trace(
         skeleton_px, half_width, marker, dlo_mask, gray, table, image, config
     )
-    path = cut_at_frame_border(path, half_width, image.shape)
+    path = vfp_path.cut_at_frame_border(path, half_width, image.shape)
     path_length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
     lap("path")
     if spacing_px is not None:
@@ -303,22 +304,6 @@ def detect(
             num_points,
         )
     return result
-
-
-def cut_at_frame_border(path: np.ndarray, half_width: float, shape) -> np.ndarray:
-    """`path` up to where it first comes within the cable's half width (+ 2 px) of the
-    frame's border (after leaving it near the marker): there the cable runs out of view,
-    and a path on along the border follows the part of it still in the frame, off its
-    centreline."""
-    height, width = shape[:2]
-    margin = half_width + 2.0
-    u, v = path[:, 0], path[:, 1]
-    near = np.minimum(np.minimum(u, v), np.minimum(width - 1 - u, height - 1 - v)) <= margin
-    clear = np.flatnonzero(~near)
-    if clear.size == 0:
-        return path
-    after = np.flatnonzero(near[clear[0] :])
-    return path if after.size == 0 else path[: clear[0] + after[0] + 1]
 
 
 def _walk(path: np.ndarray, radius: float, num_points: int) -> np.ndarray:

@@ -189,6 +189,8 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
         raw = raw[keep]
     gaps = int(sum(on_bridge))
     path = _smooth(_resample(raw, 1.0), config.path_smoothing_px)
+    # Where the cable runs out of view (`vfp.detect` cuts it there) its end is not seen.
+    out_of_view = len(cut_at_frame_border(path, half_width, image.shape)) < len(path)
     cut = False
     if table is not None and config.cut_at_cable_end:
         whole = len(path)
@@ -197,11 +199,28 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
     if config.refine_centreline:
         path = _refine_centreline(path, half_width, gray, config)
     path = straighten_end(path, config)
-    # Cut before an object, the path ends where the cable meets it, not the table.
-    if table is not None and config.place_far_end and not cut:
+    # Cut before an object, the path ends where the cable meets it, not the table; out of
+    # view, where the frame's border cuts it.
+    if table is not None and config.place_far_end and not cut and not out_of_view:
         path = place_far_end(path, image, table, half_width, config.far_end_inset_widths)
     path = _attach_start(path, marker, image, half_width, config)
     return path, gaps
+
+
+def cut_at_frame_border(path: np.ndarray, half_width: float, shape) -> np.ndarray:
+    """`path` up to where it first comes within the cable's half width (+ 2 px) of the
+    border of a frame of `shape` (after leaving it near the marker): there the cable runs
+    out of view, and a path on along the border follows the part of it still in the frame,
+    off its centreline."""
+    height, width = shape[:2]
+    margin = half_width + 2.0
+    u, v = path[:, 0], path[:, 1]
+    near = np.minimum(np.minimum(u, v), np.minimum(width - 1 - u, height - 1 - v)) <= margin
+    clear = np.flatnonzero(~near)
+    if clear.size == 0:
+        return path
+    after = np.flatnonzero(near[clear[0] :])
+    return path if after.size == 0 else path[: clear[0] + after[0] + 1]
 
 
 def _graph(rows, cols, weights, count: int) -> csr_matrix:
@@ -447,7 +466,7 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
         return path
     window = int(2 * half_width + 3) | 1
     tables = colours_at(table, path)
-    colours, widths = _cross_section(path, image, tables, 2.0 * half_width + 3.0, before)
+    colours, widths, framed = _cross_section(path, image, tables, 2.0 * half_width + 3.0, before)
     colours = _running_median(colours, window)
     cable = _median(colours[before])
     table_bgr = _median(tables[before])
@@ -476,6 +495,8 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     hue = _off_mixes(colours, cable, table_bgr)
     hue_limit = max(contrast / 6.0, 6.0 * float(_median(hue[before])))
     other = ((distance > limit) | (hue[zone] > hue_limit)) & (seen < max(4.0 * half_width, 5.0))
+    # Where the frame's border cuts the cross-section off, its colour is a part of the cable's.
+    other &= framed[zone]
     # The widths' running median over 5 points (the ends repeated beyond them), from the 30 px
     # before the zone on.
     first = int(np.argmax(before))
@@ -522,9 +543,10 @@ def _off_mixes(colours, cable, table) -> np.ndarray:
     return np.linalg.norm(off, axis=1)
 
 
-def _cross_section(path, image, tables, reach: float, before) -> tuple[np.ndarray, np.ndarray]:
-    """(colours (M, 3), half widths (M,) px): the cable's colour and half width across each
-    path point, from the colours along the normal (samples 0.5 px apart, `reach` px each side).
+def _cross_section(path, image, tables, reach: float, before):
+    """(colours (M, 3), half widths (M,) px, framed (M,) bool): the cable's colour and half
+    width across each path point, from the colours along the normal (samples 0.5 px apart,
+    `reach` px each side), and whether the frame holds its cross-section whole.
 
     Each sample's share of the cable is its colour's distance from the table's there (`tables`
     (M, 3), the table estimate at the path) over half the cable's at the path (its median
@@ -534,6 +556,8 @@ def _cross_section(path, image, tables, reach: float, before) -> tuple[np.ndarra
     reach), the colour their share-weighted mean. A stripe of a two-tone cable drifting
     across it, a highlight narrower than the cable barely move either; an object across the
     cable's width does. The width is NaN where the path's own point is fainter than the level.
+    Samples off the frame are not the cable's: where one ends the run (the frame's border
+    cuts the cable's cross-section off), the point is not `framed` and its width is NaN.
     """
     step = 0.5
     offsets = np.arange(-reach, reach + 1e-9, step)
@@ -545,6 +569,8 @@ def _cross_section(path, image, tables, reach: float, before) -> tuple[np.ndarra
     u += path[:, 0, None]
     v = offsets * normal_v[:, None]
     v += path[:, 1, None]
+    height, width = image.shape[:2]
+    outside = (u < 0.0) | (v < 0.0) | (u > width - 1.0) | (v > height - 1.0)
     image_at = cv2.remap(
         image,
         u.astype(np.float32),
@@ -564,11 +590,13 @@ def _cross_section(path, image, tables, reach: float, before) -> tuple[np.ndarra
     centre = contrast[:, middle - 1 : middle + 2].max(axis=1)
     level = max(0.5 * float(_median(centre[before])), 1e-9)
     share = np.minimum(np.divide(contrast, level, out=contrast), 1.0, out=contrast)
-    # The run of samples around the middle with a share of 0.35 or more, on each side.
-    on = share >= 0.35
+    # The run of samples around the middle with a share of 0.35 or more, on each side, in the
+    # frame: where the frame's border ends it, the cable's width there is not seen.
+    on = (share >= 0.35) & ~outside
     inside = np.zeros_like(on)
     inside[:, middle:] = np.logical_and.accumulate(on[:, middle:], axis=1)
     inside[:, : middle + 1] = np.logical_and.accumulate(on[:, middle::-1], axis=1)[:, ::-1]
+    framed = ~_run_meets(inside, outside, middle)
     weight = np.multiply(share, inside, out=share)  # The share inside, 0 outside.
     total = weight.sum(axis=1)
     off = total == 0.0
@@ -577,8 +605,22 @@ def _cross_section(path, image, tables, reach: float, before) -> tuple[np.ndarra
         [np.multiply(weight, plane, out=scratch).sum(axis=1) for plane in channels]
     )
     colours /= np.where(off, 1.0, total)[:, None]  # The weights' sums.
-    widths = np.where(centre >= level, 0.5 * step * total, np.nan)
-    return colours, widths
+    widths = np.where((centre >= level) & framed, 0.5 * step * total, np.nan)
+    return colours, widths, framed
+
+
+def _run_meets(inside: np.ndarray, outside: np.ndarray, middle: int) -> np.ndarray:
+    """(M,) whether each row's run of `inside` samples around column `middle` ends, on
+    either side, at a sample `outside` the frame (the run's next one)."""
+    count = inside.shape[1]
+    rows = np.arange(len(inside))
+    right = middle + inside[:, middle:].sum(axis=1)  # The first sample past the run.
+    left = middle - inside[:, : middle + 1].sum(axis=1)
+    meets = np.zeros(len(inside), bool)
+    ahead, behind = right < count, left >= 0
+    meets[ahead] |= outside[rows[ahead], right[ahead]]
+    meets[behind] |= outside[rows[behind], left[behind]]
+    return meets
 
 
 def _median(values: np.ndarray):

@@ -234,7 +234,7 @@ def test_the_cross_section_reads_a_plain_cable_s_width_and_colour():
     path = path_to(380.0)
     before = (path[:, 0] > 200.0) & (path[:, 0] < 300.0)
     tables = vfp_path.colours_at(table, path)
-    colours, widths = vfp_path._cross_section(path, image, tables, 10.0, before)
+    colours, widths, _ = vfp_path._cross_section(path, image, tables, 10.0, before)
     left, right, *_ = vfp_path.cable_edges(path, 10.0, dark)
     body = (path[:, 0] > 150.0) & (path[:, 0] < 350.0)
     assert np.all(np.abs(widths[body] - 0.5 * np.median((right - left)[body])) < 0.5)

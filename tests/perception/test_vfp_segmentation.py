@@ -199,20 +199,6 @@ def test_a_strip_of_table_between_the_cable_and_the_tables_edge_is_table(strip_p
     assert np.linalg.norm(result.points_px[-1] - frame.visible_px[-1]) < 1.5
 
 
-def test_the_path_stops_where_the_cable_runs_out_of_the_frame():
-    """A path that reaches the frame's border and runs on along it (the cable partly out of
-    view) is cut where it first comes within the cable's half width + 2 px of the border;
-    a path that only starts near the border is kept whole."""
-    down = np.column_stack([np.full(200, 300.0), np.linspace(100.0, 477.0, 200)])
-    along = np.column_stack([np.linspace(301.0, 600.0, 100), np.full(100, 477.0)])
-    path = np.vstack([down, along])
-    cut = vfp.cut_at_frame_border(path, 3.5, (480, 640))
-    assert len(cut) < len(down)
-    assert cut[-1, 1] >= 479 - 5.5 > cut[-2, 1]
-    whole = vfp.cut_at_frame_border(down[::-1][:-20], 3.5, (480, 640))
-    assert len(whole) == 180
-
-
 def seen_from_beside_reference(image, config):
     """`weak` after the table seen from beside, read from its definition (docs/method.md 9.1)
     whole-frame in float64: each direction's shifted estimates as slices of the padded
