@@ -456,7 +456,8 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     the width off by over a third (and 1 px, and 6 times its median spread there). The path's
     last pixel is spared: a mask's skeleton ends about half a width inside the mask, so the
     path's own end still lies on the cable, and an object there as short as a cable's width
-    (a ferrule) is still seen.
+    (a ferrule) is still seen. A point whose cross-section the frame's border cuts off is
+    judged on neither (its colour and width are a part of the cable's).
     """
     arc = arc_length(path)
     zone_start = arc[-1] - max(8.0 * half_width + 10.0, zone_px)
@@ -543,7 +544,9 @@ def _off_mixes(colours, cable, table) -> np.ndarray:
     return np.linalg.norm(off, axis=1)
 
 
-def _cross_section(path, image, tables, reach: float, before):
+def _cross_section(
+    path, image, tables, reach: float, before
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(colours (M, 3), half widths (M,) px, framed (M,) bool): the cable's colour and half
     width across each path point, from the colours along the normal (samples 0.5 px apart,
     `reach` px each side), and whether the frame holds its cross-section whole.
