@@ -28,7 +28,8 @@ The algorithm of Almaghout & Klimchik (2022b), as summarised in the paper's sect
    width (+ 2 px) of the frame's border it is cut: the cable runs out of view there, and its
    end, not seen, is not pulled back.
 5. Start point (point 1): the tool covers the cable near its clamp, so c_1 itself is not
-   visible. Point 1 is where the visible centreline, continued along its tangent, meets the
+   visible. Point 1 is where the visible centreline, continued along its tangent (fitted
+   where the path lies on the cable: a shadow by the tool does not draw it off), meets the
    marker's boundary: the point where the cable leaves the tool. The clamp point c_1 lies
    inside the tool, a fixed tool-geometry offset back along the cable from point 1 (the
    consumer knows the tool; `VfpResult.marker_centroid_px` is also reported).

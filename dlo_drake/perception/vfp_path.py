@@ -196,6 +196,8 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
         whole = len(path)
         path = cut_at_cable_end(path, image, table, half_width, config.end_object_px)
         cut = len(path) < whole
+    if table is not None:
+        path = _onto_cable_at_start(path, image, table, half_width, config)
     if config.refine_centreline:
         path = _refine_centreline(path, half_width, gray, config)
     path = straighten_end(path, config)
@@ -741,6 +743,32 @@ def _share_darkness(image, table, to_cable, points, reach: float) -> np.ndarray:
     dark = np.zeros((box[0].stop, box[1].stop), np.float32)
     dark[box] = 100.0 * (1.0 - shares)
     return dark
+
+
+def _onto_cable_at_start(path, image, table, half_width: float, config: VfpConfig) -> np.ndarray:
+    """The path from where it last leaves the cable near the marker: where a point within
+    the start fit's reach (`_attach_start`'s skip and length) past the skip has under half
+    the cable's share of the colour (the colour less the `table` estimate's, projected on the
+    cable's median colour less the table's over the 30 px after that reach), the points up to
+    it are dropped. A shadow or an object by the tool that segments with the cable widens its
+    mask there and draws the skeleton off the cable, and the start fit off its line."""
+    arc = arc_length(path)
+    skip = max(config.start_fit_skip_px, 2.0 * half_width)
+    reach = skip + config.start_fit_length_px
+    stretch = (arc >= reach) & (arc < reach + 30.0)
+    if stretch.sum() < 10:
+        return path
+    table_bgr = _median(colours_at(table, path[stretch]))
+    to_cable = _median(colours_at(image, path[stretch])) - table_bgr
+    if to_cable @ to_cable < 20.0**2:
+        return path
+    lead = np.flatnonzero(arc < reach)
+    share = (colours_at(image, path[lead]) - colours_at(table, path[lead])) @ to_cable
+    share /= to_cable @ to_cable
+    off = np.flatnonzero(share < 0.5)
+    if off.size == 0 or arc[off[-1]] < skip:
+        return path  # Off the cable only where the start fit skips the path anyway.
+    return path[int(off[-1]) + 1 :]
 
 
 def _attach_start(
