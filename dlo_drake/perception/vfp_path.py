@@ -572,8 +572,7 @@ def _cross_section(
     u += path[:, 0, None]
     v = offsets * normal_v[:, None]
     v += path[:, 1, None]
-    height, width = image.shape[:2]
-    outside = (u < 0.0) | (v < 0.0) | (u > width - 1.0) | (v > height - 1.0)
+    outside = _off_frame(u, v, image.shape)
     image_at = cv2.remap(
         image,
         u.astype(np.float32),
@@ -581,11 +580,13 @@ def _cross_section(
         cv2.INTER_LINEAR,
         borderMode=cv2.BORDER_REPLICATE,
     )
-    channels = [plane.astype(float) for plane in cv2.split(image_at)]
-    scratch = u  # Free after the remap: the differences and the products reuse it.
-    contrast = np.zeros(u.shape)
-    for c, plane in enumerate(channels):
-        np.subtract(plane, tables[:, c, None], out=scratch)
+    # The uint8 planes as they are: numpy casts them to float exactly in each operation.
+    channels = cv2.split(image_at)
+    scratch, contrast = u, v  # Free after the remap: the differences and the products reuse them.
+    np.subtract(channels[0], tables[:, 0, None], out=contrast)
+    contrast *= contrast
+    for c in (1, 2):
+        np.subtract(channels[c], tables[:, c, None], out=scratch)
         scratch *= scratch
         contrast += scratch
     np.sqrt(contrast, out=contrast)
@@ -595,11 +596,13 @@ def _cross_section(
     share = np.minimum(np.divide(contrast, level, out=contrast), 1.0, out=contrast)
     # The run of samples around the middle with a share of 0.35 or more, on each side, in the
     # frame: where the frame's border ends it, the cable's width there is not seen.
-    on = (share >= 0.35) & ~outside
-    inside = np.zeros_like(on)
-    inside[:, middle:] = np.logical_and.accumulate(on[:, middle:], axis=1)
-    inside[:, : middle + 1] = np.logical_and.accumulate(on[:, middle::-1], axis=1)[:, ::-1]
-    framed = ~_run_meets(inside, outside, middle)
+    on = share >= 0.35
+    if outside is not None:
+        on &= ~outside
+    right, left = _run_ends(on, middle)
+    columns = np.arange(len(offsets))
+    inside = (columns < right[:, None]) & (columns > left[:, None])
+    framed = np.ones(len(path), bool) if outside is None else ~_run_meets(outside, right, left)
     weight = np.multiply(share, inside, out=share)  # The share inside, 0 outside.
     total = weight.sum(axis=1)
     off = total == 0.0
@@ -612,15 +615,44 @@ def _cross_section(
     return colours, widths, framed
 
 
-def _run_meets(inside: np.ndarray, outside: np.ndarray, middle: int) -> np.ndarray:
-    """(M,) whether each row's run of `inside` samples around column `middle` ends, on
-    either side, at a sample `outside` the frame (the run's next one)."""
-    count = inside.shape[1]
-    rows = np.arange(len(inside))
-    right = middle + inside[:, middle:].sum(axis=1)  # The first sample past the run.
-    left = middle - inside[:, : middle + 1].sum(axis=1)
-    meets = np.zeros(len(inside), bool)
-    ahead, behind = right < count, left >= 0
+def _off_frame(u: np.ndarray, v: np.ndarray, shape) -> np.ndarray | None:
+    """(M, K) whether each (u, v) sample lies off the frame of an image of `shape`, or None
+    where none does. Along each row u and v are monotonic (a rounded product and sum of a
+    monotonic offset), so only the rows with an end off the frame are tested whole."""
+    height, width = shape[:2]
+    ends_u, ends_v = u[:, [0, -1]], v[:, [0, -1]]
+    near = np.flatnonzero(
+        (ends_u.min(axis=1) < 0.0)
+        | (ends_v.min(axis=1) < 0.0)
+        | (ends_u.max(axis=1) > width - 1.0)
+        | (ends_v.max(axis=1) > height - 1.0)
+    )
+    if near.size == 0:
+        return None
+    outside = np.zeros(u.shape, bool)
+    near_u, near_v = u[near], v[near]
+    outside[near] = (near_u < 0.0) | (near_v < 0.0)
+    outside[near] |= (near_u > width - 1.0) | (near_v > height - 1.0)
+    return outside
+
+
+def _run_ends(on: np.ndarray, middle: int) -> tuple[np.ndarray, np.ndarray]:
+    """(right, left), each (M,): the first column past each row's run of `on` samples around
+    column `middle` on either side (the middle's own where it is not on)."""
+    count = on.shape[1]
+    ahead = on[:, middle:]
+    behind = on[:, middle::-1]
+    right = middle + np.where(ahead.all(axis=1), count - middle, ahead.argmin(axis=1))
+    left = middle - np.where(behind.all(axis=1), middle + 1, behind.argmin(axis=1))
+    return right, left
+
+
+def _run_meets(outside: np.ndarray, right: np.ndarray, left: np.ndarray) -> np.ndarray:
+    """(M,) whether each row's run ends, on either side, at a sample `outside` the frame (at
+    column `right` or `left`, past it)."""
+    rows = np.arange(len(outside))
+    meets = np.zeros(len(outside), bool)
+    ahead, behind = right < outside.shape[1], left >= 0
     meets[ahead] |= outside[rows[ahead], right[ahead]]
     meets[behind] |= outside[rows[behind], left[behind]]
     return meets

@@ -279,3 +279,40 @@ def test_median_is_numpys_median():
         assert np.array_equal(vfp_path._median(values), np.median(values, axis=0))
         values[0] = np.nan
         assert np.array_equal(vfp_path._median(values), np.median(values, axis=0), equal_nan=True)
+
+
+def test_off_frame_is_each_sample_s_test():
+    """The cross-section's samples off the frame: the test of every (u, v) sample exactly,
+    from the rows with an end off it (None where no sample is off), for sections across and
+    along each border and in its corners."""
+    rng = np.random.default_rng(5)
+    offsets = np.arange(-10.0, 10.0 + 1e-9, 0.5)
+    for centre_u, centre_v in ((320.0, 240.0), (3.0, 240.0), (636.5, 100.0), (2.0, 478.0)):
+        points = np.column_stack(
+            [centre_u + rng.normal(0, 4, 200), centre_v + rng.normal(0, 4, 200)]
+        )
+        angle = rng.uniform(0.0, 2.0 * np.pi, 200)
+        u = offsets * np.cos(angle)[:, None] + points[:, 0, None]
+        v = offsets * np.sin(angle)[:, None] + points[:, 1, None]
+        expected = (u < 0.0) | (v < 0.0) | (u > 639.0) | (v > 479.0)
+        outside = vfp_path._off_frame(u, v, (480, 640, 3))
+        assert np.array_equal(np.zeros(u.shape, bool) if outside is None else outside, expected)
+        assert (outside is None) == (centre_u == 320.0)
+
+
+def test_run_ends_bound_the_accumulated_runs():
+    """The run of samples around the middle: the columns strictly between `_run_ends`' left
+    and right are the logical_and.accumulate from the middle each way, for rows all on, all
+    off and mixed."""
+    rng = np.random.default_rng(6)
+    on = rng.random((500, 41)) < 0.9
+    on[0], on[1], on[2, 20] = True, False, False
+    middle = 20
+    inside = np.zeros_like(on)
+    inside[:, middle:] = np.logical_and.accumulate(on[:, middle:], axis=1)
+    inside[:, : middle + 1] = np.logical_and.accumulate(on[:, middle::-1], axis=1)[:, ::-1]
+    right, left = vfp_path._run_ends(on, middle)
+    columns = np.arange(on.shape[1])
+    assert np.array_equal((columns < right[:, None]) & (columns > left[:, None]), inside)
+    assert np.array_equal(right, middle + inside[:, middle:].sum(axis=1))
+    assert np.array_equal(left, middle - inside[:, : middle + 1].sum(axis=1))
