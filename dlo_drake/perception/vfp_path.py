@@ -670,8 +670,18 @@ def _median(values: np.ndarray):
 
 def _running_median(values: np.ndarray, window: int) -> np.ndarray:
     """(M, C) per-column running median over an odd `window` of rows, the first and last rows
-    repeated beyond the ends (scipy's 1-D median filter: the middle value, as np.median's)."""
-    return np.column_stack([median_filter(column, window, mode="nearest") for column in values.T])
+    repeated beyond the ends (scipy's 1-D median filter: the middle value, as np.median's).
+
+    One filter over the columns laid end to end, each with its end rows repeated half a window
+    beyond it: each kept point's window holds the values of its column's own, cheaper than a
+    filter per column."""
+    count, half = len(values), window // 2
+    padded = np.empty((values.shape[1], count + 2 * half))
+    padded[:, half : half + count] = values.T
+    padded[:, :half] = values[0, :, None]
+    padded[:, half + count :] = values[-1, :, None]
+    filtered = median_filter(padded.ravel(), window, mode="nearest").reshape(padded.shape)
+    return np.ascontiguousarray(filtered[:, half : half + count].T)
 
 
 def straighten_end(path: np.ndarray, config: VfpConfig) -> np.ndarray:

@@ -5,6 +5,7 @@ image, not from a mask that a shadow widens."""
 import cv2
 import numpy as np
 import pytest
+from scipy.ndimage import median_filter
 
 from dlo_drake.perception import vfp_path, vfp_sampling
 from dlo_drake.perception.vfp_config import VfpConfig
@@ -316,3 +317,16 @@ def test_run_ends_bound_the_accumulated_runs():
     assert np.array_equal((columns < right[:, None]) & (columns > left[:, None]), inside)
     assert np.array_equal(right, middle + inside[:, middle:].sum(axis=1))
     assert np.array_equal(left, middle - inside[:, : middle + 1].sum(axis=1))
+
+
+def test_running_median_is_scipys_median_filter_per_column():
+    """The colours' running median: scipy's 1-D median filter (mode "nearest") of each column
+    exactly, on values with ties, for windows longer than the array too."""
+    rng = np.random.default_rng(7)
+    for count, window in ((400, 15), (37, 9), (5, 13), (2, 3), (1, 7)):
+        for values in (rng.normal(100.0, 30.0, (count, 3)), rng.integers(0, 4, (count, 3)) * 1.0):
+            expected = np.column_stack(
+                [median_filter(column, window, mode="nearest") for column in values.T]
+            )
+            running = vfp_path._running_median(values, window)
+            assert running.flags.c_contiguous and np.array_equal(running, expected)
