@@ -485,19 +485,23 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     zone = np.flatnonzero((arc >= zone_start) & (arc < fade_start))
     if zone.size < 3:
         return path
-    # A colour is the cable's where the cable shows one within a third of the limit of it
-    # over 2 widths of arc or more (a striped cable's colours, a slow change of light along
-    # it); a glare or a stain a few pixels long does not make an object's colour the cable's.
-    seen = cKDTree(reference).query_ball_point(colours[zone], limit / 3.0, return_length=True)
     distance = np.linalg.norm(colours[zone] - cable, axis=1)
     # A change of hue counts from a sixth of the contrast (and 6 times its spread before): a mix of
     # the cable's colour with the table's (its blurred edges) or with black (its shading) has
     # none, a blue collar on a black cable does.
     hue = _off_mixes(colours, cable, table_bgr)
     hue_limit = max(contrast / 6.0, 6.0 * float(_median(hue[before])))
-    other = ((distance > limit) | (hue[zone] > hue_limit)) & (seen < max(4.0 * half_width, 5.0))
     # Where the frame's border cuts the cross-section off, its colour is a part of the cable's.
-    other &= framed[zone]
+    other = ((distance > limit) | (hue[zone] > hue_limit)) & framed[zone]
+    # A colour is the cable's where the cable shows one within a third of the limit of it
+    # over 2 widths of arc or more (a striped cable's colours, a slow change of light along
+    # it); a glare or a stain a few pixels long does not make an object's colour the cable's.
+    # Each point's count is its own query: only the points off in colour are asked.
+    if other.any():
+        seen = cKDTree(reference).query_ball_point(
+            colours[zone[other]], limit / 3.0, return_length=True
+        )
+        other[other] = seen < max(4.0 * half_width, 5.0)
     # The widths' running median over 5 points (the ends repeated beyond them), from the 30 px
     # before the zone on.
     first = int(np.argmax(before))
