@@ -624,15 +624,19 @@ def _off_frame(u: np.ndarray, v: np.ndarray, shape) -> np.ndarray | None:
     where none does. Along each row u and v are monotonic (a rounded product and sum of a
     monotonic offset), so only the rows with an end off the frame are tested whole."""
     height, width = shape[:2]
-    ends_u, ends_v = u[:, [0, -1]], v[:, [0, -1]]
-    near = np.flatnonzero(
-        (ends_u.min(axis=1) < 0.0)
-        | (ends_v.min(axis=1) < 0.0)
-        | (ends_u.max(axis=1) > width - 1.0)
-        | (ends_v.max(axis=1) > height - 1.0)
-    )
-    if near.size == 0:
+    ends_u, ends_v = u[:, :: u.shape[1] - 1], v[:, :: v.shape[1] - 1]  # Views: columns 0, K - 1.
+    if (
+        ends_u.min() >= 0.0
+        and ends_v.min() >= 0.0
+        and ends_u.max() <= width - 1.0
+        and ends_v.max() <= height - 1.0
+    ):
         return None
+    near = np.flatnonzero(
+        ((ends_u < 0.0) | (ends_v < 0.0) | (ends_u > width - 1.0) | (ends_v > height - 1.0)).any(
+            axis=1
+        )
+    )
     outside = np.zeros(u.shape, bool)
     near_u, near_v = u[near], v[near]
     outside[near] = (near_u < 0.0) | (near_v < 0.0)
@@ -643,12 +647,15 @@ def _off_frame(u: np.ndarray, v: np.ndarray, shape) -> np.ndarray | None:
 def _run_ends(on: np.ndarray, middle: int) -> tuple[np.ndarray, np.ndarray]:
     """(right, left), each (M,): the first column past each row's run of `on` samples around
     column `middle` on either side (the middle's own where it is not on)."""
-    count = on.shape[1]
+    rows = np.arange(len(on))
     ahead = on[:, middle:]
     behind = on[:, middle::-1]
-    right = middle + np.where(ahead.all(axis=1), count - middle, ahead.argmin(axis=1))
-    left = middle - np.where(behind.all(axis=1), middle + 1, behind.argmin(axis=1))
-    return right, left
+    # argmin: each row's first off sample, or 0 where all are on (then the sample there is on).
+    right = ahead.argmin(axis=1)
+    right += ahead[rows, right] * ahead.shape[1]
+    left = behind.argmin(axis=1)
+    left += behind[rows, left] * behind.shape[1]
+    return middle + right, middle - left
 
 
 def _run_meets(outside: np.ndarray, right: np.ndarray, left: np.ndarray) -> np.ndarray:
