@@ -595,7 +595,8 @@ def _cross_section(
         contrast += scratch
     np.sqrt(contrast, out=contrast)
     middle = len(offsets) // 2
-    centre = contrast[:, middle - 1 : middle + 2].max(axis=1)
+    centre = np.maximum(contrast[:, middle - 1], contrast[:, middle])  # Cheaper than .max().
+    np.maximum(centre, contrast[:, middle + 1], out=centre)
     level = max(0.5 * float(_median(centre[before])), 1e-9)
     share = np.minimum(np.divide(contrast, level, out=contrast), 1.0, out=contrast)
     # The run of samples around the middle with a share of 0.35 or more, on each side, in the
