@@ -568,22 +568,15 @@ def _cross_section(
     """
     step = 0.5
     offsets = np.arange(-reach, reach + 1e-9, step)
-    normal_u, normal_v = unit_normals(path)
     # Per coordinate and per channel: numpy's broadcasting over a last axis of 2 or 3 costs more
-    # than the arithmetic. In place where it can be: each fresh (M, K) float array costs more
-    # in its memory's pages than the arithmetic too.
-    u = offsets * normal_u[:, None]
-    u += path[:, 0, None]
-    v = offsets * normal_v[:, None]
-    v += path[:, 1, None]
+    # than the arithmetic (here the first axis is the coordinate's). In place where it can be:
+    # each fresh (M, K) float array costs more in its memory's pages than the arithmetic too.
+    coordinates = offsets * np.array(unit_normals(path))[:, :, None]  # (2, M, K) u and v.
+    coordinates += path.T[:, :, None]
+    u, v = coordinates
     outside = _off_frame(u, v, image.shape)
-    image_at = cv2.remap(
-        image,
-        u.astype(np.float32),
-        v.astype(np.float32),
-        cv2.INTER_LINEAR,
-        borderMode=cv2.BORDER_REPLICATE,
-    )
+    maps = coordinates.astype(np.float32)
+    image_at = cv2.remap(image, maps[0], maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     # The uint8 planes as they are: numpy casts them to float exactly in each operation.
     channels = cv2.split(image_at)
     scratch, contrast = u, v  # Free after the remap: the differences and the products reuse them.
