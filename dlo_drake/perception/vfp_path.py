@@ -517,7 +517,8 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     with np.errstate(invalid="ignore"):
         wider = np.abs(widths[zone - first] - width) > max(width / 3.0, 1.0, 6.0 * width_spread)
     # The zone is one run of points: a run of 3 bad ones in it is one in the path.
-    run = np.convolve(other | wider, np.ones(3, int), mode="valid") == 3
+    bad = other | wider
+    run = bad[:-2] & bad[1:-1] & bad[2:]
     if not run.any():
         return path
     return path[: int(zone[0] + np.argmax(run)) + 1]
@@ -527,7 +528,7 @@ def _nanmedian_rows(rows: np.ndarray) -> np.ndarray:
     """(M,) each row's median of its non-NaN values, NaN where all are (np.nanmedian's value,
     the mean of the two middle ones for an even count, without its masked arrays' cost)."""
     ordered = np.sort(rows, axis=1)  # NaNs last.
-    count = np.count_nonzero(~np.isnan(rows), axis=1)
+    count = np.count_nonzero(~np.isnan(rows.T), axis=0)  # Along the rows: cheaper.
     index = np.arange(len(rows))
     return (ordered[index, (count - 1) // 2] + ordered[index, count // 2]) / 2.0
 
