@@ -601,8 +601,8 @@ def _cross_section(
     right, left = _run_ends(on, middle)
     # Strictly between left and right, by rows of a (K + 1, K) table (cheaper than comparing
     # each sample): its row r holds the columns before r.
-    before_column = np.arange(len(offsets)) < np.arange(len(offsets) + 1)[:, None]
-    inside = before_column[right] & (~before_column)[left + 1]
+    preceding = np.arange(len(offsets)) < np.arange(len(offsets) + 1)[:, None]
+    inside = preceding[right] & (~preceding)[left + 1]
     framed = np.ones(len(path), bool) if outside is None else ~_run_meets(outside, right, left)
     weight = np.multiply(share, inside, out=share)  # The share inside, 0 outside.
     total = weight.sum(axis=1)
