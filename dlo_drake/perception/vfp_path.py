@@ -487,19 +487,23 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     zone = np.flatnonzero((arc >= zone_start) & (arc < fade_start))
     if zone.size < 3:
         return path
-    # A colour is the cable's where the cable shows one within a third of the limit of it
-    # over 2 widths of arc or more (a striped cable's colours, a slow change of light along
-    # it); a glare or a stain a few pixels long does not make an object's colour the cable's.
-    seen = cKDTree(reference).query_ball_point(colours[zone], limit / 3.0, return_length=True)
     distance = np.linalg.norm(colours[zone] - cable, axis=1)
     # A change of hue counts from a sixth of the contrast (and 6 times its spread before): a mix of
     # the cable's colour with the table's (its blurred edges) or with black (its shading) has
     # none, a blue collar on a black cable does.
     hue = _off_mixes(colours, cable, table_bgr)
     hue_limit = max(contrast / 6.0, 6.0 * float(_median(hue[before])))
-    other = ((distance > limit) | (hue[zone] > hue_limit)) & (seen < max(4.0 * half_width, 5.0))
     # Where the frame's border cuts the cross-section off, its colour is a part of the cable's.
-    other &= framed[zone]
+    other = ((distance > limit) | (hue[zone] > hue_limit)) & framed[zone]
+    # A colour is the cable's where the cable shows one within a third of the limit of it
+    # over 2 widths of arc or more (a striped cable's colours, a slow change of light along
+    # it); a glare or a stain a few pixels long does not make an object's colour the cable's.
+    # Each point's count is its own query: only the points off in colour are asked.
+    if other.any():
+        seen = cKDTree(reference).query_ball_point(
+            colours[zone[other]], limit / 3.0, return_length=True
+        )
+        other[other] = seen < max(4.0 * half_width, 5.0)
     # The widths' running median over 5 points (the ends repeated beyond them), from the 30 px
     # before the zone on.
     first = int(np.argmax(before))
@@ -515,7 +519,8 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     with np.errstate(invalid="ignore"):
         wider = np.abs(widths[zone - first] - width) > max(width / 3.0, 1.0, 6.0 * width_spread)
     # The zone is one run of points: a run of 3 bad ones in it is one in the path.
-    run = np.convolve(other | wider, np.ones(3, int), mode="valid") == 3
+    bad = other | wider
+    run = bad[:-2] & bad[1:-1] & bad[2:]
     if not run.any():
         return path
     return path[: int(zone[0] + np.argmax(run)) + 1]
@@ -525,7 +530,7 @@ def _nanmedian_rows(rows: np.ndarray) -> np.ndarray:
     """(M,) each row's median of its non-NaN values, NaN where all are (np.nanmedian's value,
     the mean of the two middle ones for an even count, without its masked arrays' cost)."""
     ordered = np.sort(rows, axis=1)  # NaNs last.
-    count = np.count_nonzero(~np.isnan(rows), axis=1)
+    count = np.count_nonzero(~np.isnan(rows.T), axis=0)  # Along the rows: cheaper.
     index = np.arange(len(rows))
     return (ordered[index, (count - 1) // 2] + ordered[index, count // 2]) / 2.0
 
@@ -566,42 +571,41 @@ def _cross_section(
     """
     step = 0.5
     offsets = np.arange(-reach, reach + 1e-9, step)
-    normal_u, normal_v = unit_normals(path)
     # Per coordinate and per channel: numpy's broadcasting over a last axis of 2 or 3 costs more
-    # than the arithmetic. In place where it can be: each fresh (M, K) float array costs more
-    # in its memory's pages than the arithmetic too.
-    u = offsets * normal_u[:, None]
-    u += path[:, 0, None]
-    v = offsets * normal_v[:, None]
-    v += path[:, 1, None]
-    height, width = image.shape[:2]
-    outside = (u < 0.0) | (v < 0.0) | (u > width - 1.0) | (v > height - 1.0)
-    image_at = cv2.remap(
-        image,
-        u.astype(np.float32),
-        v.astype(np.float32),
-        cv2.INTER_LINEAR,
-        borderMode=cv2.BORDER_REPLICATE,
-    )
-    channels = [plane.astype(float) for plane in cv2.split(image_at)]
-    scratch = u  # Free after the remap: the differences and the products reuse it.
-    contrast = np.zeros(u.shape)
-    for c, plane in enumerate(channels):
-        np.subtract(plane, tables[:, c, None], out=scratch)
+    # than the arithmetic (here the first axis is the coordinate's). In place where it can be:
+    # each fresh (M, K) float array costs more in its memory's pages than the arithmetic too.
+    coordinates = offsets * np.array(unit_normals(path))[:, :, None]  # (2, M, K) u and v.
+    coordinates += path.T[:, :, None]
+    u, v = coordinates
+    outside = _off_frame(u, v, image.shape)
+    maps = coordinates.astype(np.float32)
+    image_at = cv2.remap(image, maps[0], maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    # The uint8 planes as they are: numpy casts them to float exactly in each operation.
+    channels = cv2.split(image_at)
+    scratch, contrast = u, v  # Free after the remap: the differences and the products reuse them.
+    np.subtract(channels[0], tables[:, 0, None], out=contrast)
+    contrast *= contrast
+    for c in (1, 2):
+        np.subtract(channels[c], tables[:, c, None], out=scratch)
         scratch *= scratch
         contrast += scratch
     np.sqrt(contrast, out=contrast)
     middle = len(offsets) // 2
-    centre = contrast[:, middle - 1 : middle + 2].max(axis=1)
+    centre = np.maximum(contrast[:, middle - 1], contrast[:, middle])  # Cheaper than .max().
+    np.maximum(centre, contrast[:, middle + 1], out=centre)
     level = max(0.5 * float(_median(centre[before])), 1e-9)
     share = np.minimum(np.divide(contrast, level, out=contrast), 1.0, out=contrast)
     # The run of samples around the middle with a share of 0.35 or more, on each side, in the
     # frame: where the frame's border ends it, the cable's width there is not seen.
-    on = (share >= 0.35) & ~outside
-    inside = np.zeros_like(on)
-    inside[:, middle:] = np.logical_and.accumulate(on[:, middle:], axis=1)
-    inside[:, : middle + 1] = np.logical_and.accumulate(on[:, middle::-1], axis=1)[:, ::-1]
-    framed = ~_run_meets(inside, outside, middle)
+    on = share >= 0.35
+    if outside is not None:
+        on &= ~outside
+    right, left = _run_ends(on, middle)
+    # Strictly between left and right, by rows of a (K + 1, K) table (cheaper than comparing
+    # each sample): its row r holds the columns before r.
+    preceding = np.arange(len(offsets)) < np.arange(len(offsets) + 1)[:, None]
+    inside = preceding[right] & (~preceding)[left + 1]
+    framed = np.ones(len(path), bool) if outside is None else ~_run_meets(outside, right, left)
     weight = np.multiply(share, inside, out=share)  # The share inside, 0 outside.
     total = weight.sum(axis=1)
     off = total == 0.0
@@ -614,15 +618,51 @@ def _cross_section(
     return colours, widths, framed
 
 
-def _run_meets(inside: np.ndarray, outside: np.ndarray, middle: int) -> np.ndarray:
-    """(M,) whether each row's run of `inside` samples around column `middle` ends, on
-    either side, at a sample `outside` the frame (the run's next one)."""
-    count = inside.shape[1]
-    rows = np.arange(len(inside))
-    right = middle + inside[:, middle:].sum(axis=1)  # The first sample past the run.
-    left = middle - inside[:, : middle + 1].sum(axis=1)
-    meets = np.zeros(len(inside), bool)
-    ahead, behind = right < count, left >= 0
+def _off_frame(u: np.ndarray, v: np.ndarray, shape) -> np.ndarray | None:
+    """(M, K) whether each (u, v) sample lies off the frame of an image of `shape`, or None
+    where none does. Along each row u and v are monotonic (a rounded product and sum of a
+    monotonic offset), so only the rows with an end off the frame are tested whole."""
+    height, width = shape[:2]
+    ends_u, ends_v = u[:, :: u.shape[1] - 1], v[:, :: v.shape[1] - 1]  # Views: columns 0, K - 1.
+    if (
+        ends_u.min() >= 0.0
+        and ends_v.min() >= 0.0
+        and ends_u.max() <= width - 1.0
+        and ends_v.max() <= height - 1.0
+    ):
+        return None
+    near = np.flatnonzero(
+        ((ends_u < 0.0) | (ends_v < 0.0) | (ends_u > width - 1.0) | (ends_v > height - 1.0)).any(
+            axis=1
+        )
+    )
+    outside = np.zeros(u.shape, bool)
+    near_u, near_v = u[near], v[near]
+    outside[near] = (near_u < 0.0) | (near_v < 0.0)
+    outside[near] |= (near_u > width - 1.0) | (near_v > height - 1.0)
+    return outside
+
+
+def _run_ends(on: np.ndarray, middle: int) -> tuple[np.ndarray, np.ndarray]:
+    """(right, left), each (M,): the first column past each row's run of `on` samples around
+    column `middle` on either side (the middle's own where it is not on)."""
+    rows = np.arange(len(on))
+    ahead = on[:, middle:]
+    behind = on[:, middle::-1]
+    # argmin: each row's first off sample, or 0 where all are on (then the sample there is on).
+    right = ahead.argmin(axis=1)
+    right += ahead[rows, right] * ahead.shape[1]
+    left = behind.argmin(axis=1)
+    left += behind[rows, left] * behind.shape[1]
+    return middle + right, middle - left
+
+
+def _run_meets(outside: np.ndarray, right: np.ndarray, left: np.ndarray) -> np.ndarray:
+    """(M,) whether each row's run ends, on either side, at a sample `outside` the frame (at
+    column `right` or `left`, past it)."""
+    rows = np.arange(len(outside))
+    meets = np.zeros(len(outside), bool)
+    ahead, behind = right < outside.shape[1], left >= 0
     meets[ahead] |= outside[rows[ahead], right[ahead]]
     meets[behind] |= outside[rows[behind], left[behind]]
     return meets
@@ -640,8 +680,18 @@ def _median(values: np.ndarray):
 
 def _running_median(values: np.ndarray, window: int) -> np.ndarray:
     """(M, C) per-column running median over an odd `window` of rows, the first and last rows
-    repeated beyond the ends (scipy's 1-D median filter: the middle value, as np.median's)."""
-    return np.column_stack([median_filter(column, window, mode="nearest") for column in values.T])
+    repeated beyond the ends (scipy's 1-D median filter: the middle value, as np.median's).
+
+    One filter over the columns laid end to end, each with its end rows repeated half a window
+    beyond it: each kept point's window holds the values of its column's own, cheaper than a
+    filter per column."""
+    count, half = len(values), window // 2
+    padded = np.empty((values.shape[1], count + 2 * half))
+    padded[:, half : half + count] = values.T
+    padded[:, :half] = values[0, :, None]
+    padded[:, half + count :] = values[-1, :, None]
+    filtered = median_filter(padded.ravel(), window, mode="nearest").reshape(padded.shape)
+    return np.ascontiguousarray(filtered[:, half : half + count].T)
 
 
 def straighten_end(path: np.ndarray, config: VfpConfig) -> np.ndarray:

@@ -5,6 +5,7 @@ image, not from a mask that a shadow widens."""
 import cv2
 import numpy as np
 import pytest
+from scipy.ndimage import median_filter
 
 from dlo_drake.perception import vfp_path, vfp_sampling
 from dlo_drake.perception.vfp_config import VfpConfig
@@ -279,3 +280,53 @@ def test_median_is_numpys_median():
         assert np.array_equal(vfp_path._median(values), np.median(values, axis=0))
         values[0] = np.nan
         assert np.array_equal(vfp_path._median(values), np.median(values, axis=0), equal_nan=True)
+
+
+def test_off_frame_is_each_sample_s_test():
+    """The cross-section's samples off the frame: the test of every (u, v) sample exactly,
+    from the rows with an end off it (None where no sample is off), for sections across and
+    along each border and in its corners."""
+    rng = np.random.default_rng(5)
+    offsets = np.arange(-10.0, 10.0 + 1e-9, 0.5)
+    for centre_u, centre_v in ((320.0, 240.0), (3.0, 240.0), (636.5, 100.0), (2.0, 478.0)):
+        points = np.column_stack(
+            [centre_u + rng.normal(0, 4, 200), centre_v + rng.normal(0, 4, 200)]
+        )
+        angle = rng.uniform(0.0, 2.0 * np.pi, 200)
+        u = offsets * np.cos(angle)[:, None] + points[:, 0, None]
+        v = offsets * np.sin(angle)[:, None] + points[:, 1, None]
+        expected = (u < 0.0) | (v < 0.0) | (u > 639.0) | (v > 479.0)
+        outside = vfp_path._off_frame(u, v, (480, 640, 3))
+        assert np.array_equal(np.zeros(u.shape, bool) if outside is None else outside, expected)
+        assert (outside is None) == (centre_u == 320.0)
+
+
+def test_run_ends_bound_the_accumulated_runs():
+    """The run of samples around the middle: the columns strictly between `_run_ends`' left
+    and right are the logical_and.accumulate from the middle each way, for rows all on, all
+    off and mixed."""
+    rng = np.random.default_rng(6)
+    on = rng.random((500, 41)) < 0.9
+    on[0], on[1], on[2, 20] = True, False, False
+    middle = 20
+    inside = np.zeros_like(on)
+    inside[:, middle:] = np.logical_and.accumulate(on[:, middle:], axis=1)
+    inside[:, : middle + 1] = np.logical_and.accumulate(on[:, middle::-1], axis=1)[:, ::-1]
+    right, left = vfp_path._run_ends(on, middle)
+    columns = np.arange(on.shape[1])
+    assert np.array_equal((columns < right[:, None]) & (columns > left[:, None]), inside)
+    assert np.array_equal(right, middle + inside[:, middle:].sum(axis=1))
+    assert np.array_equal(left, middle - inside[:, : middle + 1].sum(axis=1))
+
+
+def test_running_median_is_scipys_median_filter_per_column():
+    """The colours' running median: scipy's 1-D median filter (mode "nearest") of each column
+    exactly, on values with ties, for windows longer than the array too."""
+    rng = np.random.default_rng(7)
+    for count, window in ((400, 15), (37, 9), (5, 13), (2, 3), (1, 7)):
+        for values in (rng.normal(100.0, 30.0, (count, 3)), rng.integers(0, 4, (count, 3)) * 1.0):
+            expected = np.column_stack(
+                [median_filter(column, window, mode="nearest") for column in values.T]
+            )
+            running = vfp_path._running_median(values, window)
+            assert running.flags.c_contiguous and np.array_equal(running, expected)
