@@ -51,7 +51,7 @@ def find_doubt(graph, order, on_bridge, pixels, dlo_mask, image, half_width, con
             )
     widths = mask_half_widths(dlo_mask, path)
     if config.max_width_ratio > 0 and len(path) > 10:
-        median = max(float(np.median(widths)), 1.0)
+        median = max(_median(widths), 1.0)
         wide = (widths > config.max_width_ratio * median + 1.0) & ~ends
         run = _longest_run(wide, arc)
         if run > 4.0 * median + 4.0:
@@ -117,10 +117,11 @@ def _longest_branch(graph, order, ends) -> float:
     """The longest distance, px, from the path to a skeleton node connected to it, of the
     nodes nearest to a path node outside the `ends` (a mask over `order`)."""
     distance, _, sources = dijkstra(graph, indices=order, min_only=True, return_predecessors=True)
-    in_tail = np.zeros(graph.shape[0], bool)
-    in_tail[order[ends]] = True
-    counted = np.isfinite(distance) & (sources >= 0)
-    counted[counted] = ~in_tail[sources[counted]]
+    # A node is reached (finite distance) iff it has a source, a path node; an unreached one's
+    # source (-9999) looks up the last entry, False: one gather instead of masks of masks.
+    inner = np.zeros(graph.shape[0] + 1, bool)
+    inner[order[~ends]] = True
+    counted = inner[np.maximum(sources, -1)]
     return float(distance[counted].max()) if counted.any() else 0.0
 
 
@@ -130,3 +131,11 @@ def _longest_run(flags: np.ndarray, arc: np.ndarray) -> float:
     steps = np.diff(np.concatenate([[False], flags, [False]]).astype(np.int8))
     first, last = np.flatnonzero(steps == 1), np.flatnonzero(steps == -1) - 1
     return float((arc[last] - arc[first]).max()) if first.size else 0.0
+
+
+def _median(values: np.ndarray) -> float:
+    """np.median of the 1-D float `values`, in their dtype, without its checks (~9 us less):
+    the mean of the two middle values (the one, counted twice, for an odd count)."""
+    middle = [(len(values) - 1) // 2, len(values) // 2]
+    low, high = np.partition(values, middle)[middle]
+    return float((low + high) / 2)
