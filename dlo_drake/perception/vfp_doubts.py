@@ -60,7 +60,8 @@ def find_doubt(graph, order, on_bridge, pixels, dlo_mask, image, half_width, con
                 f"over {run:.0f} px of the centreline (max_width_ratio = "
                 f"{config.max_width_ratio}): it may have left the cable"
             )
-    if config.max_bridge_colour_change > 0:
+    # any() first: np.flatnonzero converts the list of flags (~25 us), most paths have no bridge.
+    if config.max_bridge_colour_change > 0 and any(on_bridge):
         for k in np.flatnonzero(on_bridge):
             reason = _bridge_mismatch(k, path, arc, widths, image, config)
             if reason is not None:
