@@ -129,6 +129,8 @@ def _longest_branch(graph, order, ends) -> float:
 def _longest_run(flags: np.ndarray, arc: np.ndarray) -> float:
     """The longest arc length, px, over which `flags` holds without a break (the runs' first
     and last points from the flags' steps: a Python loop over the path costs more)."""
+    if not flags.any():
+        return 0.0  # Most paths: ~20 us less.
     steps = np.diff(np.concatenate([[False], flags, [False]]).astype(np.int8))
     first, last = np.flatnonzero(steps == 1), np.flatnonzero(steps == -1) - 1
     return float((arc[last] - arc[first]).max()) if first.size else 0.0
