@@ -7,12 +7,14 @@ import numpy as np
 def mask_half_widths(dlo_mask: np.ndarray, path: np.ndarray) -> np.ndarray:
     """The mask's half width at each (u, v) path point (rounded to its pixel): the distance
     to the nearest pixel off the mask, px."""
-    pixels = np.rint(path).astype(int)
+    u, v = (path if path.dtype.kind in "iu" else np.rint(path).astype(int)).T
     height, width = dlo_mask.shape
-    u0, v0 = np.maximum(pixels.min(axis=0) - 40, 0)
-    u1, v1 = np.minimum(pixels.max(axis=0) + 41, (width, height))
-    box = np.pad(dlo_mask[v0:v1, u0:u1], 1)
+    u0, v0 = max(int(u.min()) - 40, 0), max(int(v.min()) - 40, 0)
+    u1, v1 = min(int(u.max()) + 41, width), min(int(v.max()) + 41, height)
+    # A zero border around the box (cheaper than np.pad's).
+    box = cv2.copyMakeBorder(dlo_mask[v0:v1, u0:u1], 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
     distance = cv2.distanceTransform(box, cv2.DIST_L2, 3)
-    u = np.clip(pixels[:, 0] - u0 + 1, 0, box.shape[1] - 1)
-    v = np.clip(pixels[:, 1] - v0 + 1, 0, box.shape[0] - 1)
+    # Points off the frame to the box's border (np.clip's checks cost more).
+    u = np.minimum(np.maximum(u - (u0 - 1), 0), box.shape[1] - 1)
+    v = np.minimum(np.maximum(v - (v0 - 1), 0), box.shape[0] - 1)
     return distance[v, u]
