@@ -520,3 +520,78 @@ def test_longest_run_is_the_loop_s():
         for _ in range(20):
             flags = rng.random(count) < share
             assert vfp_doubts._longest_run(flags, arc) == walked(flags, arc)
+
+
+def test_median_is_numpys():
+    """The median width: np.median's value exactly, odd and even counts, ties included."""
+    from dlo_drake.perception import vfp_doubts
+
+    rng = np.random.default_rng(9)
+    for count in (1, 2, 3, 11, 12, 300, 301):
+        for dtype in (np.float32, np.float64):
+            for _ in range(20):
+                values = (rng.integers(1, 30, count) * rng.uniform(0.5, 1.5)).astype(dtype)
+                assert vfp_doubts._median(values) == float(np.median(values))
+
+
+def test_longest_branch_counts_as_the_masks_did():
+    """The longest branch: the distances of the reached nodes whose source is a path node
+    outside the ends, as masked over finite distances and sources, several pieces."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    from dlo_drake.perception import vfp_doubts
+
+    rng = np.random.default_rng(10)
+    for count in (5, 40, 300):
+        for _ in range(20):
+            rows = rng.integers(0, count, 2 * count)
+            cols = (rows + rng.integers(1, 4, 2 * count)) % count
+            keep = rng.random(2 * count) < 0.6
+            lengths = rng.choice([1.0, np.sqrt(2.0), 7.5], 2 * count)[keep]
+            rows, cols = rows[keep], cols[keep]
+            graph = csr_matrix(
+                (np.concatenate([lengths, lengths]), (np.r_[rows, cols], np.r_[cols, rows])),
+                shape=(count, count),
+            )
+            order = rng.permutation(count)[: rng.integers(1, count + 1)]
+            ends = rng.random(len(order)) < 0.3
+            distance, _, sources = dijkstra(
+                graph, indices=order, min_only=True, return_predecessors=True
+            )
+            in_tail = np.zeros(count, bool)
+            in_tail[order[ends]] = True
+            counted = np.isfinite(distance) & (sources >= 0)
+            counted[counted] = ~in_tail[sources[counted]]
+            expected = float(distance[counted].max()) if counted.any() else 0.0
+            assert vfp_doubts._longest_branch(graph, order, ends) == expected
+
+
+def test_mask_half_widths_are_the_padded_box_s():
+    """The half widths: those of the distance transform of the path's box grown by 40 px
+    and padded by np.pad, at rounded and clipped points, off the frame included."""
+    from dlo_drake.perception.vfp_widths import mask_half_widths
+
+    def padded(dlo_mask, path):
+        pixels = np.rint(path).astype(int)
+        height, width = dlo_mask.shape
+        u0, v0 = np.maximum(pixels.min(axis=0) - 40, 0)
+        u1, v1 = np.minimum(pixels.max(axis=0) + 41, (width, height))
+        box = np.pad(dlo_mask[v0:v1, u0:u1], 1)
+        distance = cv2.distanceTransform(box, cv2.DIST_L2, 3)
+        u = np.clip(pixels[:, 0] - u0 + 1, 0, box.shape[1] - 1)
+        v = np.clip(pixels[:, 1] - v0 + 1, 0, box.shape[0] - 1)
+        return distance[v, u]
+
+    rng = np.random.default_rng(11)
+    for _ in range(30):
+        dlo_mask = cv2.dilate((rng.random((120, 160)) < 0.02).astype(np.uint8) * 255, None)
+        for path in (
+            rng.integers(0, (160, 120), (50, 2)),
+            rng.uniform(0, 119, (50, 2)),
+            rng.integers(-90, 250, (50, 2)),
+            rng.uniform(-90.0, 250.0, (3, 2)),
+        ):
+            expected = padded(dlo_mask, path)
+            widths = mask_half_widths(dlo_mask, path)
+            assert widths.dtype == expected.dtype and np.array_equal(widths, expected)
