@@ -51,7 +51,7 @@ def find_doubt(graph, order, on_bridge, pixels, dlo_mask, image, half_width, con
             )
     widths = mask_half_widths(dlo_mask, path)
     if config.max_width_ratio > 0 and len(path) > 10:
-        median = max(float(np.median(widths)), 1.0)
+        median = max(_median(widths), 1.0)
         wide = (widths > config.max_width_ratio * median + 1.0) & ~ends
         run = _longest_run(wide, arc)
         if run > 4.0 * median + 4.0:
@@ -60,7 +60,8 @@ def find_doubt(graph, order, on_bridge, pixels, dlo_mask, image, half_width, con
                 f"over {run:.0f} px of the centreline (max_width_ratio = "
                 f"{config.max_width_ratio}): it may have left the cable"
             )
-    if config.max_bridge_colour_change > 0:
+    # any() first: np.flatnonzero converts the list of flags (~25 us), most paths have no bridge.
+    if config.max_bridge_colour_change > 0 and any(on_bridge):
         for k in np.flatnonzero(on_bridge):
             reason = _bridge_mismatch(k, path, arc, widths, image, config)
             if reason is not None:
@@ -117,16 +118,27 @@ def _longest_branch(graph, order, ends) -> float:
     """The longest distance, px, from the path to a skeleton node connected to it, of the
     nodes nearest to a path node outside the `ends` (a mask over `order`)."""
     distance, _, sources = dijkstra(graph, indices=order, min_only=True, return_predecessors=True)
-    in_tail = np.zeros(graph.shape[0], bool)
-    in_tail[order[ends]] = True
-    counted = np.isfinite(distance) & (sources >= 0)
-    counted[counted] = ~in_tail[sources[counted]]
+    # A node is reached (finite distance) iff it has a source, a path node; an unreached one's
+    # source (-9999) looks up the last entry, False: one gather instead of masks of masks.
+    inner = np.zeros(graph.shape[0] + 1, bool)
+    inner[order[~ends]] = True
+    counted = inner[np.maximum(sources, -1)]
     return float(distance[counted].max()) if counted.any() else 0.0
 
 
 def _longest_run(flags: np.ndarray, arc: np.ndarray) -> float:
     """The longest arc length, px, over which `flags` holds without a break (the runs' first
     and last points from the flags' steps: a Python loop over the path costs more)."""
+    if not flags.any():
+        return 0.0  # Most paths: ~20 us less.
     steps = np.diff(np.concatenate([[False], flags, [False]]).astype(np.int8))
     first, last = np.flatnonzero(steps == 1), np.flatnonzero(steps == -1) - 1
     return float((arc[last] - arc[first]).max()) if first.size else 0.0
+
+
+def _median(values: np.ndarray) -> float:
+    """np.median of the 1-D float `values`, in their dtype, without its checks (~9 us less):
+    the mean of the two middle values (the one, counted twice, for an odd count)."""
+    middle = [(len(values) - 1) // 2, len(values) // 2]
+    low, high = np.partition(values, middle)[middle]
+    return float((low + high) / 2)
