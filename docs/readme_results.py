@@ -220,8 +220,8 @@ def vfp_real(root: Path) -> list[str]:
         f"Of the clean misses, {kinds['beyond_annotated_end']} put point N past the annotated",
         "end on the visible cable (the annotations stop a median",
         f"{offset['median_px']:.1f} px, {offset['median_widths']:.2f} cable widths, short of",
-        f"the visible tip), {kinds['short']} stop short, {kinds['interior']} have interior",
-        "points off.",
+        f"the visible tip), {kinds['short']} stop short, {kinds['interior']}",
+        f"{'has' if kinds['interior'] == 1 else 'have'} interior points off.",
         f"A frame takes {simple['ms_per_stage_median']['total']:.1f} ms there (the median",
         "over the cases, one core; the rendered frames' cost: `benchmarks/vfp_cost.py`).",
     ]
