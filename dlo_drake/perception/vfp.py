@@ -269,7 +269,6 @@ def detect(
     path, gaps = vfp_path.trace(
         skeleton_px, half_width, marker, dlo_mask, gray, table, image, config
     )
-    path = vfp_path.cut_at_frame_border(path, half_width, image.shape)
     path_length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
     lap("path")
     if spacing_px is not None:

@@ -67,7 +67,8 @@ def thin(pieces, config: VfpConfig):
 
 def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, config: VfpConfig):
     """Order the skeleton `pixels` (K, 2) into the centreline from the marker; with a `table`
-    estimate (BGR), cut it where the cable ends (`cut_at_cable_end`).
+    estimate (BGR), cut it where the cable ends (`cut_at_cable_end`); cut it where it runs out
+    of the frame (`cut_at_frame_border`).
 
     Returns (path (M, 2) float, number of gaps bridged on it).
 
@@ -189,7 +190,7 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
         raw = raw[keep]
     gaps = int(sum(on_bridge))
     path = _smooth(_resample(raw, 1.0), config.path_smoothing_px)
-    # Where the cable runs out of view (`vfp.detect` cuts it there) its end is not seen.
+    # Where the cable runs out of view (the path is cut there at the end) its end is not seen.
     out_of_view = len(cut_at_frame_border(path, half_width, image.shape)) < len(path)
     cut = False
     if table is not None and config.cut_at_cable_end:
@@ -206,7 +207,7 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
     if table is not None and config.place_far_end and not cut and not out_of_view:
         path = place_far_end(path, image, table, half_width, config.far_end_inset_widths)
     path = _attach_start(path, marker, image, half_width, config)
-    return path, gaps
+    return cut_at_frame_border(path, half_width, image.shape), gaps
 
 
 def cut_at_frame_border(path: np.ndarray, half_width: float, shape) -> np.ndarray:
