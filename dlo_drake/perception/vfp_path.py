@@ -745,13 +745,12 @@ def place_far_end(path, image, table, half_width: float, inset_widths: float = 0
     if norm < 1.0:
         return path
     direction /= norm
-    table_bgr = _median(colours_at(table, path[stretch]))
-    to_cable = _median(colours_at(image, path[stretch])) - table_bgr
-    if to_cable @ to_cable < 20.0**2:
+    to_cable = _to_cable(image, table, path[stretch])
+    if to_cable is None:
         return path
     steps = np.arange(-reach, reach, 0.25)
     line = path[-1] + steps[:, None] * direction
-    share = (colours_at(image, line) - colours_at(table, line)) @ to_cable / (to_cable @ to_cable)
+    share = _cable_share(image, table, line, to_cable)
     if _median(share[steps < -reach + half_width]) < 0.5:
         return path  # Not on the cable where the search starts.
     below = np.flatnonzero(share < 0.5)
@@ -796,6 +795,26 @@ def _share_darkness(image, table, to_cable, points, reach: float) -> np.ndarray:
     return dark
 
 
+def _to_cable(image, table, points) -> np.ndarray | None:
+    """(3,) the cable's median colour less the `table` estimate's (BGR) at the `points`, or
+    None where under 20 grey levels apart (too faint a cable to measure a share of)."""
+    to_cable = _median(colours_at(image, points)) - _median(colours_at(table, points))
+    return None if to_cable @ to_cable < 20.0**2 else to_cable
+
+
+def _cable_share(image, table, points, to_cable) -> np.ndarray:
+    """(K,) the cable's share of the colour at the `points`: the colour less the `table`
+    estimate's, projected on `to_cable` (`_to_cable`), 1 on the cable and 0 on the table."""
+    difference = colours_at(image, points) - colours_at(table, points)
+    return difference @ to_cable / (to_cable @ to_cable)
+
+
+def _start_fit_skip(half_width: float, config: VfpConfig) -> float:
+    """How much of the path's start the start fit skips, px: `start_fit_skip_px`, and at least
+    a width (a wide cable cut by the marker thins into a fork as long as its half width)."""
+    return max(config.start_fit_skip_px, 2.0 * half_width)
+
+
 def _onto_cable_at_start(path, image, table, half_width: float, config: VfpConfig) -> np.ndarray:
     """The path from where it last leaves the cable near the marker: where a point within
     the start fit's reach (`_attach_start`'s skip and length) past the skip has under half
@@ -804,19 +823,15 @@ def _onto_cable_at_start(path, image, table, half_width: float, config: VfpConfi
     it are dropped. A shadow or an object by the tool that segments with the cable widens its
     mask there and draws the skeleton off the cable, and the start fit off its line."""
     arc = arc_length(path)
-    skip = max(config.start_fit_skip_px, 2.0 * half_width)
+    skip = _start_fit_skip(half_width, config)
     reach = skip + config.start_fit_length_px
     stretch = (arc >= reach) & (arc < reach + 30.0)
     if stretch.sum() < 10:
         return path
-    table_bgr = _median(colours_at(table, path[stretch]))
-    to_cable = _median(colours_at(image, path[stretch])) - table_bgr
-    if to_cable @ to_cable < 20.0**2:
+    to_cable = _to_cable(image, table, path[stretch])
+    if to_cable is None:
         return path
-    lead = np.flatnonzero(arc < reach)
-    share = (colours_at(image, path[lead]) - colours_at(table, path[lead])) @ to_cable
-    share /= to_cable @ to_cable
-    off = np.flatnonzero(share < 0.5)
+    off = np.flatnonzero(_cable_share(image, table, path[arc < reach], to_cable) < 0.5)
     if off.size == 0 or arc[off[-1]] < skip:
         return path  # Off the cable only where the start fit skips the path anyway.
     return path[int(off[-1]) + 1 :]
@@ -836,8 +851,7 @@ def _attach_start(
     kept.
     """
     arc = arc_length(path)
-    # A wide cable cut by the marker thins into a fork as long as its half width: skip it.
-    skip = max(config.start_fit_skip_px, 2.0 * half_width)
+    skip = _start_fit_skip(half_width, config)
     length = config.start_fit_length_px
     window = (arc >= skip) & (arc <= skip + length)
     if window.sum() < 5:

@@ -330,3 +330,24 @@ def test_running_median_is_scipys_median_filter_per_column():
             )
             running = vfp_path._running_median(values, window)
             assert running.flags.c_contiguous and np.array_equal(running, expected)
+
+
+def test_the_cable_share_is_the_colours_fraction_of_the_way_from_the_table_to_the_cable():
+    """`_cable_share` at points whose colour is the table's plus t of the way to the cable's
+    (per column of a drawn ramp) is t, to rounding; `_to_cable` is the cable's colour less the
+    table's, and None for a cable under 20 grey levels from the table."""
+    table_bgr, cable_bgr = np.array([200.0, 190.0, 180.0]), np.array([40.0, 90.0, 160.0])
+    fractions = np.linspace(0.0, 1.0, 101)
+    row = np.round(table_bgr + fractions[:, None] * (cable_bgr - table_bgr)).astype(np.uint8)
+    image = np.repeat(row[None], 5, axis=0)
+    table = np.broadcast_to(table_bgr.astype(np.uint8), image.shape).copy()
+    cable_points = np.column_stack([np.full(9, 100.0), np.arange(9) % 5])
+    to_cable = vfp_path._to_cable(image, table, cable_points)
+    assert np.allclose(to_cable, cable_bgr - table_bgr)
+    points = np.column_stack([np.arange(101.0), np.full(101, 2.0)])
+    share = vfp_path._cable_share(image, table, points, to_cable)
+    # Each channel rounded by at most half a grey level.
+    assert np.allclose(share, fractions, atol=1.0 / np.linalg.norm(cable_bgr - table_bgr))
+    faint = np.repeat(np.round(table_bgr - 10.0).astype(np.uint8)[None, None], 5, axis=0)
+    faint = np.repeat(faint, 101, axis=1)
+    assert vfp_path._to_cable(faint, table, cable_points) is None
