@@ -27,7 +27,11 @@ line K is `k u0 v0 ... u(k-1) v(k-1)`, cable K's centreline in px from one end t
   cable's visible tip lies beyond each annotated end, along the end's tangent (where the
   colour's difference from the table, `table_contrast`, falls to half its median over the
   10 px inside the end), in px and in cable widths (mask area / annotated length); median and
-  10th / 90th percentiles over the cases' far ends (clean mode) whose tip is in the frame.
+  10th / 90th percentiles over the cases' far ends (clean mode) whose tip is in the frame;
+  there also how far the annotated masks reach beyond the annotated end (median), and the
+  annotations' own bound (`inset_ceiling`): the largest share of those ends that point N placed
+  at one inset inside the visible tip, the same for every end, could score good, beside the
+  run's good rate on them.
 - the time per stage: the median over the cases of each stage of `vfp.detect` (its
   `timings`), on one OpenCV thread (one core).
 
@@ -49,6 +53,9 @@ from dlo_drake.perception.vfp_config import load_vfp_config
 from dlo_drake.perception.vfp_segmentation import table_contrast, table_estimate
 
 NUM_POINTS = 10
+# Good: the points' mean and max distance to the annotated polyline and point N's to its far
+# end at most these, px.
+GOOD_MEAN_PX, GOOD_MAX_PX, GOOD_FAR_PX = 2.5, 6.0, 12.0
 MARKER_RADIUS_PX = 12
 MARKER_BEYOND_PX = 4.0
 # Saturated marker colours (BGR) the protocol may paint, by OpenCV hue.
@@ -181,6 +188,38 @@ def tip_beyond_end(image, line: np.ndarray, config) -> float | None:
     return float(steps[below[0]])
 
 
+def mask_end_beyond_end(line: np.ndarray, mask: np.ndarray, width: float) -> float:
+    """How far, px, the annotated `mask` (bool (H, W)) reaches beyond the annotated end
+    `line[-1]` along its tangent, within half the cable's `width` (+ 1 px) of that line."""
+    tangent = end_tangent(line)
+    rows, cols = np.nonzero(mask)
+    offsets = np.column_stack([cols, rows]) - line[-1]
+    along = offsets @ tangent
+    across = np.abs(offsets @ np.array([-tangent[1], tangent[0]]))
+    return float(along[across <= 0.5 * width + 1.0].max())
+
+
+def inset_ceiling(offsets: np.ndarray, widths: np.ndarray) -> dict:
+    """What placing point N at one inset inside the visible tip, the same for every end, could
+    score at best against annotated ends `offsets` px inside their tips (`tip_beyond_end`;
+    cable `widths` px): point N at x px inside the tip is `offset - x` past the annotated end,
+    good for point N when that is at most `GOOD_MAX_PX` (its distance to the polyline) and at
+    least `-GOOD_FAR_PX` (its distance to the far end), the path being exact otherwise. The
+    largest share of the ends over insets in px (0 to 40, 0.25 px steps) and in widths (0 to 6,
+    0.05 steps), with the best inset of each; the annotations' scatter alone bounds it."""
+    best = {}
+    for unit, insets, scale in (
+        ("px", np.arange(0.0, 40.0 + 1e-9, 0.25), np.ones_like(widths)),
+        ("widths", np.arange(0.0, 6.0 + 1e-9, 0.05), widths),
+    ):
+        past = offsets[None, :] - insets[:, None] * scale[None, :]
+        shares = ((past <= GOOD_MAX_PX) & (past >= -GOOD_FAR_PX)).mean(axis=1)
+        k = int(np.argmax(shares))
+        best[f"share_{unit}"] = float(shares[k])
+        best[f"inset_{unit}"] = round(float(insets[k]), 2)
+    return best
+
+
 def miss_kind(errors: dict, line: np.ndarray, tip_px: float | None) -> str:
     """The kind of a returned miss (see the module docstring)."""
     if errors["max_px"] > 15.0:
@@ -223,9 +262,9 @@ def run_case(image, polyline, mask, config, given_mask):
     }
     good = (
         len(result.points_px) == NUM_POINTS
-        and errors["mean_px"] <= 2.5
-        and errors["max_px"] <= 6.0
-        and far <= 12.0
+        and errors["mean_px"] <= GOOD_MEAN_PX
+        and errors["max_px"] <= GOOD_MAX_PX
+        and far <= GOOD_FAR_PX
     )
     outcome = "good" if good else ("wrong" if errors["max_px"] > 15.0 else "miss")
     return outcome, errors, framed, result
@@ -283,7 +322,9 @@ def main():  # noqa: C901  (the benchmark protocol, step by step)
                     record = {
                         "image": image_path.name, "cable": k, "end": end, "mode": mode,
                         "outcome": outcome, "kind": kind, "seconds": elapsed,
-                        "tip_beyond_end_px": tip, "width_px": float(width), **errors,
+                        "tip_beyond_end_px": tip,
+                        "mask_beyond_end_px": mask_end_beyond_end(line, mask, width),
+                        "width_px": float(width), **errors,
                     }  # fmt: skip
                     records.append(record)
                     if isinstance(result, vfp.VfpResult):
@@ -351,7 +392,8 @@ def main():  # noqa: C901  (the benchmark protocol, step by step)
     # The annotation convention: the visible tip beyond the annotated end (clean photos).
     ends = [r for r in records if r["mode"] == "clean" and r["tip_beyond_end_px"] is not None]
     offsets = np.array([r["tip_beyond_end_px"] for r in ends])
-    widths = offsets / np.array([r["width_px"] for r in ends])
+    cable_widths = np.array([r["width_px"] for r in ends])
+    widths = offsets / cable_widths
     summary["annotation_end_offset"] = {
         "ends": len(ends),
         **{
@@ -360,6 +402,17 @@ def main():  # noqa: C901  (the benchmark protocol, step by step)
             for name, q in (("p10", 10), ("median", 50), ("p90", 90))
         },
     }
+    # Where the annotated masks end: with the annotations, or at the visible tips.
+    summary["annotation_end_offset"]["mask_beyond_end_median_px"] = (
+        float(np.median([r["mask_beyond_end_px"] for r in ends])) if ends else None
+    )
+    # The annotations' own bound on a tip-placed point N, against the run's good rate there.
+    summary["annotation_end_offset"]["inset_ceiling"] = (
+        inset_ceiling(offsets, cable_widths) if ends else None
+    )
+    summary["annotation_end_offset"]["good_rate_there"] = (
+        sum(r["outcome"] == "good" for r in ends) / len(ends) if ends else None
+    )
     summary["ms_per_stage_median"] = {
         stage: float(np.median(times) * 1e3) for stage, times in stage_times.items()
     }
@@ -397,6 +450,17 @@ def main():  # noqa: C901  (the benchmark protocol, step by step)
             f"visible tip beyond the annotated end ({offset['ends']} ends): median "
             f"{offset['median_px']:.1f} px ({offset['median_widths']:.2f} widths), p10/p90 "
             f"{offset['p10_px']:.1f}/{offset['p90_px']:.1f} px"
+        )
+        print(
+            f"  the annotated masks reach a median {offset['mask_beyond_end_median_px']:.1f} px "
+            "beyond the annotated end there (they end with the annotations)"
+        )
+        ceiling = offset["inset_ceiling"]
+        print(
+            f"  one inset for every end puts point N good at best on {ceiling['share_px']:.1%} "
+            f"of them ({ceiling['inset_px']:.2f} px; {ceiling['share_widths']:.1%} at "
+            f"{ceiling['inset_widths']:.2f} widths); this run: {offset['good_rate_there']:.1%} "
+            "good there"
         )
     print(f"results: {out}" + (f", misses: {sheet}" if misses else ""))
 

@@ -1,6 +1,7 @@
 """benchmarks/vfp_real.py, the real-photo protocol, on a folder of rendered photos annotated in
 its format: the true centreline scores every case good, an annotation off the cable none."""
 
+import importlib.util
 import json
 import subprocess
 import sys
@@ -75,3 +76,35 @@ def test_an_annotation_off_the_cable_scores_no_case_good(tmp_path):
         assert results[mode]["good_rate"] == 0.0
         assert results[mode]["misses_by_kind"]["interior"] == results[mode]["cases"] == 4
     assert (tmp_path / "results.misses.png").exists()
+
+
+def _benchmark_module():
+    spec = importlib.util.spec_from_file_location("vfp_real", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_inset_ceiling_is_the_best_share_of_ends_in_the_good_window():
+    """Point N x px inside the tip is good for an annotated end o px inside it when
+    -12 <= o - x <= 6: ends spread over 18 px fit one inset, over 19 px not all do; ends at
+    a fixed number of widths fit one inset in widths, not one in px."""
+    ceiling = _benchmark_module().inset_ceiling
+    widths = np.full(3, 7.0)
+    spread = ceiling(np.array([0.0, 9.0, 18.0]), widths)
+    assert spread["share_px"] == 1.0 and spread["inset_px"] == 12.0
+    assert ceiling(np.array([0.0, 9.0, 19.0]), widths)["share_px"] == pytest.approx(2 / 3)
+    scaled = ceiling(np.array([10.0, 20.0, 40.0]), np.array([5.0, 10.0, 20.0]))
+    assert scaled["share_px"] == pytest.approx(2 / 3)
+    assert scaled["share_widths"] == 1.0
+    assert 2.0 - 6.0 / 20.0 <= scaled["inset_widths"] <= 2.0 + 12.0 / 20.0
+
+
+def test_the_mask_end_is_measured_along_the_end_tangent_near_the_line():
+    """A band 7 px wide along a horizontal line ending at u = 50 that reaches u = 58, and a
+    blob off to the side farther on (not the cable's end): 8 px beyond the end."""
+    mask = np.zeros((60, 100), bool)
+    mask[27:34, 10:59] = True
+    mask[0:5, 80:90] = True
+    line = np.array([[10.0, 30.0], [30.0, 30.0], [50.0, 30.0]])
+    assert _benchmark_module().mask_end_beyond_end(line, mask, 7.0) == 8.0
