@@ -31,7 +31,7 @@ line K is `k u0 v0 ... u(k-1) v(k-1)`, cable K's centreline in px from one end t
   there also how far the annotated masks reach beyond the annotated end (median), and the
   annotations' own bound (`inset_ceiling`): the largest share of those ends that point N placed
   at one inset inside the visible tip, the same for every end, could score good, beside the
-  run's good rate on them.
+  run's good rate on them, and the clean good rate that bound allows (every other case good).
 - the time per stage: the median over the cases of each stage of `vfp.detect` (its
   `timings`), on one OpenCV thread (one core).
 
@@ -402,17 +402,23 @@ def main():  # noqa: C901  (the benchmark protocol, step by step)
             for name, q in (("p10", 10), ("median", 50), ("p90", 90))
         },
     }
-    # Where the annotated masks end: with the annotations, or at the visible tips.
-    summary["annotation_end_offset"]["mask_beyond_end_median_px"] = (
-        float(np.median([r["mask_beyond_end_px"] for r in ends])) if ends else None
-    )
-    # The annotations' own bound on a tip-placed point N, against the run's good rate there.
-    summary["annotation_end_offset"]["inset_ceiling"] = (
-        inset_ceiling(offsets, cable_widths) if ends else None
-    )
-    summary["annotation_end_offset"]["good_rate_there"] = (
-        sum(r["outcome"] == "good" for r in ends) / len(ends) if ends else None
-    )
+    if ends:
+        ceiling = inset_ceiling(offsets, cable_widths)
+        clean_cases = summary["clean"]["cases"]
+        summary["annotation_end_offset"].update(
+            {
+                # Where the annotated masks end: with the annotations, or at the visible tips.
+                "mask_beyond_end_median_px": float(
+                    np.median([r["mask_beyond_end_px"] for r in ends])
+                ),
+                # The annotations' own bound on a tip-placed point N, and the run's rate there.
+                "inset_ceiling": ceiling,
+                "good_rate_there": sum(r["outcome"] == "good" for r in ends) / len(ends),
+                # The clean good rate at best: that bound there, every other case good.
+                "clean_good_rate_bound": (ceiling["share_px"] * len(ends) + clean_cases - len(ends))
+                / clean_cases,
+            }
+        )
     summary["ms_per_stage_median"] = {
         stage: float(np.median(times) * 1e3) for stage, times in stage_times.items()
     }
@@ -460,7 +466,7 @@ def main():  # noqa: C901  (the benchmark protocol, step by step)
             f"  one inset for every end puts point N good at best on {ceiling['share_px']:.1%} "
             f"of them ({ceiling['inset_px']:.2f} px; {ceiling['share_widths']:.1%} at "
             f"{ceiling['inset_widths']:.2f} widths); this run: {offset['good_rate_there']:.1%} "
-            "good there"
+            f"good there; the clean good rate at best {offset['clean_good_rate_bound']:.1%}"
         )
     print(f"results: {out}" + (f", misses: {sheet}" if misses else ""))
 
