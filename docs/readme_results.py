@@ -222,6 +222,7 @@ def vfp_real(root: Path) -> list[str]:
         f"{offset['median_px']:.1f} px, {offset['median_widths']:.2f} cable widths, short of",
         f"the visible tip), {kinds['short']} stop short, {kinds['interior']}",
         f"{'has' if kinds['interior'] == 1 else 'have'} interior points off.",
+        *_annotation_bound(offset),
         f"A frame takes {simple['ms_per_stage_median']['total']:.1f} ms there (the median",
         "over the cases, one core; the rendered frames' cost: `benchmarks/vfp_cost.py`).",
     ]
@@ -250,6 +251,22 @@ def vfp_real(root: Path) -> list[str]:
             f"{rates(hard['clean'])}."
         )
     return text
+
+
+def _annotation_bound(offset: dict) -> list[str]:
+    """The annotations' own bound on the clean good rate (`vfp_real.py`'s `inset_ceiling`)."""
+    if "inset_ceiling" not in offset:
+        return []
+    ceiling = offset["inset_ceiling"]
+    return [
+        "The annotated ends scatter more than the benchmark's window for point N (6 px past,",
+        "12 px short of them): one inset inside the visible tip meets at best",
+        f"{ceiling['share_px']:.1%} of the {offset['ends']} ends whose tip is in view",
+        f"({ceiling['inset_px']:.1f} px), so the clean good rate is at most",
+        f"{offset['clean_good_rate_bound']:.1%} for a point N placed from the tip (the annotated",
+        f"masks end with the annotations, a median {offset['mask_beyond_end_median_px']:.1f} px",
+        "past them: `--mask` inherits their ends).",
+    ]
 
 
 def iiwa_camera(root: Path) -> list[str]:
