@@ -15,17 +15,25 @@ truth. Pipelines, side by side on the same frames:
 - skimage: the same pipeline with its thinning swapped for skimage.morphology.skeletonize
   (also per piece).
 
-The pipelines run interleaved, call by call, on one OpenCV thread.
+The pipelines run interleaved, call by call, on one OpenCV thread. With `--photos DIR` (a
+folder of annotated photos in vfp_real.py's format) also on real frames: each photo's first
+case, its marker painted as vfp_real.py paints it, spacing free, the default pipeline beside
+the scikit-image one (the point error against the annotated centreline; a raised `VfpError`
+is counted, its call not timed).
 
-    .venv/bin/python benchmarks/vfp_cost.py [--repeats 30] [--json OUT]  (scikit-image: .[bench])
+    .venv/bin/python benchmarks/vfp_cost.py [--repeats 30] [--photos DIR] [--json OUT]
+        (scikit-image: .[bench])
 """
 
 import argparse
+import dataclasses
 import json
+import sys
 from pathlib import Path
 
 import cv2
 import numpy as np
+import vfp_real
 from skimage.morphology import skeletonize
 
 from dlo_drake.perception import vfp, vfp_path
@@ -75,13 +83,18 @@ CONFIGS = {
 }
 
 
-def detect(pipeline, frame, spacing):
-    """One call of `pipeline` on `frame`."""
+def detect(pipeline, frame, spacing, marker_ranges=None):
+    """One call of `pipeline` on `frame` (a rendered frame or an image), with the marker's
+    `marker_ranges` (HSV) when given."""
     original = vfp_path.thin
     if pipeline == "skimage":
         vfp_path.thin = skimage_thin
+    config = CONFIGS[pipeline]
+    if marker_ranges is not None:
+        config = dataclasses.replace(config, marker_hsv_ranges=marker_ranges)
+    image = frame if isinstance(frame, np.ndarray) else frame.image
     try:
-        return vfp.detect(frame.image, NUM_POINTS, spacing, CONFIGS[pipeline])
+        return vfp.detect(image, NUM_POINTS, spacing, config)
     finally:
         vfp_path.thin = original
 
@@ -105,59 +118,107 @@ def run(size, repeats):
     return {p: (timings[p], np.array(errors[p])) for p in PIPELINES}
 
 
+def run_photos(folder: Path, repeats: int):
+    """`run`'s result on real photos (`vfp_real.first_cases`), the pipelines of
+    `PHOTO_PIPELINES` interleaved call by call, spacing free; the error is each point's
+    distance to the annotated centreline. Also {pipeline: the number of frames it raised a
+    `VfpError` on} (those are not timed)."""
+    timings = {pipeline: [] for pipeline in PHOTO_PIPELINES}
+    errors = {pipeline: [] for pipeline in PHOTO_PIPELINES}
+    raised = dict.fromkeys(PHOTO_PIPELINES, 0)
+    for image, polyline, ranges in vfp_real.first_cases(folder):
+        returned = []
+        for pipeline in PHOTO_PIPELINES:
+            try:
+                result = detect(pipeline, image, None, ranges)  # Warm-up, and the points.
+            except vfp.VfpError:
+                raised[pipeline] += 1
+                continue
+            distance = vfp_real.polyline_distance(result.points_px, polyline)
+            errors[pipeline].append((distance.mean(), distance.max()))
+            returned.append(pipeline)
+        for _ in range(repeats):
+            for pipeline in returned:
+                timings[pipeline].append(detect(pipeline, image, None, ranges).timings)
+    measured = {p: (timings[p], np.array(errors[p]).reshape(-1, 2)) for p in PHOTO_PIPELINES}
+    return measured, raised
+
+
 STAGES = ("marker", "segmentation", "thinning", "path", "sampling", "total")
 PIPELINES = ("guo_hall", "background", "zhang_suen", "skimage")
+# On real photos: the default and the scikit-image pipeline (the grey "background" one finds
+# no coloured or light cable).
+PHOTO_PIPELINES = ("guo_hall", "skimage")
 
 
-def measure(repeats: int) -> dict:
+def measure(repeats: int, photos: Path | None = None) -> dict:
     """{size: {pipeline: {"ms": {stage: [median, p99]}, "error_px": [mean, max]}}} over the
     8 frames of each size, `repeats` calls each, on one OpenCV thread (one core; the previous
-    setting is restored); plus the OpenCV version and threads."""
+    setting is restored); plus the OpenCV version and threads. With `photos`, also
+    "photos FOLDER" (`run_photos`), with "frames" and "raised" per pipeline."""
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
     try:
-        return _measure(repeats)
+        return _measure(repeats, photos)
     finally:
         cv2.setNumThreads(threads)
 
 
-def _measure(repeats: int) -> dict:
+def _measure(repeats: int, photos: Path | None) -> dict:
     results = {"opencv": cv2.__version__, "threads": cv2.getNumThreads(), "repeats": repeats}
     for size in SIZES:
-        results[size] = {}
-        measured = run(size, repeats)
-        for pipeline in PIPELINES:
-            timings, errors = measured[pipeline]
-            results[size][pipeline] = {
-                "ms": {
-                    stage: [
-                        float(np.median([t[stage] for t in timings]) * 1e3),
-                        float(np.percentile([t[stage] for t in timings], 99) * 1e3),
-                    ]
-                    for stage in STAGES
-                },
-                "error_px": [float(errors[:, 0].mean()), float(errors[:, 1].max())],
-            }
+        results[size] = _summary(run(size, repeats), PIPELINES)
+    if photos is not None:
+        measured, raised = run_photos(photos, repeats)
+        results[f"photos {photos.name}"] = _summary(measured, PHOTO_PIPELINES)
+        for pipeline in PHOTO_PIPELINES:
+            row = results[f"photos {photos.name}"][pipeline]
+            row["frames"] = len(measured[pipeline][1])
+            row["raised"] = raised[pipeline]
     return results
+
+
+def _summary(measured: dict, pipelines) -> dict:
+    """{pipeline: {"ms": {stage: [median, p99]}, "error_px": [mean, max]}} of `run`'s result."""
+    summary = {}
+    for pipeline in pipelines:
+        timings, errors = measured[pipeline]
+        summary[pipeline] = {
+            "ms": {
+                stage: [
+                    float(np.median([t[stage] for t in timings]) * 1e3),
+                    float(np.percentile([t[stage] for t in timings], 99) * 1e3),
+                ]
+                for stage in STAGES
+            },
+            "error_px": [float(errors[:, 0].mean()), float(errors[:, 1].max())],
+        }
+    return summary
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=30, help="calls per frame (8 frames)")
+    parser.add_argument("--photos", type=Path, help="also a folder of annotated photos")
     parser.add_argument("--json", type=Path, help="write the results here")
     args = parser.parse_args()
-    results = measure(args.repeats)
-    for size in SIZES:
-        median_ms = results[size]["guo_hall"]["ms"]["total"][0]
-        results[size]["frames_per_s"] = 1e3 / median_ms
+    if args.photos is not None and not vfp_real.first_cases(args.photos):
+        sys.exit(f"vfp_cost.py: --photos {args.photos}: no annotated photo with a case there")
+    results = measure(args.repeats, args.photos)
+    sets = [(size, PIPELINES) for size in SIZES]
+    if args.photos is not None:
+        sets.append((f"photos {args.photos.name}", PHOTO_PIPELINES))
+    for name, _ in sets:
+        median_ms = results[name]["guo_hall"]["ms"]["total"][0]
+        results[name]["frames_per_s"] = 1e3 / median_ms
     if args.json is not None:
         args.json.write_text(json.dumps(results, indent=2) + "\n")
     print(f"OpenCV {results['opencv']}, {results['threads']} threads")
-    for size in SIZES:
-        print(f"\n{size}: ms per frame, median / p99 over {8 * args.repeats} calls")
+    for name, pipelines in sets:
+        print(f"\n{name}: ms per frame, median / p99 ({args.repeats} calls a frame)")
         print(f"{'pipeline':<11}" + "".join(f"{s:>16}" for s in STAGES) + "   err mean/max px")
-        for pipeline in PIPELINES:
-            row = results[size][pipeline]
+        for pipeline in pipelines:
+            row = results[name][pipeline]
             cells = [f"{row['ms'][stage][0]:7.2f} /{row['ms'][stage][1]:6.2f}" for stage in STAGES]
             error = row["error_px"]
             print(

@@ -50,25 +50,12 @@ def revision_vfp(revision: str, folder: Path):
 
 
 def photo_calls(folder: Path) -> list[tuple]:
-    """[(image, spacing None, config)]: each annotated photo's first case, end 0, its marker
-    painted as vfp_real.py paints it."""
-    calls = []
-    for image_path in sorted(folder.glob("*.jpg")):
-        photo = cv2.imread(str(image_path))
-        cables = vfp_real.load_cables(image_path)
-        chosen = vfp_real.cases(cables)
-        if not chosen:
-            continue
-        polyline, mask = cables[chosen[0]]
-        tangent = (polyline[0] - polyline[1]) / np.linalg.norm(polyline[0] - polyline[1])
-        centre = polyline[0] + vfp_real.MARKER_BEYOND_PX * tangent
-        _, bgr = vfp_real.marker_colour(photo, mask)
-        cv2.circle(
-            photo, tuple(int(round(c * 16)) for c in centre), vfp_real.MARKER_RADIUS_PX * 16, bgr,
-            -1, cv2.LINE_AA, shift=4,
-        )  # fmt: skip
-        calls.append((photo, None, vfp.VfpConfig(marker_hsv_ranges=vfp_real.marker_ranges(bgr))))
-    return calls
+    """[(image, spacing None, config)]: each annotated photo's first case (vfp_real.py's
+    `first_cases`, its marker painted as vfp_real.py paints it)."""
+    return [
+        (image, None, vfp.VfpConfig(marker_hsv_ranges=ranges))
+        for image, _polyline, ranges in vfp_real.first_cases(folder)
+    ]
 
 
 def points(module, image, spacing, config):

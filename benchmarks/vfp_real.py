@@ -234,8 +234,10 @@ def miss_kind(errors: dict, line: np.ndarray, tip_px: float | None) -> str:
     return "beyond_annotated_end" if along <= tip_px + 3.0 else "beyond_visible_end"
 
 
-def run_case(image, polyline, mask, config, given_mask):
-    """(outcome, errors dict, result or error) of one marked end."""
+def paint_marker(image: np.ndarray, polyline: np.ndarray, mask: np.ndarray):
+    """(a copy of `image` with the marked tool painted at `polyline`'s first end, the VFP's
+    `marker_hsv_ranges` for its colour): a disc of `MARKER_RADIUS_PX` centred
+    `MARKER_BEYOND_PX` beyond the end along its tangent, of `marker_colour`'s colour."""
     tangent = polyline[0] - polyline[1]
     tangent /= np.linalg.norm(tangent)
     centre = polyline[0] + MARKER_BEYOND_PX * tangent
@@ -245,7 +247,27 @@ def run_case(image, polyline, mask, config, given_mask):
         framed, tuple(int(round(c * 16)) for c in centre), MARKER_RADIUS_PX * 16, bgr, -1,
         cv2.LINE_AA, shift=4,
     )  # fmt: skip
-    config = vfp.VfpConfig(**{**vars(config), "marker_hsv_ranges": marker_ranges(bgr)})
+    return framed, marker_ranges(bgr)
+
+
+def first_cases(folder: Path) -> list[tuple]:
+    """[(photo with its marker painted, annotated polyline, marker HSV ranges)]: each
+    annotated photo's first case, end 0, in cluttered mode (the photo as it is)."""
+    out = []
+    for image_path in sorted(folder.glob("*.jpg")):
+        cables = load_cables(image_path)
+        chosen = cases(cables)
+        if chosen:
+            polyline, mask = cables[chosen[0]]
+            framed, ranges = paint_marker(cv2.imread(str(image_path)), polyline, mask)
+            out.append((framed, polyline, ranges))
+    return out
+
+
+def run_case(image, polyline, mask, config, given_mask):
+    """(outcome, errors dict, result or error) of one marked end."""
+    framed, ranges = paint_marker(image, polyline, mask)
+    config = vfp.VfpConfig(**{**vars(config), "marker_hsv_ranges": ranges})
     try:
         result = vfp.detect(framed, NUM_POINTS, None, config, dlo_mask=given_mask)
     except vfp.VfpError as error:

@@ -180,15 +180,22 @@ def vfp_cost(root: Path) -> list[str]:
             f"{ours:.2f} ms ({1e3 / ours:.0f} frames/s; scikit-image's thinning {skimage:.2f} ms)"
         )
 
+    photos = [name for name in figures if name.startswith("photos ")]
+    option = " --photos DIR" if photos else ""
     text = [
-        "- `.venv/bin/python benchmarks/vfp_cost.py --json benchmarks/vfp_cost.json`: the VFP "
-        f"per frame on one core, the median on rendered frames: 640x480 {per_frame('640x480')}, "
-        f"1280x720 {per_frame('1280x720')}",
+        f"- `.venv/bin/python benchmarks/vfp_cost.py{option} --json benchmarks/vfp_cost.json`: "
+        "the VFP per frame on one core, the median on rendered frames: 640x480 "
+        f"{per_frame('640x480')}, 1280x720 {per_frame('1280x720')}",
     ]
     if "640x480_busy" in figures:
         text.append(
             f"and 640x480 with a gradient, a shadow, the table's edge and two blobs "
             f"{per_frame('640x480_busy')}"
+        )
+    for name in photos:
+        text[-1] += (
+            f"; on {figures[name]['guo_hall']['frames']} real 640x480 photos (`--photos DIR`: "
+            f"each photo's first marked cable end, spacing free) {per_frame(name)}"
         )
     text.append("(target 100 frames/s at 640x480).")
     return text
