@@ -134,6 +134,10 @@ class ControllerConfig:
     # Gain of the online Broyden correction of the Jacobian while on one target, in [0, 1]
     # (dlo_drake.control.jacobian_correction); 0 is the paper's controller.
     broyden_rate: float = 0.5
+    # Keep the grippers at most this fraction of the DLO's length apart (the OCP's separation
+    # limit, not the paper's): a real cable pulled taut strains it, the clamps and the arms.
+    # In (0, 1]; 0: no limit (the paper's OCP).
+    max_separation: float = 0.0
     # With a shape source that says when each shape was measured (!GroundTruth {latency}):
     # predict the shape now from it (docs/method.md 3.5); false is the paper's controller.
     compensate_latency: bool = True
@@ -434,6 +438,9 @@ def validate(scenario: Scenario, where: str = "scenario") -> None:  # noqa: C901
     rate = scenario.controller.broyden_rate
     if not (math.isfinite(rate) and 0.0 <= rate <= 1.0):
         fail("controller.broyden_rate", "a number in [0, 1]", rate)
+    separation = scenario.controller.max_separation
+    if not (math.isfinite(separation) and 0.0 <= separation <= 1.0):
+        fail("controller.max_separation", "a fraction of the DLO's length in [0, 1]", separation)
     positive("controller.intermediary_tolerance", scenario.controller.intermediary_tolerance)
     for key in ("iterations_per_intermediary", "budget_per_shape"):
         if getattr(scenario.controller, key) < 1:

@@ -87,6 +87,8 @@ def test_exponent_without_a_dot_is_a_number(tmp_path):
         ("{controller: {period: 0}}", "controller.period"),
         ("{controller: {cost: sum_of_norms, solver: osqp}}", "controller.solver"),
         ("{controller: {broyden_rate: 2}}", "controller.broyden_rate"),
+        ("{controller: {max_separation: 1.5}}", "controller.max_separation"),
+        ("{controller: {max_separation: -0.1}}", "controller.max_separation"),
         ("{controller: {max_linear_speed: [1, 2]}}", "controller.max_linear_speed"),
         ("{task: {desired: {family: Z}}}", "task.desired.family"),
         ("{task: {initial: {position: [1]}}}", "task.initial.position"),

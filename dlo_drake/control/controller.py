@@ -73,6 +73,9 @@ class ShapeController(LeafSystem):
         rigidity_decay: k of the Jacobian in 1/m.
         broyden_rate: gain of the online Jacobian correction (control.jacobian_correction);
             0 is the paper's controller.
+        max_separation_m: keep the grippers at most this far apart, m (control.ocp's
+            separation limit: a cable pulled taut strains it, the clamps and the arms); 0: no
+            limit (the paper's controller).
         compensate_latency: declare the input ``shape_time`` (s on the diagram's clock, when
             ``dlo_points`` was measured) and predict the shape now from it: the points plus
             the Jacobian times the gripper motion since (docs/method.md section 3.5); the
@@ -91,6 +94,7 @@ class ShapeController(LeafSystem):
         solver: str = "clarabel",
         rigidity_decay: float = 1.0,
         broyden_rate: float = 0.0,
+        max_separation_m: float = 0.0,
         compensate_latency: bool = False,
     ):
         super().__init__()
@@ -99,7 +103,9 @@ class ShapeController(LeafSystem):
         self._rigidity_decay = rigidity_decay
         self._broyden_rate = broyden_rate
         speed_limits = np.array([max_linear_speed, max_linear_speed, max_angular_speed] * 2)
-        self._problem = ShapeControlProblem(num_points, speed_limits * period, cost, solver)
+        self._problem = ShapeControlProblem(
+            num_points, speed_limits * period, cost, solver, max_separation_m
+        )
         self._points_port = self.DeclareVectorInputPort("dlo_points", 2 * num_points)
         self._poses_port = self.DeclareVectorInputPort("gripper_poses", 6)
         self._target_port = self.DeclareVectorInputPort("target_points", 2 * num_points)
@@ -189,7 +195,9 @@ class ShapeController(LeafSystem):
         jacobian = correction + diminishing_rigidity_jacobian(
             points.reshape(-1, 2), poses, self._segment_length, self._rigidity_decay
         )
-        solution = self._problem.solve(points.reshape(-1, 2), target.reshape(-1, 2), jacobian)
+        solution = self._problem.solve(
+            points.reshape(-1, 2), target.reshape(-1, 2), jacobian, poses
+        )
         command.SetFromVector(solution.step / self._period)
         status.solve_time_s = solution.solve_time_s
         status.success = float(solution.success)

@@ -5,8 +5,12 @@ Each control iteration, with current points c, target shape c^kappa and Jacobian
     sum-of-norms (the paper's, an SOCP):  min_dr  sum_n || c^kappa_n - (c_n + J_n dr) ||
     squared (a QP):                       min_dr  sum_n || c^kappa_n - (c_n + J_n dr) ||^2
     subject to                            |dr_i| <= v_i dt
+    and, with a separation limit D (m):   u . (dp2 - dp1) <= max(D - s, -v_lin dt)
 
 dr = (dx1, dy1, dphi1, dx2, dy2, dphi2) is the gripper motion over one control period (m, rad).
+The separation limit (not the paper's) keeps the grippers from pulling the cable taut: s is
+their distance now, u the unit vector from gripper 1 to gripper 2 and dp_m their steps
+(`separation_constraint`).
 The program is built once with Drake `MathematicalProgram` and its coefficients are updated in
 place each iteration (cheaper than building it again; see benchmarks/).
 """
@@ -55,6 +59,26 @@ class OcpSolution:
     solve_time_s: float
 
 
+def separation_constraint(poses: np.ndarray, max_separation_m: float, linear_bound: float):
+    """(a (1, 6), upper bound): the linear constraint a . dr <= bound that keeps the grippers'
+    distance s (their `poses` [x1, y1, phi1, x2, y2, phi2], m and rad) from growing past
+    `max_separation_m` over a step dr: along u, the unit vector from gripper 1 to gripper 2,
+    the step's change of their distance, u . (dp2 - dp1), is at most max_separation_m - s.
+    Past the limit (a start with the cable straight, a sideways step's second-order growth
+    |dp_perp|^2 / (2 s) at the limit) it asks for at most `linear_bound` (v_lin dt, m) back
+    per step: always feasible within the step bounds, which allow twice that.
+
+    A first-order model of the distance: a step sideways of u lengthens it by its square over
+    2 s (under 0.1 mm for 1 cm steps 0.7 m apart), which the next step takes back."""
+    separation = poses[3:5] - poses[0:2]
+    distance = float(np.linalg.norm(separation))
+    if distance == 0.0:
+        return np.zeros((1, 6)), np.inf
+    u = separation / distance
+    row = np.array([[-u[0], -u[1], 0.0, u[0], u[1], 0.0]])
+    return row, max(max_separation_m - distance, -linear_bound)
+
+
 class ShapeControlProblem:
     """The OCP for N points, built once; `solve` updates its coefficients and solves it.
 
@@ -63,6 +87,8 @@ class ShapeControlProblem:
         step_bounds: (6,) the bounds v_i dt on |dr_i|, in m and rad (> 0).
         cost: "sum_of_norms" (the paper's SOCP) or "squared" (a QP).
         solver: "clarabel" (both costs), "scs" (both) or "osqp" (squared only).
+        max_separation_m: D, the grippers' largest distance, m (`separation_constraint`);
+            0: no limit (the paper's OCP).
     """
 
     def __init__(
@@ -71,6 +97,7 @@ class ShapeControlProblem:
         step_bounds: np.ndarray,
         cost: str = "sum_of_norms",
         solver: str = "clarabel",
+        max_separation_m: float = 0.0,
     ):
         step_bounds = np.asarray(step_bounds, dtype=float)
         if step_bounds.shape != (6,) or not np.all(np.isfinite(step_bounds) & (step_bounds > 0)):
@@ -97,6 +124,14 @@ class ShapeControlProblem:
         self._prog = MathematicalProgram()
         self._step = self._prog.NewContinuousVariables(6, "dr")
         self._prog.AddBoundingBoxConstraint(-step_bounds, step_bounds, self._step)
+        if not (np.isfinite(max_separation_m) and max_separation_m >= 0):
+            raise ValueError(f"max_separation_m must be finite and >= 0, got {max_separation_m}")
+        self._max_separation_m = float(max_separation_m)
+        self._separation = None
+        if self._max_separation_m > 0:
+            self._separation = self._prog.AddLinearConstraint(
+                np.zeros((1, 6)), [-np.inf], [np.inf], self._step
+            ).evaluator()
         if cost == "sum_of_norms":
             self._norms = self._prog.NewContinuousVariables(num_points, "t")
             self._prog.AddLinearCost(np.ones(num_points), self._norms)
@@ -119,14 +154,28 @@ class ShapeControlProblem:
         """The underlying program (for inspection and tests)."""
         return self._prog
 
-    def solve(self, points: np.ndarray, target: np.ndarray, jacobian: np.ndarray) -> OcpSolution:
+    def solve(
+        self,
+        points: np.ndarray,
+        target: np.ndarray,
+        jacobian: np.ndarray,
+        poses: np.ndarray | None = None,
+    ) -> OcpSolution:
         """Solve for the gripper motion that best moves `points` towards `target`.
 
         Args:
             points: c, (N, 2) in m.
             target: c^kappa, (N, 2) in m.
             jacobian: J, (2N, 6).
+            poses: the gripper poses now, (6,) in m and rad: needed with a separation limit.
         """
+        if self._separation is not None:
+            if poses is None:
+                raise ValueError("a separation limit needs the gripper poses")
+            row, bound = separation_constraint(
+                np.asarray(poses, dtype=float), self._max_separation_m, self._step_bounds[0]
+            )
+            self._separation.UpdateCoefficients(row, [-np.inf], [bound])
         error = (np.asarray(target) - np.asarray(points)).reshape(-1)  # (2N,)
         if self._cost == "sum_of_norms":
             cone_b = np.zeros(3)

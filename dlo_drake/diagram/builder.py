@@ -167,6 +167,7 @@ def _add_planner_and_controller(
             solver=control.solver,
             rigidity_decay=control.rigidity_decay,
             broyden_rate=control.broyden_rate,
+            max_separation_m=control.max_separation * params.length,
             compensate_latency=timed_shapes and control.compensate_latency,
         ),
     )
