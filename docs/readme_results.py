@@ -24,6 +24,8 @@ END = "<!-- results:end -->"
 TABLES = "docs/results/tables"
 WIDTH = 100  # README.md's line length
 PAPER = "--override '{controller: {broyden_rate: 0.0}}'"
+SEPARATION = "--override '{controller: {max_separation: 0.98}}'"
+SEPARATION_PAPER = "--override '{controller: {max_separation: 0.98, broyden_rate: 0.0}}'"
 
 
 class ResultsError(Exception):
@@ -508,6 +510,7 @@ def multibody(root: Path) -> list[str]:
         "[docs/results/multibody/plants.md](docs/results/multibody/plants.md) sets both plants "
         "side by side.",
     ]
+    text += _separation_limit(root)
     if hardware:
         text.append(
             "  The paper's section 7 on the cable (L = 350 mm, d = 9 mm, threshold 10 mm, "
@@ -516,6 +519,25 @@ def multibody(root: Path) -> list[str]:
             f"{_outcomes(hardware)}; through the camera see plants.md."
         )
     return text
+
+
+def _separation_limit(root: Path) -> list[str]:
+    """The cable's tables with the grippers kept at most 0.98 L apart (docs/method.md 3.1)."""
+    ours = _json(root, f"{TABLES}/multibody_separation/summaries.json")
+    if ours is None:
+        return []
+    command = _table_command("multibody.yaml", "multibody_separation", SEPARATION, root)
+    lines = [
+        f"  With the separation limit ({command}: the grippers at most 0.98 L apart, off by "
+        f"default; `docs/method.md` 3.1): ours: {_outcomes(ours)}."
+    ]
+    paper = _json(root, f"{TABLES}/multibody_separation_paper/summaries.json")
+    if paper is not None:
+        command = _table_command(
+            "multibody.yaml", "multibody_separation_paper", SEPARATION_PAPER, root
+        )
+        lines.append(f"  The paper's controller with it ({command}): {_outcomes(paper)}.")
+    return lines
 
 
 BULLETS = [
