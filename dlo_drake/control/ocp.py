@@ -5,7 +5,7 @@ Each control iteration, with current points c, target shape c^kappa and Jacobian
     sum-of-norms (the paper's, an SOCP):  min_dr  sum_n || c^kappa_n - (c_n + J_n dr) ||
     squared (a QP):                       min_dr  sum_n || c^kappa_n - (c_n + J_n dr) ||^2
     subject to                            |dr_i| <= v_i dt
-    and, with a separation limit D (m):   u . (dp2 - dp1) <= max(D - s, -v_lin dt)
+    and, with a separation limit D (m):   u . (dp2 - dp1) <= max(D - s, 0)
 
 dr = (dx1, dy1, dphi1, dx2, dy2, dphi2) is the gripper motion over one control period (m, rad).
 The separation limit (not the paper's) keeps the grippers from pulling the cable taut: s is
@@ -59,24 +59,23 @@ class OcpSolution:
     solve_time_s: float
 
 
-def separation_constraint(poses: np.ndarray, max_separation_m: float, linear_bound: float):
+def separation_constraint(poses: np.ndarray, max_separation_m: float):
     """(a (1, 6), upper bound): the linear constraint a . dr <= bound that keeps the grippers'
     distance s (their `poses` [x1, y1, phi1, x2, y2, phi2], m and rad) from growing past
     `max_separation_m` over a step dr: along u, the unit vector from gripper 1 to gripper 2,
-    the step's change of their distance, u . (dp2 - dp1), is at most max_separation_m - s.
-    Past the limit (a start with the cable straight, a sideways step's second-order growth
-    |dp_perp|^2 / (2 s) at the limit) it asks for at most `linear_bound` (v_lin dt, m) back
-    per step: always feasible within the step bounds, which allow twice that.
+    the step's change of their distance, u . (dp2 - dp1), is at most max_separation_m - s, and
+    at most 0 past the limit (a start with the cable straight is not pulled in: dr = 0 always
+    meets it).
 
     A first-order model of the distance: a step sideways of u lengthens it by its square over
-    2 s (under 0.1 mm for 1 cm steps 0.7 m apart), which the next step takes back."""
+    2 s (about 0.1 mm for a 1 cm step 0.7 m apart), which the limit does not take back."""
     separation = poses[3:5] - poses[0:2]
     distance = float(np.linalg.norm(separation))
     if distance == 0.0:
         return np.zeros((1, 6)), np.inf
     u = separation / distance
     row = np.array([[-u[0], -u[1], 0.0, u[0], u[1], 0.0]])
-    return row, max(max_separation_m - distance, -linear_bound)
+    return row, max(max_separation_m - distance, 0.0)
 
 
 class ShapeControlProblem:
@@ -173,7 +172,7 @@ class ShapeControlProblem:
             if poses is None:
                 raise ValueError("a separation limit needs the gripper poses")
             row, bound = separation_constraint(
-                np.asarray(poses, dtype=float), self._max_separation_m, self._step_bounds[0]
+                np.asarray(poses, dtype=float), self._max_separation_m
             )
             self._separation.UpdateCoefficients(row, [-np.inf], [bound])
         error = (np.asarray(target) - np.asarray(points)).reshape(-1)  # (2N,)

@@ -20,15 +20,13 @@ ROOT = __import__("pathlib").Path(__file__).resolve().parents[2]
 
 def test_the_constraint_is_the_separation_growth_along_the_grippers_line():
     """Grippers 0.6 m apart along a line at 30 degrees: the row is u on gripper 2's step and
-    -u on gripper 1's, the bound the distance left to the limit, or at most v_lin dt back
-    beyond it."""
+    -u on gripper 1's, the bound the distance left to the limit, 0 past it."""
     u = np.array([np.cos(np.pi / 6), np.sin(np.pi / 6)])
     poses = np.array([0.1, 0.2, 0.0, *(np.array([0.1, 0.2]) + 0.6 * u), 1.0])
-    row, bound = separation_constraint(poses, 0.65, 0.01)
+    row, bound = separation_constraint(poses, 0.65)
     np.testing.assert_allclose(row, [[-u[0], -u[1], 0.0, u[0], u[1], 0.0]], atol=1e-15)
     assert bound == pytest.approx(0.05)
-    assert separation_constraint(poses, 0.55, 0.01)[1] == pytest.approx(-0.01)
-    assert separation_constraint(poses, 0.595, 0.01)[1] == pytest.approx(-0.005)
+    assert separation_constraint(poses, 0.55)[1] == 0.0
 
 
 def stretching_problem():
@@ -49,7 +47,7 @@ def test_the_step_keeps_the_grippers_within_the_limit(cost, solver):
     now, it grows their distance along their line by at most 3 mm."""
     points, target, jacobian, poses = stretching_problem()
     distance = np.linalg.norm(poses[3:5] - poses[0:2])
-    row, _ = separation_constraint(poses, 1.0, 1.0)
+    row, _ = separation_constraint(poses, 1.0)
     free = ShapeControlProblem(N, BOUNDS, cost, solver).solve(points, target, jacobian)
     assert free.success and (row @ free.step).item() > 0.005
     limited = ShapeControlProblem(N, BOUNDS, cost, solver, distance + 0.003).solve(
@@ -60,17 +58,17 @@ def test_the_step_keeps_the_grippers_within_the_limit(cost, solver):
 
 
 @pytest.mark.parametrize("cost, solver", CONFIGS)
-def test_past_the_limit_the_step_brings_the_grippers_back(cost, solver):
-    """Grippers 2 cm past the limit: the step is feasible and closes their distance by the
-    linear step bound (v_lin dt) along their line, whatever the target asks."""
+def test_past_the_limit_the_step_does_not_pull_the_grippers_farther_apart(cost, solver):
+    """Grippers 2 cm past the limit: the step is feasible and does not grow their distance
+    along their line, whatever the target asks."""
     points, target, jacobian, poses = stretching_problem()
     distance = np.linalg.norm(poses[3:5] - poses[0:2])
     solution = ShapeControlProblem(N, BOUNDS, cost, solver, distance - 0.02).solve(
         points, target, jacobian, poses
     )
     assert solution.success, solution.status
-    row, _ = separation_constraint(poses, 1.0, 1.0)
-    assert (row @ solution.step).item() <= -BOUNDS[0] + TOLERANCE[solver]
+    row, _ = separation_constraint(poses, 1.0)
+    assert (row @ solution.step).item() <= TOLERANCE[solver]
 
 
 def test_a_limit_needs_the_poses_and_a_valid_length():
@@ -91,8 +89,9 @@ def largest_separation(tmp_path, override: str) -> float:
 
 
 def test_a_closed_loop_with_the_limit_stays_within_it(tmp_path):
-    """OC1 on the mass-spring plant pulls the grippers over 0.98 L apart on its way (the
-    model's springs let it); with `max_separation: 0.98` it converges at most 1 mm past that."""
+    """OC1 on the mass-spring plant pulls the grippers over 0.985 L apart on its way (the
+    model's springs let it); with `max_separation: 0.98` it converges at most 2 mm past that
+    (the sideways steps' second-order growth at the limit)."""
     assert largest_separation(tmp_path, "{}") > 0.985
     limited = largest_separation(tmp_path, "{controller: {max_separation: 0.98}}")
-    assert limited <= 0.98 + 0.001 / 0.7
+    assert limited <= 0.98 + 0.002 / 0.7
