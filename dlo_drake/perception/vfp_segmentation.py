@@ -309,7 +309,7 @@ def _table_difference(image: np.ndarray, table: np.ndarray, config: VfpConfig):
         # Every weak component strong (often): the weak mask itself.
         if not strong[1:].all():
             mask = np.zeros_like(weak)
-            mask[box] = strong[labels]
+            mask[box] = np.take(strong, labels)
     dark = 255 - cv2.convertScaleAbs(contrast, alpha=255.0)
     return mask, dark
 
@@ -340,57 +340,67 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     steps = shift * np.array([(dv, du) for du, dv in _DIRECTIONS])
     # Where any direction is asked, on every 8th pixel (the estimate is smooth at that
     # scale), grown by one step: only weak pixels there are examined. None: a plain table.
-    grid_rows, grid_cols = np.mgrid[0:height:8, 0:width:8]
-    rows, cols = grid_rows.ravel(), grid_cols.ravel()
+    grid_shape = grid.shape[:2]
+    rows = np.repeat(np.arange(0, height, 8), grid_shape[1])
+    cols = np.tile(np.arange(0, width, 8), grid_shape[0])
     # The estimates gathered a pixel a 4-byte element, the border replicated two steps off.
     padded = _padded(table, 2 * shift)
     seen = _estimate_at(padded, rows, cols, steps)
+    scale = _scale(seen)
     centred = np.moveaxis(grid.reshape(-1, 3), -1, 0).astype(np.float32)
-    direction, points = np.nonzero(_edge(centred[:, None], seen))
-    seen = seen[:, direction, points]
+    direction, points, seen, scale = _where(_edge(centred[:, None], seen, scale), seen, scale)
     asked = _the_table(
-        padded, rows[points], cols[points], steps[direction], seen, prevailing, config
+        padded, rows[points], cols[points], steps[direction], seen, scale, prevailing, config
     )
     if not asked.any():
         return
     anywhere = np.zeros(rows.shape, np.uint8)
     anywhere[points[asked]] = 1
-    anywhere = cv2.dilate(anywhere.reshape(grid_rows.shape), np.ones((3, 3)))
+    anywhere = cv2.dilate(anywhere.reshape(grid_shape), np.ones((3, 3)))
     near = cv2.resize(anywhere, (width, height), interpolation=cv2.INTER_NEAREST)
     low = config.table_contrast_low
-    examined = cv2.bitwise_and(weak, weak, mask=near)
-    # Only a pixel near the prevailing colour can match a direction's estimate that has it
-    # (`_near_prevailing`): on a real table most weak pixels are cable, far from it. Its
-    # channels' box (one pass over the frame) before the pixels are gathered, then the ball;
-    # the weak pixels under the threshold themselves (by the rounding of their squares
-    # only) are examined too.
-    box = _near_prevailing_box(smooth, prevailing, low)
-    if box is not None:
-        under = _under_itself(contrast, low)
-        if under is not None:
-            box |= under
-        examined &= box
-    examined = cv2.findNonZero(examined)
+    examined = cv2.findNonZero(cv2.bitwise_and(weak, weak, mask=near))
     if examined is None:
         return
+    # Only a pixel near the prevailing colour can match a direction's estimate that has it
+    # (`_near_prevailing`): on a real table most weak pixels are cable, far from it. The
+    # pixels' colours and contrasts gathered by flat index (numpy's take: a 3-byte pixel
+    # each, no pass over the frame).
     weak_cols, weak_rows = examined.reshape(-1, 2).T
-    table_beside = np.square(contrast[weak_rows, weak_cols]) < low**2
-    colours = _estimate_at(_padded(smooth, 0), weak_rows, weak_cols)
+    index = weak_rows * width + weak_cols
+    table_beside = np.square(contrast.reshape(-1).take(index)) < low**2
+    colours = _colours_at(smooth, index)
     candidates = np.flatnonzero(_near_prevailing(colours, prevailing, low))
     rows, cols, colours = weak_rows[candidates], weak_cols[candidates], colours[:, candidates]
     # Squared contrasts: (|colour - seen| / (brightness + 20))^2 against the threshold's
     # square. A pixel is dropped when its own is under, or that against a direction's
     # estimate where that direction is asked (the matches are few: asked only at those).
     seen = _estimate_at(padded, rows, cols, steps)
-    matches = _squared_contrast(colours[:, None], seen) < low**2
-    direction, pixels = np.nonzero(matches)
-    seen = seen[:, direction, pixels]
-    asked = _edge(_estimate_at(padded, rows[pixels], cols[pixels]), seen)
+    scale = _scale(seen)
+    matches = _squared_contrast(colours[:, None], seen, scale) < low**2
+    direction, pixels, seen, scale = _where(matches, seen, scale)
+    asked = _edge(_estimate_at(padded, rows[pixels], cols[pixels]), seen, scale)
     asked &= _the_table(
-        padded, rows[pixels], cols[pixels], steps[direction], seen, prevailing, config
+        padded, rows[pixels], cols[pixels], steps[direction], seen, scale, prevailing, config
     )
     table_beside[candidates[pixels[asked]]] = True
     weak[weak_rows[table_beside], weak_cols[table_beside]] = 0
+
+
+def _where(chosen: np.ndarray, seen: np.ndarray, scale: np.ndarray):
+    """(direction, point, estimate `seen` (float32 (3, K)), its `_scale` (K,)) of each True
+    of `chosen` ((D, N) bool, directions by points, as `seen` (3, D, N) and `scale`), in
+    np.nonzero's order: flat indices, one gather a plane."""
+    flat = np.flatnonzero(chosen)
+    direction, point = np.divmod(flat, chosen.shape[1])
+    return direction, point, seen.reshape(3, -1).take(flat, axis=1), scale.reshape(-1).take(flat)
+
+
+def _colours_at(image: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """(3, K) float32, channels first: the colours of `image` ((H, W, 3) uint8) at the flat
+    pixel indices `index` (row * W + column)."""
+    pixels = image.reshape(-1, 3).take(index, axis=0)
+    return np.ascontiguousarray(pixels.T, dtype=np.float32)
 
 
 def _near_prevailing(colours: np.ndarray, prevailing: np.ndarray, low: float) -> np.ndarray:
@@ -412,38 +422,11 @@ def _prevailing_reach(prevailing: np.ndarray, low: float):
     p can lie (both under `table_contrast`'s `low`, over s's brightness b_s), levels:
     |c - p| < 2 low (b_s + 20) by the triangle inequality, and b_s - b_p <= |s - p| / sqrt(3)
     < low (b_s + 20) / sqrt(3), so |c - p| < 2 low (b_p + 20) / (1 - low / sqrt(3)). A margin
-    of 1 % for the float32 rounding of the tests it stands for; None when low >= sqrt(3)
+    of 1 % for the float32 rounding of the test it stands for; None when low >= sqrt(3)
     bounds nothing."""
     if low >= 0.99 * math.sqrt(3.0):
         return None
     return 1.01 * 2.0 * low * (float(prevailing.mean()) + 20.0) / (1.0 - low / math.sqrt(3.0))
-
-
-def _near_prevailing_box(image: np.ndarray, prevailing: np.ndarray, low: float):
-    """(H, W) uint8 0/255: where each channel of `image` (uint8) lies within
-    `_prevailing_reach` of the `prevailing` colour's (rounded outwards, and a level more), a
-    box around `_near_prevailing`'s ball; None when the reach bounds nothing."""
-    reach = _prevailing_reach(prevailing, low)
-    if reach is None:
-        return None
-    lower = tuple(math.floor(level - reach) - 1.0 for level in prevailing.tolist())
-    upper = tuple(math.ceil(level + reach) + 1.0 for level in prevailing.tolist())
-    return cv2.inRange(image, lower, upper)
-
-
-def _under_itself(contrast: np.ndarray, low: float):
-    """(H, W) uint8 0/255 or None (none can be): where `contrast` (float32), at least `low`
-    in float32 (a weak pixel, `cv2.compare`'s test), has a float32 square under low**2's
-    (only by rounding), that is at most the largest such float32 `top`."""
-    threshold = np.float32(low**2)
-    top = np.float32(math.sqrt(threshold))
-    while np.square(top) >= threshold:
-        top = np.nextafter(top, np.float32(0.0))
-    while np.square(np.nextafter(top, np.float32(2.0))) < threshold:
-        top = np.nextafter(top, np.float32(2.0))
-    if top < np.float32(low):
-        return None
-    return cv2.compare(contrast, float(top), cv2.CMP_LE)
 
 
 def _plain(table: np.ndarray) -> bool:
@@ -485,31 +468,42 @@ def _estimate_at(padded, rows: np.ndarray, cols: np.ndarray, steps=None) -> np.n
 _DIRECTIONS = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1))
 
 
-def _squared_contrast(colours: np.ndarray, table: np.ndarray) -> np.ndarray:
+def _scale(table: np.ndarray) -> np.ndarray:
+    """(brightness + 20)^2 of the estimates `table` (float32 (3, ...), channels first): the
+    divisor of `_squared_contrast`, computed once for the several tests against the same
+    estimates (the same float32 operations, the same values)."""
+    brightness = (table[0] + table[1] + table[2]) / 3.0 + 20.0
+    return brightness * brightness
+
+
+def _squared_contrast(colours: np.ndarray, table: np.ndarray, scale=None) -> np.ndarray:
     """`table_contrast`'s measure of `colours` against `table` (float32 (3, ...), channels
-    first, broadcast together), squared. Of integer (or half-integer) levels, the squares
-    and their sums are exact in float32: a pixel's value is the same in any batch or order."""
+    first, broadcast together), squared; `scale`: `table`'s `_scale` when already known. Of
+    integer (or half-integer) levels, the squares and their sums are exact in float32: a
+    pixel's value is the same in any batch or order."""
     difference = colours - table
     squared = difference[0] * difference[0]
     squared += difference[1] * difference[1]
     squared += difference[2] * difference[2]
-    brightness = (table[0] + table[1] + table[2]) / 3.0 + 20.0
-    return squared / (brightness * brightness)
+    return squared / (_scale(table) if scale is None else scale)
 
 
-def _edge(centred, seen) -> np.ndarray:
+def _edge(centred, seen, scale=None) -> np.ndarray:
     """Whether the estimates `seen` differ from the `centred` ones (float32 (3, ...)): an edge
-    of the table within the window (elsewhere the centred estimate is the table)."""
-    return _squared_contrast(centred, seen) >= TABLE_EDGE_CONTRAST**2
+    of the table within the window (elsewhere the centred estimate is the table); `scale`:
+    `seen`'s `_scale` when already known."""
+    return _squared_contrast(centred, seen, scale) >= TABLE_EDGE_CONTRAST**2
 
 
-def _the_table(padded, rows, cols, step, seen, prevailing, config: VfpConfig) -> np.ndarray:
-    """Whether each estimate `seen` (float32 (3, K)), that of the table (`_padded`) one
-    (dv, du) `step` ((K, 2) px) from each pixel (`rows`, `cols`), is the table: the same one
-    more step further on (not a mix across an edge) and of the prevailing table's colour."""
+def _the_table(padded, rows, cols, step, seen, scale, prevailing, config: VfpConfig):
+    """Whether each estimate `seen` (float32 (3, K), its `_scale` (K,)), that of the table
+    (`_padded`) one (dv, du) `step` ((K, 2) px) from each pixel (`rows`, `cols`), is the
+    table: the same one more step further on (not a mix across an edge) and of the
+    prevailing table's colour."""
     further = _estimate_at(padded, rows + 2 * step[:, 0], cols + 2 * step[:, 1])
-    plateau = _squared_contrast(further, seen) < TABLE_EDGE_CONTRAST**2
-    return plateau & (_squared_contrast(prevailing[:, None], seen) < config.table_contrast_low**2)
+    plateau = _squared_contrast(further, seen, scale) < TABLE_EDGE_CONTRAST**2
+    low = config.table_contrast_low
+    return plateau & (_squared_contrast(prevailing[:, None], seen, scale) < low**2)
 
 
 def _grey_threshold(image: np.ndarray, config: VfpConfig):

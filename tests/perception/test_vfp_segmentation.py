@@ -311,48 +311,36 @@ def test_only_a_colour_near_the_prevailing_table_can_match_an_estimate_that_has_
     assert not vfp_segmentation._near_prevailing(black, np.full(3, 210, np.float32), low)[0]
 
 
-@pytest.mark.parametrize("low", [0.05, 0.15, 0.3])
-def test_the_near_prevailing_box_holds_its_ball(low):
-    """`_near_prevailing_box` (per channel, before the pixels are gathered) keeps every colour
-    `_near_prevailing` keeps: the ball's box, for whole and half-level prevailing colours."""
-    levels = np.arange(256, dtype=np.uint8)
-    for prevailing in ([210.0, 214.0, 209.5], [60.5, 80.0, 75.0], [3.0, 250.0, 128.0]):
-        prevailing = np.array(prevailing, np.float32)
-        # Each channel swept alone, the others at the prevailing level (rounded either way).
-        for channel in range(3):
-            for offset in (np.floor, np.ceil):
-                colours = np.tile(offset(prevailing).astype(np.uint8), (256, 1))
-                colours[:, channel] = levels
-                image = colours.reshape(1, 256, 3)
-                box = vfp_segmentation._near_prevailing_box(image, prevailing, low)[0] > 0
-                ball = vfp_segmentation._near_prevailing(
-                    colours.T.astype(np.float32), prevailing, low
-                )
-                assert ball.any() and not (ball & ~box).any(), (prevailing, channel)
-                assert not box.all()
-    assert vfp_segmentation._near_prevailing_box(image, prevailing, 1.8) is None
-
-
-@pytest.mark.parametrize("low", [0.15, 0.25, 0.12, 0.00105, 0.3])
-def test_the_weak_pixels_under_the_threshold_themselves_are_those_rounding_puts_there(low):
-    """`_under_itself` marks exactly the weak contrasts (at least `low` in float32, as
-    `cv2.compare` tests) whose float32 square is under low**2's: none for most `low`s (0.15,
-    0.25, 0.3), the float32 rounding's few for others (0.00105)."""
-    start = np.float32(low)
-    contrasts = [start]
-    for _ in range(40):
-        contrasts.append(np.nextafter(contrasts[-1], np.float32(2.0)))
-    for _ in range(5):
-        contrasts.insert(0, np.nextafter(contrasts[0], np.float32(0.0)))
-    contrast = np.array(contrasts, np.float32).reshape(1, -1)
-    weak = cv2.compare(contrast, low, cv2.CMP_GE) > 0
-    expected = weak & (np.square(contrast) < low**2)
-    under = vfp_segmentation._under_itself(contrast, low)
-    if under is None:
-        assert not expected.any()
-    else:
-        np.testing.assert_array_equal(weak & (under > 0), expected)
-        assert expected.any()
+def test_the_flat_gathers_are_numpys_indexing():
+    """`_colours_at` (a 3-byte take by flat index) is the image's colour at the pixels,
+    channels first; `_where` (flat indices, a gather a plane) is np.nonzero's directions and
+    points and the estimates and scales there, in its order; a `_scale` passed in gives
+    `_squared_contrast`'s and `_edge`'s values without it, to the bit."""
+    rng = np.random.default_rng(11)
+    image = rng.integers(0, 256, (48, 64, 3), dtype=np.uint8)
+    for count in (0, 1, 7, 3000):
+        rows, cols = rng.integers(0, 48, count), rng.integers(0, 64, count)
+        colours = vfp_segmentation._colours_at(image, rows * 64 + cols)
+        assert colours.dtype == np.float32 and colours.shape == (3, count)
+        np.testing.assert_array_equal(colours, np.moveaxis(image[rows, cols], -1, 0))
+    seen = rng.integers(0, 256, (3, 8, 500)).astype(np.float32)
+    colours = rng.integers(0, 256, (3, 1, 500)).astype(np.float32)
+    scale = vfp_segmentation._scale(seen)
+    squared = vfp_segmentation._squared_contrast(colours, seen)
+    np.testing.assert_array_equal(
+        vfp_segmentation._squared_contrast(colours, seen, scale).view(np.uint32),
+        squared.view(np.uint32),
+    )
+    np.testing.assert_array_equal(
+        vfp_segmentation._edge(colours, seen, scale), vfp_segmentation._edge(colours, seen)
+    )
+    for chosen in (squared < 0.05**2, squared < 0.5, np.zeros_like(squared, bool)):
+        direction, point, picked, picked_scale = vfp_segmentation._where(chosen, seen, scale)
+        expected = np.nonzero(chosen)
+        np.testing.assert_array_equal(direction, expected[0])
+        np.testing.assert_array_equal(point, expected[1])
+        np.testing.assert_array_equal(picked, seen[:, expected[0], expected[1]])
+        np.testing.assert_array_equal(picked_scale, scale[expected])
 
 
 def test_an_estimate_at_pixels_is_the_tables_there_clipped_to_the_frame():
