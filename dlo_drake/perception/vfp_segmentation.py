@@ -335,7 +335,7 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     # The table: the frame's prevailing background (not a large object beside the cable, an
     # arm, whose colour its tool shares).
     grid = table[::8, ::8]
-    prevailing = np.median(grid.reshape(-1, 3), axis=0).astype(np.float32)
+    prevailing = _median_colour(grid)
     # (dv, du) of one step in each direction, px.
     steps = shift * np.array([(dv, du) for du, dv in _DIRECTIONS])
     # Where any direction is asked, on every 8th pixel (the estimate is smooth at that
@@ -359,7 +359,7 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     anywhere = cv2.dilate(anywhere.reshape(grid_shape), np.ones((3, 3)))
     near = cv2.resize(anywhere, (width, height), interpolation=cv2.INTER_NEAREST)
     low = config.table_contrast_low
-    examined = cv2.findNonZero(cv2.bitwise_and(weak, weak, mask=near))
+    examined = cv2.findNonZero(cv2.bitwise_and(weak, near))
     if examined is None:
         return
     # Only a pixel near the prevailing colour can match a direction's estimate that has it
@@ -441,10 +441,22 @@ def _plain(table: np.ndarray) -> bool:
 
 def _padded(image: np.ndarray, pad: int):
     """(`image` ((H, W, 3) uint8) with its border replicated `pad` px around, one uint32 a
-    BGRA pixel, flat; its padded width; `pad`): what `_estimate_at` gathers from."""
+    BGRA pixel, flat; its padded width; `pad`): what `_estimate_at` gathers from. BGRA first,
+    then the border (4-byte pixels replicate faster)."""
+    image = cv2.cvtColor(image, cv2.COLOR_BGR2BGRA)
     if pad > 0:
         image = cv2.copyMakeBorder(image, pad, pad, pad, pad, cv2.BORDER_REPLICATE)
-    return cv2.cvtColor(image, cv2.COLOR_BGR2BGRA).view(np.uint32).reshape(-1), image.shape[1], pad
+    return image.view(np.uint32).reshape(-1), image.shape[1], pad
+
+
+def _median_colour(image: np.ndarray) -> np.ndarray:
+    """(3,) float32: np.median of each channel of `image` ((H, W, 3) uint8), the same number
+    by its own arithmetic (the mean of the two middle levels) without its general machinery:
+    one partition of the channels' planes."""
+    planes = np.moveaxis(image, -1, 0).reshape(3, -1)
+    count = planes.shape[1]
+    ordered = np.partition(planes, [(count - 1) // 2, count // 2], axis=1)
+    return (ordered[:, (count - 1) // 2].astype(np.float32) + ordered[:, count // 2]) / 2
 
 
 def _estimate_at(padded, rows: np.ndarray, cols: np.ndarray, steps=None) -> np.ndarray:

@@ -311,6 +311,24 @@ def test_only_a_colour_near_the_prevailing_table_can_match_an_estimate_that_has_
     assert not vfp_segmentation._near_prevailing(black, np.full(3, 210, np.float32), low)[0]
 
 
+def test_the_median_colour_is_numpys():
+    """`_median_colour` (one partition) is np.median per channel in float32, for odd and
+    even counts (the mean of the two middle levels, a half level), one pixel, a constant
+    image and the strided grid of a table."""
+    rng = np.random.default_rng(13)
+    images = [rng.integers(0, 256, shape, dtype=np.uint8) for shape in [(60, 80, 3), (7, 9, 3)]]
+    images += [rng.integers(100, 103, (2, 3, 3), dtype=np.uint8), np.full((1, 1, 3), 7, np.uint8)]
+    images.append(np.full((4, 4, 3), 255, np.uint8))
+    images.append(np.array([[[10, 0, 255], [11, 255, 255]]], np.uint8))
+    images.append(rng.integers(0, 256, (481, 647, 3), dtype=np.uint8)[::8, ::8])
+    for image in images:
+        expected = np.median(image.reshape(-1, 3), axis=0).astype(np.float32)
+        median = vfp_segmentation._median_colour(image)
+        assert median.dtype == np.float32
+        np.testing.assert_array_equal(median, expected)
+    np.testing.assert_array_equal(vfp_segmentation._median_colour(images[5]), [10.5, 127.5, 255])
+
+
 def test_the_flat_gathers_are_numpys_indexing():
     """`_colours_at` (a 3-byte take by flat index) is the image's colour at the pixels,
     channels first; `_where` (flat indices, a gather a plane) is np.nonzero's directions and
