@@ -410,11 +410,7 @@ def _near_prevailing(colours: np.ndarray, prevailing: np.ndarray, low: float) ->
     reach = _prevailing_reach(prevailing, low)
     if reach is None:
         return np.ones(colours.shape[1], bool)
-    difference = colours - prevailing[:, None]
-    squared = difference[0] * difference[0]
-    squared += difference[1] * difference[1]
-    squared += difference[2] * difference[2]
-    return squared < reach * reach
+    return _squared_distance(colours, prevailing[:, None]) < reach * reach
 
 
 def _prevailing_reach(prevailing: np.ndarray, low: float):
@@ -484,20 +480,37 @@ def _scale(table: np.ndarray) -> np.ndarray:
     """(brightness + 20)^2 of the estimates `table` (float32 (3, ...), channels first): the
     divisor of `_squared_contrast`, computed once for the several tests against the same
     estimates (the same float32 operations, the same values)."""
-    brightness = (table[0] + table[1] + table[2]) / 3.0 + 20.0
-    return brightness * brightness
+    scale = table[0] + table[1]
+    scale += table[2]
+    scale /= 3.0
+    scale += 20.0
+    scale *= scale
+    return scale
 
 
 def _squared_contrast(colours: np.ndarray, table: np.ndarray, scale=None) -> np.ndarray:
     """`table_contrast`'s measure of `colours` against `table` (float32 (3, ...), channels
     first, broadcast together), squared; `scale`: `table`'s `_scale` when already known. Of
     integer (or half-integer) levels, the squares and their sums are exact in float32: a
-    pixel's value is the same in any batch or order."""
-    difference = colours - table
-    squared = difference[0] * difference[0]
-    squared += difference[1] * difference[1]
-    squared += difference[2] * difference[2]
-    return squared / (_scale(table) if scale is None else scale)
+    pixel's value is the same in any batch or order. In place, a channel at a time (no
+    temporaries but one)."""
+    squared = _squared_distance(colours, table)
+    squared /= _scale(table) if scale is None else scale
+    return squared
+
+
+def _squared_distance(colours: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """|colours - table|^2 (float32 (3, ...), channels first, broadcast together), summed
+    over the channels in their order, in place."""
+    squared = np.subtract(colours[0], table[0])
+    squared *= squared
+    difference = np.subtract(colours[1], table[1])
+    difference *= difference
+    squared += difference
+    np.subtract(colours[2], table[2], out=difference)
+    difference *= difference
+    squared += difference
+    return squared
 
 
 def _edge(centred, seen, scale=None) -> np.ndarray:

@@ -329,6 +329,46 @@ def test_the_median_colour_is_numpys():
     np.testing.assert_array_equal(vfp_segmentation._median_colour(images[5]), [10.5, 127.5, 255])
 
 
+def test_the_in_place_squared_contrast_is_the_formulas():
+    """`_squared_contrast` (in place, a channel at a time) is the formula's float32 value to
+    the bit, |c - s|^2 / ((s_0 + s_1 + s_2) / 3 + 20)^2, for each broadcast its callers use
+    (a colour against 8 directions' estimates, the prevailing half-level colour against
+    estimates, estimates against estimates), and `_near_prevailing` is the formula's ball."""
+    rng = np.random.default_rng(17)
+
+    def levels(*shape):
+        return rng.integers(0, 256, shape).astype(np.float32)
+
+    def formula(colours, table):
+        difference = colours - table
+        squared = difference[0] * difference[0]
+        squared += difference[1] * difference[1]
+        squared += difference[2] * difference[2]
+        brightness = (table[0] + table[1] + table[2]) / 3.0 + 20.0
+        return squared / (brightness * brightness)
+
+    prevailing = np.array([210.5, 3.0, 127.5], np.float32)
+    cases = [
+        (levels(3, 1, 900), levels(3, 8, 900)),
+        (prevailing[:, None], levels(3, 900)),
+        (levels(3, 900), levels(3, 900)),
+        (levels(3, 1, 40), levels(3, 8, 40)),
+        (np.zeros((3, 5), np.float32), np.full((3, 5), 255, np.float32)),
+    ]
+    for colours, table in cases:
+        expected = formula(colours, table)
+        squared = vfp_segmentation._squared_contrast(colours, table)
+        assert squared.dtype == np.float32 and squared.shape == expected.shape
+        np.testing.assert_array_equal(squared.view(np.uint32), expected.view(np.uint32))
+    colours = levels(3, 2000)
+    reach = vfp_segmentation._prevailing_reach(prevailing, 0.15)
+    difference = colours - prevailing[:, None]
+    ball = (difference[0] ** 2 + difference[1] ** 2 + difference[2] ** 2) < reach * reach
+    near = vfp_segmentation._near_prevailing(colours, prevailing, 0.15)
+    np.testing.assert_array_equal(near, ball)
+    assert near.any() and not near.all()
+
+
 def test_the_flat_gathers_are_numpys_indexing():
     """`_colours_at` (a 3-byte take by flat index) is the image's colour at the pixels,
     channels first; `_where` (flat indices, a gather a plane) is np.nonzero's directions and
