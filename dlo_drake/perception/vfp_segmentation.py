@@ -615,7 +615,8 @@ def _components(mask: np.ndarray, marker_colour: np.ndarray, config: VfpConfig, 
         else:
             piece = whole[box] == whole[v, u]
         if np.count_nonzero(piece) >= config.min_dlo_area_px:
-            kept[box][piece] = 255
+            # 255 where the piece is (a boolean's bytes are 0/1): an OR, not a masked store.
+            kept[box] |= piece.view(np.uint8) * np.uint8(255)
             pieces.append((box, piece))
     return kept, pieces
 

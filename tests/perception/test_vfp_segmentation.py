@@ -499,6 +499,26 @@ def test_the_cable_masks_opening_and_closing_in_its_box_are_the_frames(open_px, 
     assert vfp_segmentation._opened_closed(empty, config)[1] is None
 
 
+def test_the_kept_mask_is_its_pieces():
+    """`_components`' kept mask (each piece OR-ed in as 255) is exactly its pieces set to
+    255, by flood fill and by whole-frame labels (boxes overlapping), marker colours
+    excluded."""
+    config = vfp.VfpConfig()
+    rng = np.random.default_rng(19)
+    for density in (0.3, 0.62):  # Small pieces (flood fill); one large (whole-frame labels).
+        mask = ((rng.random((120, 160)) < density) * 255).astype(np.uint8)
+        mask = cv2.resize(mask, (640, 480), interpolation=cv2.INTER_NEAREST)
+        marker = np.zeros_like(mask)
+        marker[200:260, 300:380] = 255
+        kept, pieces = vfp_segmentation._components(mask, marker, config)
+        expected = np.zeros_like(mask)
+        for box, piece in pieces:
+            expected[box][piece] = 255
+            assert np.count_nonzero(piece) >= config.min_dlo_area_px
+        np.testing.assert_array_equal(kept, expected)
+        assert pieces and not kept[200:260, 300:380].any()
+
+
 def test_the_marker_colours_are_hsvs_ranges():
     """`_in_ranges` (per channel, shared saturation and value tests) is OpenCV's inRange of each
     range, or-ed, on every hue, saturation and value level."""
