@@ -363,9 +363,9 @@ def _table_seen_around(contrast, weak, smooth, table, config: VfpConfig) -> None
     if examined is None:
         return
     # Only a pixel near the prevailing colour can match a direction's estimate that has it
-    # (`_near_prevailing`): on a real table most weak pixels are cable, far from it. The
-    # pixels' colours and contrasts gathered by flat index (numpy's take: a 3-byte pixel
-    # each, no pass over the frame).
+    # (`_near_prevailing`): on a real table most weak pixels are cable, far from it. Every
+    # weak pixel there has its colour and contrast gathered by flat index (numpy's take: a
+    # 3-byte pixel each), cheaper than a pass over the frame to skip some first.
     weak_cols, weak_rows = examined.reshape(-1, 2).T
     index = weak_rows * width + weak_cols
     table_beside = np.square(contrast.reshape(-1).take(index)) < low**2
@@ -477,9 +477,9 @@ _DIRECTIONS = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, 
 
 
 def _scale(table: np.ndarray) -> np.ndarray:
-    """(brightness + 20)^2 of the estimates `table` (float32 (3, ...), channels first): the
-    divisor of `_squared_contrast`, computed once for the several tests against the same
-    estimates (the same float32 operations, the same values)."""
+    """(mean level + 20)^2 of the estimates `table` (float32 (3, ...), channels first), in
+    levels^2: the divisor of `_squared_contrast`, computed once for the several tests against
+    the same estimates (the same float32 operations in the same order, the same values)."""
     scale = table[0] + table[1]
     scale += table[2]
     scale /= 3.0
@@ -500,8 +500,9 @@ def _squared_contrast(colours: np.ndarray, table: np.ndarray, scale=None) -> np.
 
 
 def _squared_distance(colours: np.ndarray, table: np.ndarray) -> np.ndarray:
-    """|colours - table|^2 (float32 (3, ...), channels first, broadcast together), summed
-    over the channels in their order, in place."""
+    """|colours - table|^2, levels^2 (float32 (3, ...) arrays, channels first, broadcast
+    together): the channels' squares summed in their order, computed in place in two
+    buffers."""
     squared = np.subtract(colours[0], table[0])
     squared *= squared
     difference = np.subtract(colours[1], table[1])
