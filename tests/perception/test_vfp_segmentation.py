@@ -311,48 +311,94 @@ def test_only_a_colour_near_the_prevailing_table_can_match_an_estimate_that_has_
     assert not vfp_segmentation._near_prevailing(black, np.full(3, 210, np.float32), low)[0]
 
 
-@pytest.mark.parametrize("low", [0.05, 0.15, 0.3])
-def test_the_near_prevailing_box_holds_its_ball(low):
-    """`_near_prevailing_box` (per channel, before the pixels are gathered) keeps every colour
-    `_near_prevailing` keeps: the ball's box, for whole and half-level prevailing colours."""
-    levels = np.arange(256, dtype=np.uint8)
-    for prevailing in ([210.0, 214.0, 209.5], [60.5, 80.0, 75.0], [3.0, 250.0, 128.0]):
-        prevailing = np.array(prevailing, np.float32)
-        # Each channel swept alone, the others at the prevailing level (rounded either way).
-        for channel in range(3):
-            for offset in (np.floor, np.ceil):
-                colours = np.tile(offset(prevailing).astype(np.uint8), (256, 1))
-                colours[:, channel] = levels
-                image = colours.reshape(1, 256, 3)
-                box = vfp_segmentation._near_prevailing_box(image, prevailing, low)[0] > 0
-                ball = vfp_segmentation._near_prevailing(
-                    colours.T.astype(np.float32), prevailing, low
-                )
-                assert ball.any() and not (ball & ~box).any(), (prevailing, channel)
-                assert not box.all()
-    assert vfp_segmentation._near_prevailing_box(image, prevailing, 1.8) is None
+def test_the_median_colour_is_numpys():
+    """`_median_colour` (one partition) is np.median per channel in float32, for odd and
+    even counts (the mean of the two middle levels, a half level), one pixel, a constant
+    image and the strided grid of a table."""
+    rng = np.random.default_rng(13)
+    images = [rng.integers(0, 256, shape, dtype=np.uint8) for shape in [(60, 80, 3), (7, 9, 3)]]
+    images += [rng.integers(100, 103, (2, 3, 3), dtype=np.uint8), np.full((1, 1, 3), 7, np.uint8)]
+    images.append(np.full((4, 4, 3), 255, np.uint8))
+    images.append(np.array([[[10, 0, 255], [11, 255, 255]]], np.uint8))
+    images.append(rng.integers(0, 256, (481, 647, 3), dtype=np.uint8)[::8, ::8])
+    for image in images:
+        expected = np.median(image.reshape(-1, 3), axis=0).astype(np.float32)
+        median = vfp_segmentation._median_colour(image)
+        assert median.dtype == np.float32
+        np.testing.assert_array_equal(median, expected)
+    np.testing.assert_array_equal(vfp_segmentation._median_colour(images[5]), [10.5, 127.5, 255])
 
 
-@pytest.mark.parametrize("low", [0.15, 0.25, 0.12, 0.00105, 0.3])
-def test_the_weak_pixels_under_the_threshold_themselves_are_those_rounding_puts_there(low):
-    """`_under_itself` marks exactly the weak contrasts (at least `low` in float32, as
-    `cv2.compare` tests) whose float32 square is under low**2's: none for most `low`s (0.15,
-    0.25, 0.3), the float32 rounding's few for others (0.00105)."""
-    start = np.float32(low)
-    contrasts = [start]
-    for _ in range(40):
-        contrasts.append(np.nextafter(contrasts[-1], np.float32(2.0)))
-    for _ in range(5):
-        contrasts.insert(0, np.nextafter(contrasts[0], np.float32(0.0)))
-    contrast = np.array(contrasts, np.float32).reshape(1, -1)
-    weak = cv2.compare(contrast, low, cv2.CMP_GE) > 0
-    expected = weak & (np.square(contrast) < low**2)
-    under = vfp_segmentation._under_itself(contrast, low)
-    if under is None:
-        assert not expected.any()
-    else:
-        np.testing.assert_array_equal(weak & (under > 0), expected)
-        assert expected.any()
+def test_the_in_place_squared_contrast_is_the_formulas():
+    """`_squared_contrast` (in place, a channel at a time) is the formula's float32 value to
+    the bit, |c - s|^2 / ((s_0 + s_1 + s_2) / 3 + 20)^2, for each broadcast its callers use
+    (a colour against 8 directions' estimates, the prevailing half-level colour against
+    estimates, estimates against estimates), and `_near_prevailing` is the formula's ball."""
+    rng = np.random.default_rng(17)
+
+    def levels(*shape):
+        return rng.integers(0, 256, shape).astype(np.float32)
+
+    def formula(colours, table):
+        difference = colours - table
+        squared = difference[0] * difference[0]
+        squared += difference[1] * difference[1]
+        squared += difference[2] * difference[2]
+        brightness = (table[0] + table[1] + table[2]) / 3.0 + 20.0
+        return squared / (brightness * brightness)
+
+    prevailing = np.array([210.5, 3.0, 127.5], np.float32)
+    cases = [
+        (levels(3, 1, 900), levels(3, 8, 900)),
+        (prevailing[:, None], levels(3, 900)),
+        (levels(3, 900), levels(3, 900)),
+        (levels(3, 1, 40), levels(3, 8, 40)),
+        (np.zeros((3, 5), np.float32), np.full((3, 5), 255, np.float32)),
+    ]
+    for colours, table in cases:
+        expected = formula(colours, table)
+        squared = vfp_segmentation._squared_contrast(colours, table)
+        assert squared.dtype == np.float32 and squared.shape == expected.shape
+        np.testing.assert_array_equal(squared.view(np.uint32), expected.view(np.uint32))
+    colours = levels(3, 2000)
+    reach = vfp_segmentation._prevailing_reach(prevailing, 0.15)
+    difference = colours - prevailing[:, None]
+    ball = (difference[0] ** 2 + difference[1] ** 2 + difference[2] ** 2) < reach * reach
+    near = vfp_segmentation._near_prevailing(colours, prevailing, 0.15)
+    np.testing.assert_array_equal(near, ball)
+    assert near.any() and not near.all()
+
+
+def test_the_flat_gathers_are_numpys_indexing():
+    """`_colours_at` (a 3-byte take by flat index) is the image's colour at the pixels,
+    channels first; `_where` (flat indices, a gather a plane) is np.nonzero's directions and
+    points and the estimates and scales there, in its order; a `_scale` passed in gives
+    `_squared_contrast`'s and `_edge`'s values without it, to the bit."""
+    rng = np.random.default_rng(11)
+    image = rng.integers(0, 256, (48, 64, 3), dtype=np.uint8)
+    for count in (0, 1, 7, 3000):
+        rows, cols = rng.integers(0, 48, count), rng.integers(0, 64, count)
+        colours = vfp_segmentation._colours_at(image, rows * 64 + cols)
+        assert colours.dtype == np.float32 and colours.shape == (3, count)
+        np.testing.assert_array_equal(colours, np.moveaxis(image[rows, cols], -1, 0))
+    seen = rng.integers(0, 256, (3, 8, 500)).astype(np.float32)
+    colours = rng.integers(0, 256, (3, 1, 500)).astype(np.float32)
+    scale = vfp_segmentation._scale(seen)
+    squared = vfp_segmentation._squared_contrast(colours, seen)
+    np.testing.assert_array_equal(
+        vfp_segmentation._squared_contrast(colours, seen, scale).view(np.uint32),
+        squared.view(np.uint32),
+    )
+    np.testing.assert_array_equal(
+        vfp_segmentation._edge(colours, seen, scale), vfp_segmentation._edge(colours, seen)
+    )
+    for chosen in (squared < 0.05**2, squared < 0.5, np.zeros_like(squared, bool)):
+        direction, point, picked, picked_scale = vfp_segmentation._where(chosen, seen, scale)
+        expected = np.nonzero(chosen)
+        np.testing.assert_array_equal(direction, expected[0])
+        np.testing.assert_array_equal(point, expected[1])
+        np.testing.assert_array_equal(picked, seen[:, expected[0], expected[1]])
+        np.testing.assert_array_equal(picked_scale, scale[expected])
 
 
 def test_an_estimate_at_pixels_is_the_tables_there_clipped_to_the_frame():
@@ -451,6 +497,26 @@ def test_the_cable_masks_opening_and_closing_in_its_box_are_the_frames(open_px, 
         assert not (result & ~(inside * 255)).any()
     empty = np.zeros((48, 64), np.uint8)
     assert vfp_segmentation._opened_closed(empty, config)[1] is None
+
+
+def test_the_kept_mask_is_its_pieces():
+    """`_components`' kept mask (each piece OR-ed in as 255) is exactly its pieces set to
+    255, by flood fill and by whole-frame labels (boxes overlapping), marker colours
+    excluded."""
+    config = vfp.VfpConfig()
+    rng = np.random.default_rng(19)
+    for density in (0.3, 0.62):  # Small pieces (flood fill); one large (whole-frame labels).
+        mask = ((rng.random((120, 160)) < density) * 255).astype(np.uint8)
+        mask = cv2.resize(mask, (640, 480), interpolation=cv2.INTER_NEAREST)
+        marker = np.zeros_like(mask)
+        marker[200:260, 300:380] = 255
+        kept, pieces = vfp_segmentation._components(mask, marker, config)
+        expected = np.zeros_like(mask)
+        for box, piece in pieces:
+            expected[box][piece] = 255
+            assert np.count_nonzero(piece) >= config.min_dlo_area_px
+        np.testing.assert_array_equal(kept, expected)
+        assert pieces and not kept[200:260, 300:380].any()
 
 
 def test_the_marker_colours_are_hsvs_ranges():
