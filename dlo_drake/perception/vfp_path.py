@@ -386,10 +386,19 @@ def cable_edges(path: np.ndarray, reach: float, gray: np.ndarray):
         cv2.INTER_LINEAR,
         borderMode=cv2.BORDER_REPLICATE,
     )
-    table = np.maximum(profile[:, :3].mean(axis=1), profile[:, -3:].mean(axis=1))
+    # The means over 3 samples as np.mean's (float32 sums in order, divided by an intp 3 in
+    # float64, then rounded to float32); the larger of two after the division, as before it
+    # (the division is monotonic).
+    lighter = np.maximum(
+        profile[:, 0] + profile[:, 1] + profile[:, 2],
+        profile[:, -3] + profile[:, -2] + profile[:, -1],
+    )
+    table = np.true_divide(lighter, np.intp(3), out=lighter, casting="unsafe")
     darkness = table[:, None] - profile
     middle = len(offsets) // 2
-    half = 0.5 * darkness[:, middle - 1 : middle + 2].max(axis=1)
+    half = np.maximum(darkness[:, middle - 1], darkness[:, middle])  # Cheaper than .max().
+    np.maximum(half, darkness[:, middle + 1], out=half)
+    half *= 0.5
     below = darkness < half[:, None]
     # Nearest sample below half darkness on each side of the middle, then the crossing between
     # it and its inner neighbour by linear interpolation.
@@ -400,10 +409,10 @@ def cable_edges(path: np.ndarray, reach: float, gray: np.ndarray):
     dark = half > 4.0
     has_left = left_below.any(axis=1) & dark
     has_right = right_below.any(axis=1) & dark
-    rows = np.arange(len(path))
+    flat, starts = darkness.ravel(), np.arange(0, darkness.size, darkness.shape[1])
 
     def crossing(outer, inner):
-        d_out, d_in = darkness[rows, outer], darkness[rows, inner]
+        d_out, d_in = flat[starts + outer], flat[starts + inner]  # Cheaper than 2-D gathers.
         with np.errstate(invalid="ignore", divide="ignore"):
             fraction = np.clip((half - d_out) / (d_in - d_out), 0.0, 1.0)
         return offsets[outer] + fraction * (offsets[inner] - offsets[outer])
@@ -872,7 +881,7 @@ def _attach_start(
     # Where the straight continuation meets the marker contour's edges a -> b.
     back = -direction
     a = marker.contour
-    edge = np.roll(a, -1, axis=0) - a
+    edge = np.concatenate([a[1:], a[:1]]) - a  # np.roll's, cheaper.
     offset = a - centre
     denominator = back[0] * edge[:, 1] - back[1] * edge[:, 0]
     with np.errstate(divide="ignore", invalid="ignore"):

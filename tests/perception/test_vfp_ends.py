@@ -351,3 +351,67 @@ def test_the_cable_share_is_the_colours_fraction_of_the_way_from_the_table_to_th
     faint = np.repeat(np.round(table_bgr - 10.0).astype(np.uint8)[None, None], 5, axis=0)
     faint = np.repeat(faint, 101, axis=1)
     assert vfp_path._to_cable(faint, table, cable_points) is None
+
+
+def plain_cable_edges(path, reach, gray):
+    """`cable_edges` as first written: np.mean's table level, a max over the 3 middle samples,
+    2-D gathers."""
+    offsets = np.arange(-reach, reach + 1e-9, 0.5)
+    normal_u, normal_v = vfp_sampling.unit_normals(path)
+    profile = cv2.remap(
+        np.asarray(gray, np.float32),
+        (offsets * normal_u[:, None] + path[:, :1]).astype(np.float32),
+        (offsets * normal_v[:, None] + path[:, 1:]).astype(np.float32),
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_REPLICATE,
+    )
+    table = np.maximum(profile[:, :3].mean(axis=1), profile[:, -3:].mean(axis=1))
+    darkness = table[:, None] - profile
+    middle = len(offsets) // 2
+    half = 0.5 * darkness[:, middle - 1 : middle + 2].max(axis=1)
+    below = darkness < half[:, None]
+    left_below, right_below = below[:, middle - 1 :: -1], below[:, middle + 1 :]
+    left = middle - 1 - left_below.argmax(axis=1)
+    right = middle + 1 + right_below.argmax(axis=1)
+    dark = half > 4.0
+    rows = np.arange(len(path))
+
+    def crossing(outer, inner):
+        d_out, d_in = darkness[rows, outer], darkness[rows, inner]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            fraction = np.clip((half - d_out) / (d_in - d_out), 0.0, 1.0)
+        return offsets[outer] + fraction * (offsets[inner] - offsets[outer])
+
+    return (
+        crossing(left, np.minimum(left + 1, middle)),
+        crossing(right, np.maximum(right - 1, middle)),
+        left_below.any(axis=1) & dark,
+        right_below.any(axis=1) & dark,
+        np.column_stack([normal_u, normal_v]),
+    )
+
+
+@pytest.mark.parametrize("kind", ["cable", "noise", "flat", "float"])
+def test_cable_edges_is_the_plain_formula(kind):
+    """To the bit, NaNs (no edge: 0 / 0) included, on a drawn cable, noise (float32 sums of
+    three arbitrary levels, whose rounding np.mean's order sets), a flat frame and float
+    grey levels; paths across the frame's border too."""
+    rng = np.random.default_rng(["cable", "noise", "flat", "float"].index(kind))
+    gray = {
+        "cable": lambda: straight_cable()[2],
+        "noise": lambda: rng.integers(0, 256, (480, 640), dtype=np.uint8),
+        "flat": lambda: np.full((480, 640), 128, np.uint8),
+        "float": lambda: (rng.random((480, 640)) * 255).astype(np.float32),
+    }[kind]()
+    for reach in (3.0, 6.25, 10.0):
+        for path in (
+            path_to(380.0) + rng.normal(scale=0.3, size=(261, 2)),
+            np.cumsum(rng.normal(size=(400, 2)), axis=0) + np.array([320.0, 240.0]),
+            np.column_stack([np.linspace(-5.0, 200.0, 300), np.linspace(2.0, 478.0, 300)]),
+        ):
+            new, plain = (
+                vfp_path.cable_edges(path, reach, gray),
+                plain_cable_edges(path, reach, gray),
+            )
+            for a, b in zip(new, plain, strict=True):
+                np.testing.assert_array_equal(a, b)
