@@ -478,9 +478,20 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     if zone_start < 20.0 or before.sum() < 10:
         return path
     window = int(2 * half_width + 3) | 1
-    tables = colours_at(table, path)
-    colours, widths, framed = _cross_section(path, image, tables, 2.0 * half_width + 3.0, before)
-    colours = _running_median(colours, window)
+    reach = 2.0 * half_width + 3.0
+    normals = np.array(unit_normals(path))
+    # The tests read the colours and widths from the 30 px `before` on, and their running
+    # medians half a window before those: the cross-sections from there (`lo`) on, those of
+    # the path's start only where the cable's colours along the path are asked (below). Each
+    # point's cross-section is its own (the same values, however many are taken at once).
+    first = int(np.argmax(before))
+    lo = max(first - window // 2, 0)
+    before, tables = before[lo:], colours_at(table, path[lo:])
+    raw, widths, framed, level = _cross_section(
+        path[lo:], normals[:, lo:], image, tables, reach, before=before
+    )
+    # Indices from `lo` on from here (the running median's right from `first` on).
+    colours = _running_median(raw, window)
     cable = _median(colours[before])
     table_bgr = _median(tables[before])
     contrast = float(np.linalg.norm(cable - table_bgr))
@@ -491,10 +502,8 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     # and highlights on a cable about as light as the table).
     spread = float(_median(np.linalg.norm(colours[before] - cable, axis=1)))
     limit = max(contrast / 3.0, 6.0 * spread)
-    # The cable's colours: along the path from a window past the marker to the zone.
-    reference = colours[(arc >= window) & (arc < zone_start)]
     # Only the zone's points can be cut at (the last is spared): the tests below only there.
-    zone = np.flatnonzero((arc >= zone_start) & (arc < fade_start))
+    zone = np.flatnonzero((arc[lo:] >= zone_start) & (arc[lo:] < fade_start))
     if zone.size < 3:
         return path
     distance = np.linalg.norm(colours[zone] - cable, axis=1)
@@ -510,6 +519,15 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     # it); a glare or a stain a few pixels long does not make an object's colour the cable's.
     # Each point's count is its own query: only the points off in colour are asked.
     if other.any():
+        # The cable's colours: along the path from a window past the marker to the zone.
+        along = colours
+        if lo > 0:
+            head_tables = colours_at(table, path[:lo])
+            head, *_ = _cross_section(
+                path[:lo], normals[:, :lo], image, head_tables, reach, level=level
+            )
+            along = _running_median(np.vstack([head, raw]), window)
+        reference = along[(arc >= window) & (arc < zone_start)]
         seen = cKDTree(reference).query_ball_point(
             colours[zone[other]], limit / 3.0, return_length=True
         )
@@ -533,7 +551,7 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     run = bad[:-2] & bad[1:-1] & bad[2:]
     if not run.any():
         return path
-    return path[: int(zone[0] + np.argmax(run)) + 1]
+    return path[: lo + int(zone[0] + np.argmax(run)) + 1]
 
 
 def _nanmedian_rows(rows: np.ndarray) -> np.ndarray:
@@ -562,29 +580,31 @@ def _off_mixes(colours, cable, table) -> np.ndarray:
 
 
 def _cross_section(
-    path, image, tables, reach: float, before
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(colours (M, 3), half widths (M,) px, framed (M,) bool): the cable's colour and half
-    width across each path point, from the colours along the normal (samples 0.5 px apart,
-    `reach` px each side), and whether the frame holds its cross-section whole.
+    path, normals, image, tables, reach: float, before=None, level=None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(colours (M, 3), half widths (M,) px, framed (M,) bool, level): the cable's colour and
+    half width across each path point, from the colours along the normal (`normals` (2, M),
+    `unit_normals`'; samples 0.5 px apart, `reach` px each side), and whether the frame holds
+    its cross-section whole.
 
     Each sample's share of the cable is its colour's distance from the table's there (`tables`
-    (M, 3), the table estimate at the path) over half the cable's at the path (its median
-    over the points `before`), at most 1. The cross-section is the run of samples around the
-    path with a share of 0.35 or more (a fainter shadow, the table's noise end it); the half
-    width is half the integral of the shares over it (blurred edges count as far as they
-    reach), the colour their share-weighted mean. A stripe of a two-tone cable drifting
-    across it, a highlight narrower than the cable barely move either; an object across the
-    cable's width does. The width is NaN where the path's own point is fainter than the level.
-    Samples off the frame are not the cable's: where one ends the run (the frame's border
-    cuts the cable's cross-section off), the point is not `framed` and its width is NaN.
+    (M, 3), the table estimate at the path) over the `level`: half the cable's at the path
+    (its median over the points `before`; or as given), at most 1. The cross-section is the
+    run of samples around the path with a share of 0.35 or more (a fainter shadow, the
+    table's noise end it); the half width is half the integral of the shares over it
+    (blurred edges count as far as they reach), the colour their share-weighted mean. A
+    stripe of a two-tone cable drifting across it, a highlight narrower than the cable barely
+    move either; an object across the cable's width does. The width is NaN where the path's
+    own point is fainter than the level. Samples off the frame are not the cable's: where one
+    ends the run (the frame's border cuts the cable's cross-section off), the point is not
+    `framed` and its width is NaN. Each point's values depend on its own samples only.
     """
     step = 0.5
     offsets = np.arange(-reach, reach + 1e-9, step)
     # Per coordinate and per channel: numpy's broadcasting over a last axis of 2 or 3 costs more
     # than the arithmetic (here the first axis is the coordinate's). In place where it can be:
     # each fresh (M, K) float array costs more in its memory's pages than the arithmetic too.
-    coordinates = offsets * np.array(unit_normals(path))[:, :, None]  # (2, M, K) u and v.
+    coordinates = offsets * normals[:, :, None]  # (2, M, K) u and v.
     coordinates += path.T[:, :, None]
     u, v = coordinates
     outside = _off_frame(u, v, image.shape)
@@ -603,7 +623,8 @@ def _cross_section(
     middle = len(offsets) // 2
     centre = np.maximum(contrast[:, middle - 1], contrast[:, middle])  # Cheaper than .max().
     np.maximum(centre, contrast[:, middle + 1], out=centre)
-    level = max(0.5 * float(_median(centre[before])), 1e-9)
+    if level is None:
+        level = max(0.5 * float(_median(centre[before])), 1e-9)
     share = np.minimum(np.divide(contrast, level, out=contrast), 1.0, out=contrast)
     # The run of samples around the middle with a share of 0.35 or more, on each side, in the
     # frame: where the frame's border ends it, the cable's width there is not seen.
@@ -625,7 +646,7 @@ def _cross_section(
     )
     colours /= np.where(off, 1.0, total)[:, None]  # The weights' sums.
     widths = np.where((centre >= level) & framed, 0.5 * step * total, np.nan)
-    return colours, widths, framed
+    return colours, widths, framed, level
 
 
 def _off_frame(u: np.ndarray, v: np.ndarray, shape) -> np.ndarray | None:

@@ -6,6 +6,7 @@ import cv2
 import numpy as np
 import pytest
 from scipy.ndimage import median_filter
+from scipy.spatial import cKDTree
 
 from dlo_drake.perception import vfp_path, vfp_sampling
 from dlo_drake.perception.vfp_config import VfpConfig
@@ -235,7 +236,8 @@ def test_the_cross_section_reads_a_plain_cable_s_width_and_colour():
     path = path_to(380.0)
     before = (path[:, 0] > 200.0) & (path[:, 0] < 300.0)
     tables = vfp_path.colours_at(table, path)
-    colours, widths, _ = vfp_path._cross_section(path, image, tables, 10.0, before)
+    normals = np.array(vfp_sampling.unit_normals(path))
+    colours, widths, *_ = vfp_path._cross_section(path, normals, image, tables, 10.0, before)
     left, right, *_ = vfp_path.cable_edges(path, 10.0, dark)
     body = (path[:, 0] > 150.0) & (path[:, 0] < 350.0)
     assert np.all(np.abs(widths[body] - 0.5 * np.median((right - left)[body])) < 0.5)
@@ -415,3 +417,148 @@ def test_cable_edges_is_the_plain_formula(kind):
             )
             for a, b in zip(new, plain, strict=True):
                 np.testing.assert_array_equal(a, b)
+
+
+def plain_cut_at_cable_end(path, image, table, half_width, zone_px, tree=cKDTree):
+    """`cut_at_cable_end` as first written: the cross-sections of the whole path at once."""
+    arc = vfp_path.arc_length(path)
+    zone_start = arc[-1] - max(8.0 * half_width + 10.0, zone_px)
+    fade_start = arc[-1] - 1.0
+    before = (arc >= zone_start - 30.0) & (arc < zone_start)
+    if zone_start < 20.0 or before.sum() < 10:
+        return path
+    window = int(2 * half_width + 3) | 1
+    tables = vfp_path.colours_at(table, path)
+    normals = np.array(vfp_sampling.unit_normals(path))
+    colours, widths, framed, _ = vfp_path._cross_section(
+        path, normals, image, tables, 2.0 * half_width + 3.0, before=before
+    )
+    colours = vfp_path._running_median(colours, window)
+    cable = vfp_path._median(colours[before])
+    table_bgr = vfp_path._median(tables[before])
+    contrast = float(np.linalg.norm(cable - table_bgr))
+    if contrast < 10.0:
+        return path
+    # A colour change counts when it exceeds a third of the contrast and 6 times the colour's
+    # own spread along the cable before (its median distance from the cable's colour: shading
+    # and highlights on a cable about as light as the table).
+    spread = float(vfp_path._median(np.linalg.norm(colours[before] - cable, axis=1)))
+    limit = max(contrast / 3.0, 6.0 * spread)
+    # The cable's colours: along the path from a window past the marker to the zone.
+    reference = colours[(arc >= window) & (arc < zone_start)]
+    # Only the zone's points can be cut at (the last is spared): the tests below only there.
+    zone = np.flatnonzero((arc >= zone_start) & (arc < fade_start))
+    if zone.size < 3:
+        return path
+    distance = np.linalg.norm(colours[zone] - cable, axis=1)
+    # A change of hue counts from a sixth of the contrast (and 6 times its spread before): a mix of
+    # the cable's colour with the table's (its blurred edges) or with black (its shading) has
+    # none, a blue collar on a black cable does.
+    hue = vfp_path._off_mixes(colours, cable, table_bgr)
+    hue_limit = max(contrast / 6.0, 6.0 * float(vfp_path._median(hue[before])))
+    # Where the frame's border cuts the cross-section off, its colour is a part of the cable's.
+    other = ((distance > limit) | (hue[zone] > hue_limit)) & framed[zone]
+    # A colour is the cable's where the cable shows one within a third of the limit of it
+    # over 2 widths of arc or more (a striped cable's colours, a slow change of light along
+    # it); a glare or a stain a few pixels long does not make an object's colour the cable's.
+    # Each point's count is its own query: only the points off in colour are asked.
+    if other.any():
+        seen = tree(reference).query_ball_point(
+            colours[zone[other]], limit / 3.0, return_length=True
+        )
+        other[other] = seen < max(4.0 * half_width, 5.0)
+    # The widths' running median over 5 points (the ends repeated beyond them), from the 30 px
+    # before the zone on.
+    first = int(np.argmax(before))
+    windows = np.arange(first, len(widths))[:, None] + np.arange(-2, 3)
+    widths = vfp_path._nanmedian_rows(widths[np.clip(windows, 0, len(widths) - 1)])
+    measured = before[first:] & np.isfinite(widths)
+    if measured.sum() < 5:
+        return path
+    width = max(float(vfp_path._median(widths[measured])), 1.0)
+    # As for the colour: a width change counts when it also exceeds 6 times the width's own
+    # spread there (its median distance from the cable's width).
+    width_spread = float(vfp_path._median(np.abs(widths[measured] - width)))
+    with np.errstate(invalid="ignore"):
+        wider = np.abs(widths[zone - first] - width) > max(width / 3.0, 1.0, 6.0 * width_spread)
+    # The zone is one run of points: a run of 3 bad ones in it is one in the path.
+    bad = other | wider
+    run = bad[:-2] & bad[1:-1] & bad[2:]
+    if not run.any():
+        return path
+    return path[: int(zone[0] + np.argmax(run)) + 1]
+
+
+@pytest.mark.parametrize("half_width", [1.0, 3.5, 6.0])
+def test_cut_at_cable_end_is_the_plain_formula(half_width, monkeypatch):
+    """To the bit, kept and cut paths, with and without colours off the cable's (the
+    cross-sections of the path's start then taken too), short paths (all taken at once); and
+    so are the colours it tests (from the 30 px before the zone on) and the cable's colours
+    along the path it asks about them."""
+    seen = []
+    off_mixes, tree = vfp_path._off_mixes, vfp_path.cKDTree
+
+    def spy_off_mixes(colours, cable, table_bgr):
+        seen.append(("colours", colours, cable, table_bgr))
+        return off_mixes(colours, cable, table_bgr)
+
+    def spy_tree(reference):
+        seen.append(("reference", reference))
+        return tree(reference)
+
+    monkeypatch.setattr(vfp_path, "_off_mixes", spy_off_mixes)
+    monkeypatch.setattr(vfp_path, "cKDTree", spy_tree)
+    rng = np.random.default_rng(int(half_width * 2))
+    frames = [striped_cable(), striped_cable(ferrule_px=12.0), two_tone_cable(),
+              two_tone_cable(collar=True), straight_cable()[:2]]  # fmt: skip
+    noise = rng.integers(0, 256, (480, 640, 3), dtype=np.uint8)
+    frames.append((noise, cv2.GaussianBlur(noise, (0, 0), 5.0)))
+    cuts = asked = 0
+    for image, table in frames:
+        for path in (
+            path_to(398.0),
+            path_to(398.0)[200:],
+            path_to(398.0)[-80:],
+            path_to(398.0) + rng.normal(scale=0.4, size=(279, 2)),
+            np.column_stack([np.linspace(2.0, 600.0, 700), np.linspace(1.0, 470.0, 700)]),
+        ):
+            for zone_px in (0.0, 40.0):
+                seen.clear()
+                new = vfp_path.cut_at_cable_end(path, image, table, half_width, zone_px)
+                new_seen = seen[:]
+                seen.clear()
+                plain = plain_cut_at_cable_end(path, image, table, half_width, zone_px, spy_tree)
+                np.testing.assert_array_equal(new, plain)
+                cuts += len(new) < len(path)
+                assert [s[0] for s in new_seen] == [s[0] for s in seen]
+                arc = vfp_path.arc_length(path)
+                zone_start = arc[-1] - max(8.0 * half_width + 10.0, zone_px)
+                tested = len(path) - np.argmax(arc >= zone_start - 30.0)
+                for a, b in zip(new_seen, seen, strict=True):
+                    if a[0] == "colours":
+                        np.testing.assert_array_equal(a[1][-tested:], b[1][-tested:])
+                        np.testing.assert_array_equal(a[2], b[2])
+                        np.testing.assert_array_equal(a[3], b[3])
+                    else:
+                        np.testing.assert_array_equal(a[1], b[1])
+                        asked += 1
+    assert cuts >= 3 and asked >= 5
+
+
+def test_cross_sections_in_parts_are_the_whole_s():
+    """Each point's cross-section is its own: taken in two parts (one cut by the frame's
+    border, one not) at the whole's level, the same values as all at once."""
+    rng = np.random.default_rng(5)
+    image, table = two_tone_cable(collar=True)
+    path = np.column_stack([np.linspace(100.0, 639.0, 500), np.linspace(240.0, 470.0, 500)])
+    path += rng.normal(scale=0.3, size=path.shape)
+    normals, tables = np.array(vfp_sampling.unit_normals(path)), vfp_path.colours_at(table, path)
+    before = np.arange(500) < 100
+    whole = vfp_path._cross_section(path, normals, image, tables, 7.0, before=before)
+    for split in (1, 17, 250, 499):
+        parts = [
+            vfp_path._cross_section(path[s], normals[:, s], image, tables[s], 7.0, level=whole[3])
+            for s in (slice(None, split), slice(split, None))
+        ]
+        for k in range(3):
+            np.testing.assert_array_equal(np.concatenate([p[k] for p in parts]), whole[k])

@@ -5,7 +5,7 @@ the frame's border cutting a cross-section off is no width or colour of the cabl
 import cv2
 import numpy as np
 
-from dlo_drake.perception import vfp, vfp_path
+from dlo_drake.perception import vfp, vfp_path, vfp_sampling
 from dlo_drake.perception.vfp_config import VfpConfig
 from dlo_drake.perception.vfp_segmentation import table_estimate
 
@@ -47,8 +47,11 @@ def test_a_cross_section_the_frame_cuts_off_is_not_framed():
         table = table_estimate(image, VfpConfig().background_kernel_px)
         path = line_path((150.0, v), (450.0, v))
         tables = vfp_path.colours_at(table, path)
-        sections[v] = vfp_path._cross_section(path, image, tables, 10.0, path[:, 0] < 300.0)
-    _, widths, framed = sections[2.0]
+        normals = np.array(vfp_sampling.unit_normals(path))
+        sections[v] = vfp_path._cross_section(
+            path, normals, image, tables, 10.0, before=path[:, 0] < 300.0
+        )
+    _, widths, framed, _ = sections[2.0]
     assert not framed.any() and np.isnan(widths).all()
     for v in (8.0, 240.0):
         assert sections[v][2].all(), v
