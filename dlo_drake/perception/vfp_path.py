@@ -83,32 +83,10 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
             canvas(image, marker_mask=marker_mask, dlo_mask=dlo_mask, message="no centreline"),
         )
     count = len(pixels)
-    # Pixel -> node index over the skeleton's bounding box, with a one-pixel border, flattened:
-    # a neighbour is then a fixed offset away (cheaper gathers than by (v, u) pairs).
-    us, vs = (pixels - (pixels.min(axis=0) - 1)).T
-    width = int(us.max()) + 2
-    at = vs * width + us
-    occupied = np.zeros((int(vs.max()) + 2) * width, bool)
-    occupied[at] = True
-    index = np.full(occupied.shape, -1, np.int32)
-    index[at] = np.arange(count)
-    rows, cols, weights = [], [], []
-    for dv, du in _HALF_NEIGHBOURS:
-        neighbour = index[at + (dv * width + du)]
-        ok = neighbour >= 0
-        rows.append(np.flatnonzero(ok))
-        cols.append(neighbour[ok])
-        weights.append(np.full(ok.sum(), math.hypot(dv, du)))
-    rows, cols, weights = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
+    rows, cols, weights, ends = _skeleton_edges(pixels)
     graph = _graph(rows, cols, weights, count)
     # Undirected: the pieces labelled in the order of their first nodes, as on the edges given once.
     _, component = connected_components(graph, directed=False)
-
-    # Skeleton ends: the neighbours form one contiguous run around the pixel (or none).
-    # Per direction (a roll over a last axis of 8 costs more): the starts of runs.
-    ring = [occupied[at + (dv * width + du)] for dv, du in _RING]
-    runs = sum((ring[k] & ~ring[k - 1]).astype(np.uint8) for k in range(len(_RING)))
-    ends = np.flatnonzero(runs <= 1)
     bridges = _bridges(pixels, component, ends, config)
     if bridges:
         b_rows, b_cols, b_weights = zip(*bridges, strict=True)
@@ -208,6 +186,38 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
         path = place_far_end(path, image, table, half_width, config.far_end_inset_widths)
     path = _attach_start(path, marker, image, half_width, config)
     return cut_at_frame_border(path, half_width, image.shape), gaps
+
+
+def _skeleton_edges(pixels) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(rows, cols, weights, ends): the 8-neighbour edges of the (K, 2) skeleton `pixels`,
+    each once (node rows[i] - node cols[i], weights[i] px long), and the skeleton's ends (the
+    nodes whose neighbours form one contiguous run around them, or none)."""
+    count = len(pixels)
+    # The pixels' positions over the skeleton's bounding box, with a one-pixel border,
+    # flattened: a neighbour is then a fixed offset away, found by bisection in the sorted
+    # positions (an array over the whole box costs more in its pages than the search).
+    us, vs = (pixels - (pixels.min(axis=0) - 1)).T
+    width = int(us.max()) + 2
+    at = vs * width + us
+    by_position = np.argsort(at)
+    positions = at[by_position]
+    rows, cols, weights, around = [], [], [], {}
+    for dv, du in _HALF_NEIGHBOURS:
+        wanted = at + (dv * width + du)
+        slot = np.minimum(np.searchsorted(positions, wanted), count - 1)
+        ok = positions[slot] == wanted
+        rows.append(np.flatnonzero(ok))
+        cols.append(by_position[slot[ok]])
+        weights.append(np.full(ok.sum(), math.hypot(dv, du)))
+        # Whether each pixel has a neighbour that way, and (the same edges) the opposite way.
+        around[dv, du] = ok
+        around[-dv, -du] = np.zeros(count, bool)
+        around[-dv, -du][cols[-1]] = True
+    # Ends: per direction (a roll over a last axis of 8 costs more), the starts of runs.
+    ring = [around[step] for step in _RING]
+    runs = sum((ring[k] & ~ring[k - 1]).astype(np.uint8) for k in range(len(_RING)))
+    ends = np.flatnonzero(runs <= 1)
+    return np.concatenate(rows), np.concatenate(cols), np.concatenate(weights), ends
 
 
 def cut_at_frame_border(path: np.ndarray, half_width: float, shape) -> np.ndarray:

@@ -472,6 +472,48 @@ def test_the_skeleton_graph_both_ways_finds_what_the_undirected_routines_find():
             assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))
 
 
+def plain_skeleton_edges(pixels):
+    """`vfp_path._skeleton_edges` as first written: a node index over the skeleton's box."""
+    us, vs = (pixels - (pixels.min(axis=0) - 1)).T
+    width = int(us.max()) + 2
+    at = vs * width + us
+    occupied = np.zeros((int(vs.max()) + 2) * width, bool)
+    occupied[at] = True
+    index = np.full(occupied.shape, -1, np.int32)
+    index[at] = np.arange(len(pixels))
+    rows, cols, weights = [], [], []
+    for dv, du in vfp_path._HALF_NEIGHBOURS:
+        neighbour = index[at + (dv * width + du)]
+        ok = neighbour >= 0
+        rows.append(np.flatnonzero(ok))
+        cols.append(neighbour[ok])
+        weights.append(np.full(ok.sum(), np.hypot(dv, du)))
+    ring = [occupied[at + (dv * width + du)] for dv, du in vfp_path._RING]
+    runs = sum((ring[k] & ~ring[k - 1]).astype(np.uint8) for k in range(len(ring)))
+    ends = np.flatnonzero(runs <= 1)
+    return np.concatenate(rows), np.concatenate(cols), np.concatenate(weights), ends
+
+
+def test_skeleton_edges_are_the_node_index_s():
+    """The edges (in the same order) and the ends by bisection in the sorted positions, as by
+    a node index over the box: thinned random blobs (pieces in any order), scattered pixels,
+    a clump, one pixel, pixels on the frame's first rows and columns."""
+    rng = np.random.default_rng(11)
+    sets = [np.array([[0, 0]]), np.array([[5, 7], [6, 8], [7, 8], [0, 0], [1, 1]])]
+    for _ in range(6):
+        mask = cv2.GaussianBlur(rng.random((120, 160)), (0, 0), 4.0) > 0.5
+        vs, us = np.nonzero(cv2.ximgproc.thinning(mask.astype(np.uint8) * 255))
+        pixels = np.column_stack([us, vs])
+        sets += [pixels, pixels[rng.permutation(len(pixels))]]
+    sets.append(np.unique(rng.integers(0, 30, (400, 2)), axis=0))
+    sets.append(np.column_stack(np.nonzero(np.ones((4, 5))))[:, ::-1])
+    for pixels in sets:
+        for got, want in zip(
+            vfp_path._skeleton_edges(pixels), plain_skeleton_edges(pixels), strict=True
+        ):
+            np.testing.assert_array_equal(got, want)
+
+
 def test_nearest_distances_are_ckdtree_s():
     """The start's distances to the marker contour: cKDTree's exactly, on pixel (integer)
     points and contours as the VFP's and on fractional ones."""
