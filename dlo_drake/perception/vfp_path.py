@@ -83,32 +83,10 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
             canvas(image, marker_mask=marker_mask, dlo_mask=dlo_mask, message="no centreline"),
         )
     count = len(pixels)
-    # Pixel -> node index over the skeleton's bounding box, with a one-pixel border, flattened:
-    # a neighbour is then a fixed offset away (cheaper gathers than by (v, u) pairs).
-    us, vs = (pixels - (pixels.min(axis=0) - 1)).T
-    width = int(us.max()) + 2
-    at = vs * width + us
-    occupied = np.zeros((int(vs.max()) + 2) * width, bool)
-    occupied[at] = True
-    index = np.full(occupied.shape, -1, np.int32)
-    index[at] = np.arange(count)
-    rows, cols, weights = [], [], []
-    for dv, du in _HALF_NEIGHBOURS:
-        neighbour = index[at + (dv * width + du)]
-        ok = neighbour >= 0
-        rows.append(np.flatnonzero(ok))
-        cols.append(neighbour[ok])
-        weights.append(np.full(ok.sum(), math.hypot(dv, du)))
-    rows, cols, weights = np.concatenate(rows), np.concatenate(cols), np.concatenate(weights)
+    rows, cols, weights, ends = _skeleton_edges(pixels)
     graph = _graph(rows, cols, weights, count)
     # Undirected: the pieces labelled in the order of their first nodes, as on the edges given once.
     _, component = connected_components(graph, directed=False)
-
-    # Skeleton ends: the neighbours form one contiguous run around the pixel (or none).
-    # Per direction (a roll over a last axis of 8 costs more): the starts of runs.
-    ring = [occupied[at + (dv * width + du)] for dv, du in _RING]
-    runs = sum((ring[k] & ~ring[k - 1]).astype(np.uint8) for k in range(len(_RING)))
-    ends = np.flatnonzero(runs <= 1)
     bridges = _bridges(pixels, component, ends, config)
     if bridges:
         b_rows, b_cols, b_weights = zip(*bridges, strict=True)
@@ -208,6 +186,38 @@ def trace(pixels, half_width, marker: Marker, dlo_mask, gray, table, image, conf
         path = place_far_end(path, image, table, half_width, config.far_end_inset_widths)
     path = _attach_start(path, marker, image, half_width, config)
     return cut_at_frame_border(path, half_width, image.shape), gaps
+
+
+def _skeleton_edges(pixels) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(rows, cols, weights, ends): the 8-neighbour edges of the (K, 2) skeleton `pixels`,
+    each once (node rows[i] - node cols[i], weights[i] px long), and the skeleton's ends (the
+    nodes whose neighbours form one contiguous run around them, or none)."""
+    count = len(pixels)
+    # The pixels' positions over the skeleton's bounding box, with a one-pixel border,
+    # flattened: a neighbour is then a fixed offset away, found by bisection in the sorted
+    # positions (an array over the whole box costs more in its pages than the search).
+    us, vs = (pixels - (pixels.min(axis=0) - 1)).T
+    width = int(us.max()) + 2
+    at = vs * width + us
+    by_position = np.argsort(at)
+    positions = at[by_position]
+    rows, cols, weights, around = [], [], [], {}
+    for dv, du in _HALF_NEIGHBOURS:
+        wanted = at + (dv * width + du)
+        slot = np.minimum(np.searchsorted(positions, wanted), count - 1)
+        ok = positions[slot] == wanted
+        rows.append(np.flatnonzero(ok))
+        cols.append(by_position[slot[ok]])
+        weights.append(np.full(ok.sum(), math.hypot(dv, du)))
+        # Whether each pixel has a neighbour that way, and (the same edges) the opposite way.
+        around[dv, du] = ok
+        around[-dv, -du] = np.zeros(count, bool)
+        around[-dv, -du][cols[-1]] = True
+    # Ends: per direction (a roll over a last axis of 8 costs more), the starts of runs.
+    ring = [around[step] for step in _RING]
+    runs = sum((ring[k] & ~ring[k - 1]).astype(np.uint8) for k in range(len(_RING)))
+    ends = np.flatnonzero(runs <= 1)
+    return np.concatenate(rows), np.concatenate(cols), np.concatenate(weights), ends
 
 
 def cut_at_frame_border(path: np.ndarray, half_width: float, shape) -> np.ndarray:
@@ -386,10 +396,19 @@ def cable_edges(path: np.ndarray, reach: float, gray: np.ndarray):
         cv2.INTER_LINEAR,
         borderMode=cv2.BORDER_REPLICATE,
     )
-    table = np.maximum(profile[:, :3].mean(axis=1), profile[:, -3:].mean(axis=1))
+    # The means over 3 samples as np.mean's (float32 sums in order, divided by an intp 3 in
+    # float64, then rounded to float32); the larger of two after the division, as before it
+    # (the division is monotonic).
+    lighter = np.maximum(
+        profile[:, 0] + profile[:, 1] + profile[:, 2],
+        profile[:, -3] + profile[:, -2] + profile[:, -1],
+    )
+    table = np.true_divide(lighter, np.intp(3), out=lighter, casting="unsafe")
     darkness = table[:, None] - profile
     middle = len(offsets) // 2
-    half = 0.5 * darkness[:, middle - 1 : middle + 2].max(axis=1)
+    half = np.maximum(darkness[:, middle - 1], darkness[:, middle])  # Cheaper than .max().
+    np.maximum(half, darkness[:, middle + 1], out=half)
+    half *= 0.5
     below = darkness < half[:, None]
     # Nearest sample below half darkness on each side of the middle, then the crossing between
     # it and its inner neighbour by linear interpolation.
@@ -400,10 +419,10 @@ def cable_edges(path: np.ndarray, reach: float, gray: np.ndarray):
     dark = half > 4.0
     has_left = left_below.any(axis=1) & dark
     has_right = right_below.any(axis=1) & dark
-    rows = np.arange(len(path))
+    flat, starts = darkness.ravel(), np.arange(0, darkness.size, darkness.shape[1])
 
     def crossing(outer, inner):
-        d_out, d_in = darkness[rows, outer], darkness[rows, inner]
+        d_out, d_in = flat[starts + outer], flat[starts + inner]  # Cheaper than 2-D gathers.
         with np.errstate(invalid="ignore", divide="ignore"):
             fraction = np.clip((half - d_out) / (d_in - d_out), 0.0, 1.0)
         return offsets[outer] + fraction * (offsets[inner] - offsets[outer])
@@ -469,9 +488,20 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     if zone_start < 20.0 or before.sum() < 10:
         return path
     window = int(2 * half_width + 3) | 1
-    tables = colours_at(table, path)
-    colours, widths, framed = _cross_section(path, image, tables, 2.0 * half_width + 3.0, before)
-    colours = _running_median(colours, window)
+    reach = 2.0 * half_width + 3.0
+    normals = np.array(unit_normals(path))
+    # The tests read the colours and widths from the 30 px `before` on, and their running
+    # medians half a window before those: the cross-sections from there (`lo`) on, those of
+    # the path's start only where the cable's colours along the path are asked (below). Each
+    # point's cross-section is its own (the same values, however many are taken at once).
+    first = int(np.argmax(before))
+    lo = max(first - window // 2, 0)
+    before, tables = before[lo:], colours_at(table, path[lo:])
+    raw, widths, framed, level = _cross_section(
+        path[lo:], normals[:, lo:], image, tables, reach, before=before
+    )
+    # Indices from `lo` on from here (the running median's right from `first` on).
+    colours = _running_median(raw, window)
     cable = _median(colours[before])
     table_bgr = _median(tables[before])
     contrast = float(np.linalg.norm(cable - table_bgr))
@@ -482,10 +512,8 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     # and highlights on a cable about as light as the table).
     spread = float(_median(np.linalg.norm(colours[before] - cable, axis=1)))
     limit = max(contrast / 3.0, 6.0 * spread)
-    # The cable's colours: along the path from a window past the marker to the zone.
-    reference = colours[(arc >= window) & (arc < zone_start)]
     # Only the zone's points can be cut at (the last is spared): the tests below only there.
-    zone = np.flatnonzero((arc >= zone_start) & (arc < fade_start))
+    zone = np.flatnonzero((arc[lo:] >= zone_start) & (arc[lo:] < fade_start))
     if zone.size < 3:
         return path
     distance = np.linalg.norm(colours[zone] - cable, axis=1)
@@ -501,6 +529,15 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     # it); a glare or a stain a few pixels long does not make an object's colour the cable's.
     # Each point's count is its own query: only the points off in colour are asked.
     if other.any():
+        # The cable's colours: along the path from a window past the marker to the zone.
+        along = colours
+        if lo > 0:
+            head_tables = colours_at(table, path[:lo])
+            head, *_ = _cross_section(
+                path[:lo], normals[:, :lo], image, head_tables, reach, level=level
+            )
+            along = _running_median(np.vstack([head, raw]), window)
+        reference = along[(arc >= window) & (arc < zone_start)]
         seen = cKDTree(reference).query_ball_point(
             colours[zone[other]], limit / 3.0, return_length=True
         )
@@ -524,7 +561,7 @@ def cut_at_cable_end(path, image, table, half_width: float, zone_px: float):
     run = bad[:-2] & bad[1:-1] & bad[2:]
     if not run.any():
         return path
-    return path[: int(zone[0] + np.argmax(run)) + 1]
+    return path[: lo + int(zone[0] + np.argmax(run)) + 1]
 
 
 def _nanmedian_rows(rows: np.ndarray) -> np.ndarray:
@@ -553,29 +590,31 @@ def _off_mixes(colours, cable, table) -> np.ndarray:
 
 
 def _cross_section(
-    path, image, tables, reach: float, before
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(colours (M, 3), half widths (M,) px, framed (M,) bool): the cable's colour and half
-    width across each path point, from the colours along the normal (samples 0.5 px apart,
-    `reach` px each side), and whether the frame holds its cross-section whole.
+    path, normals, image, tables, reach: float, before=None, level=None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(colours (M, 3), half widths (M,) px, framed (M,) bool, level): the cable's colour and
+    half width across each path point, from the colours along the normal (`normals` (2, M),
+    `unit_normals`'; samples 0.5 px apart, `reach` px each side), and whether the frame holds
+    its cross-section whole.
 
     Each sample's share of the cable is its colour's distance from the table's there (`tables`
-    (M, 3), the table estimate at the path) over half the cable's at the path (its median
-    over the points `before`), at most 1. The cross-section is the run of samples around the
-    path with a share of 0.35 or more (a fainter shadow, the table's noise end it); the half
-    width is half the integral of the shares over it (blurred edges count as far as they
-    reach), the colour their share-weighted mean. A stripe of a two-tone cable drifting
-    across it, a highlight narrower than the cable barely move either; an object across the
-    cable's width does. The width is NaN where the path's own point is fainter than the level.
-    Samples off the frame are not the cable's: where one ends the run (the frame's border
-    cuts the cable's cross-section off), the point is not `framed` and its width is NaN.
+    (M, 3), the table estimate at the path) over the `level`: half the cable's at the path
+    (its median over the points `before`; or as given), at most 1. The cross-section is the
+    run of samples around the path with a share of 0.35 or more (a fainter shadow, the
+    table's noise end it); the half width is half the integral of the shares over it
+    (blurred edges count as far as they reach), the colour their share-weighted mean. A
+    stripe of a two-tone cable drifting across it, a highlight narrower than the cable barely
+    move either; an object across the cable's width does. The width is NaN where the path's
+    own point is fainter than the level. Samples off the frame are not the cable's: where one
+    ends the run (the frame's border cuts the cable's cross-section off), the point is not
+    `framed` and its width is NaN. Each point's values depend on its own samples only.
     """
     step = 0.5
     offsets = np.arange(-reach, reach + 1e-9, step)
     # Per coordinate and per channel: numpy's broadcasting over a last axis of 2 or 3 costs more
     # than the arithmetic (here the first axis is the coordinate's). In place where it can be:
     # each fresh (M, K) float array costs more in its memory's pages than the arithmetic too.
-    coordinates = offsets * np.array(unit_normals(path))[:, :, None]  # (2, M, K) u and v.
+    coordinates = offsets * normals[:, :, None]  # (2, M, K) u and v.
     coordinates += path.T[:, :, None]
     u, v = coordinates
     outside = _off_frame(u, v, image.shape)
@@ -594,7 +633,8 @@ def _cross_section(
     middle = len(offsets) // 2
     centre = np.maximum(contrast[:, middle - 1], contrast[:, middle])  # Cheaper than .max().
     np.maximum(centre, contrast[:, middle + 1], out=centre)
-    level = max(0.5 * float(_median(centre[before])), 1e-9)
+    if level is None:
+        level = max(0.5 * float(_median(centre[before])), 1e-9)
     share = np.minimum(np.divide(contrast, level, out=contrast), 1.0, out=contrast)
     # The run of samples around the middle with a share of 0.35 or more, on each side, in the
     # frame: where the frame's border ends it, the cable's width there is not seen.
@@ -616,7 +656,7 @@ def _cross_section(
     )
     colours /= np.where(off, 1.0, total)[:, None]  # The weights' sums.
     widths = np.where((centre >= level) & framed, 0.5 * step * total, np.nan)
-    return colours, widths, framed
+    return colours, widths, framed, level
 
 
 def _off_frame(u: np.ndarray, v: np.ndarray, shape) -> np.ndarray | None:
@@ -872,7 +912,7 @@ def _attach_start(
     # Where the straight continuation meets the marker contour's edges a -> b.
     back = -direction
     a = marker.contour
-    edge = np.roll(a, -1, axis=0) - a
+    edge = np.concatenate([a[1:], a[:1]]) - a  # np.roll's, cheaper.
     offset = a - centre
     denominator = back[0] * edge[:, 1] - back[1] * edge[:, 0]
     with np.errstate(divide="ignore", invalid="ignore"):
