@@ -22,16 +22,16 @@ def run_with_failing_solves(log_path: Path):
     original = ocp.ShapeControlProblem.solve
     calls = {"n": 0}
 
-    def failing_solve(self, points, target, jacobian):
+    def failing_solve(self, points, target, jacobian, poses=None):
         calls["n"] += 1
         if calls["n"] in FAILING_SOLVES:
             target = np.array(target, dtype=float)
             target[0, 0] = np.nan
-            solution = original(self, points, target, jacobian)
+            solution = original(self, points, target, jacobian, poses)
             if solution.success:
                 raise AssertionError(f"the solver accepted a NaN target: {solution.status}")
             return solution
-        return original(self, points, target, jacobian)
+        return original(self, points, target, jacobian, poses)
 
     ocp.ShapeControlProblem.solve = failing_solve
     try:
