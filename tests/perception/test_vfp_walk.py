@@ -1,12 +1,12 @@
-"""The sliding circle (`vfp._walk`, `vfp._fit_spacing`) against the plain formulas it replaced,
-to the bit: every path vertex tested with numpy, `circle_crossing` on arrays, every radius of
-Brent's search walked afresh."""
+"""The sliding circle (`vfp_spacing.walk`, `vfp_spacing.fit_spacing`) against the plain
+formulas it replaced, to the bit: every path vertex tested with numpy, `circle_crossing` on
+arrays, every radius of Brent's search walked afresh."""
 
 import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from dlo_drake.perception import vfp
+from dlo_drake.perception import vfp_spacing
 from dlo_drake.shapes import circle_crossing
 
 
@@ -84,15 +84,16 @@ def test_walk_and_fit_are_the_plain_formulas(path):
     for radius in (1e-3, 0.5, 1.0, 7.25, 33.3, 150.0, 1e4):
         for count in (2, 10, 40):
             np.testing.assert_array_equal(
-                vfp._walk(path, radius, count), plain_walk(path, radius, count)
+                vfp_spacing.walk(path, radius, count), plain_walk(path, radius, count)
             )
     for count in (2, 10, 25):
-        assert vfp._fit_spacing(path, count, length) == plain_fit_spacing(path, count, length)
+        fitted = vfp_spacing.fit_spacing(path, count, length)
+        assert fitted == plain_fit_spacing(path, count, length)
 
 
 def test_walker_keeps_each_radius_and_continues_it():
     path = next(p for p in paths() if len(p) == 600)
-    walker = vfp._Walker(path)
+    walker = vfp_spacing._Walker(path)
     short = walker.points(12.5, 5)
     np.testing.assert_array_equal(walker.points(12.5, 30), plain_walk(path, 12.5, 30))
     assert walker.points(12.5, 5) == short
@@ -110,5 +111,5 @@ def test_circle_crossing_on_floats_is_circle_crossings():
         radius = float(np.hypot(*(start - centre))) * rng.choice([1.0, 1.5])
         with np.errstate(all="ignore"):
             plain = circle_crossing(start, end, centre, radius)
-            floats = vfp._circle_crossing(*start, *end, *centre, radius)
+            floats = vfp_spacing._circle_crossing(*start, *end, *centre, radius)
         np.testing.assert_array_equal(floats, plain)
